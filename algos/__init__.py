@@ -1,0 +1,1 @@
+"""Black-box optimizers (ask/tell) and step-based learners."""

@@ -1,0 +1,1 @@
+"""Benchmark runner, BBOB track, performance benchmarks and the leaderboard renderer."""

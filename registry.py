@@ -1,0 +1,424 @@
+"""The one registry of policy-search-zoo: every task id and every algorithm name.
+
+Tasks come in two kinds:
+
+* ``swarm`` tasks are PettingZoo parallel envs served by the batched numpy core in
+  :mod:`swarm_envs`. ``make(id)`` returns a :class:`pettingzoo.ParallelEnv`,
+  ``make_vec(id, num_envs=E)`` the batched swarm env (arrays with a leading ``(E, N)``) and
+  ``make_agent_vec(id, num_envs=E)`` a Gymnasium ``VectorEnv`` over (env copy, agent) pairs.
+* ``episodic`` tasks are Gymnasium envs (registered with :func:`gymnasium.register`, so
+  ``gym.make("pszoo/...")`` works once this module is imported). ``make`` returns the
+  ``gym.make`` env and ``make_vec`` calls ``gym.make_vec``.
+
+Algorithms come in two kinds as well: ``blackbox`` optimizers (ask/tell, built with
+:func:`make_optimizer`) and ``learner`` algorithms (``learn(env, total_steps, callback)``).
+
+Third-party packages add their own through the entry-point groups
+``policy_search_zoo.tasks`` and ``policy_search_zoo.algos``: each entry point names a callable
+that is called once with this module, e.g. ``def register(reg): reg.register_task(...)``.
+
+Entry points of built-in tasks and algorithms are ``"module:attr"`` strings, imported only when
+the task or algorithm is made, so ``import registry`` stays cheap.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+import inspect
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from importlib import metadata
+from typing import Any, Literal
+
+import gymnasium as gym
+
+TaskKind = Literal["swarm", "episodic"]
+AlgoKind = Literal["blackbox", "learner"]
+
+NAMESPACE = "pszoo"
+TASK_ENTRY_POINT_GROUP = "policy_search_zoo.tasks"
+ALGO_ENTRY_POINT_GROUP = "policy_search_zoo.algos"
+
+# Façades of the swarm core; they take the task class plus keyword arguments.
+_SWARM_PARALLEL = "swarm_envs.parallel:SwarmParallelEnv"
+_SWARM_BATCHED = "swarm_envs.batched:BatchedSwarmEnv"
+_SWARM_AGENT_VEC = "swarm_envs.agent_vector:AgentVectorEnv"
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A registered task: id, kind, entry point (``"module:attr"`` or callable), defaults."""
+
+    id: str
+    kind: TaskKind
+    entry_point: str | Callable[..., Any]
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+    description: str = ""
+    max_episode_steps: int | None = None
+
+
+@dataclass(frozen=True)
+class AlgoSpec:
+    """A registered algorithm: name, kind, entry point and a one-line description."""
+
+    name: str
+    kind: AlgoKind
+    entry_point: str | Callable[..., Any]
+    description: str = ""
+
+
+_TASKS: dict[str, TaskSpec] = {}
+_ALGOS: dict[str, AlgoSpec] = {}
+_PLUGINS_LOADED = False
+
+
+def load_entry_point(entry_point: str | Callable[..., Any]) -> Any:
+    """Resolve ``"package.module:attr"`` (or return a callable unchanged)."""
+    if callable(entry_point):
+        return entry_point
+    module_name, _, attr = entry_point.partition(":")
+    if not attr:
+        raise ValueError(f"entry point {entry_point!r} must have the form 'module:attr'")
+    module = importlib.import_module(module_name)
+    try:
+        return getattr(module, attr)
+    except AttributeError as exc:
+        raise ImportError(f"entry point {entry_point!r}: module {module_name!r} has no {attr!r}") from exc
+
+
+# --------------------------------------------------------------------------- tasks
+def register_task(
+    id: str,
+    kind: TaskKind,
+    entry_point: str | Callable[..., Any],
+    kwargs: Mapping[str, Any] | None = None,
+    description: str = "",
+    max_episode_steps: int | None = None,
+    *,
+    override: bool = False,
+) -> TaskSpec:
+    """Register a task id. Episodic ids are also registered with Gymnasium."""
+    if kind not in ("swarm", "episodic"):
+        raise ValueError(f"task {id!r}: kind must be 'swarm' or 'episodic', got {kind!r}")
+    if id in _TASKS and not override:
+        raise ValueError(f"task {id!r} is already registered (pass override=True to replace it)")
+    spec = TaskSpec(id, kind, entry_point, dict(kwargs or {}), description, max_episode_steps)
+    _TASKS[id] = spec
+    if kind == "episodic":
+        if id in gym.registry and override:
+            del gym.registry[id]
+        if id not in gym.registry:
+            gym.register(
+                id=id,
+                entry_point=entry_point,
+                kwargs=dict(kwargs or {}),
+                max_episode_steps=max_episode_steps,
+                disable_env_checker=True,
+            )
+    return spec
+
+
+def _unknown(what: str, name: str, known: list[str]) -> KeyError:
+    close = difflib.get_close_matches(name, known, n=3)
+    hint = f" Did you mean {', '.join(map(repr, close))}?" if close else ""
+    return KeyError(f"unknown {what} {name!r}.{hint} Known: {', '.join(sorted(known))}")
+
+
+def task_spec(id: str) -> TaskSpec:
+    """The :class:`TaskSpec` of ``id``; raises ``KeyError`` naming the known ids."""
+    _load_plugins()
+    try:
+        return _TASKS[id]
+    except KeyError:
+        raise _unknown("task id", id, list(_TASKS)) from None
+
+
+def list_tasks(kind: TaskKind | None = None) -> list[str]:
+    """Sorted ids of all registered tasks (optionally of one kind)."""
+    _load_plugins()
+    return sorted(t for t, s in _TASKS.items() if kind is None or s.kind == kind)
+
+
+def _check_kwargs(spec: TaskSpec, target: Any, kwargs: Mapping[str, Any]) -> None:
+    """Reject keyword arguments the task's constructor does not take, naming the allowed ones."""
+    try:
+        params = inspect.signature(target).parameters
+    except (TypeError, ValueError):
+        return
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    allowed = [n for n, p in params.items() if p.kind is not inspect.Parameter.VAR_POSITIONAL]
+    bad = [k for k in kwargs if k not in allowed]
+    if bad:
+        raise TypeError(f"task {spec.id!r}: unknown keyword argument(s) {bad}; allowed: {sorted(allowed)}")
+
+
+def _swarm_task_class(spec: TaskSpec, kwargs: Mapping[str, Any]) -> tuple[Any, dict[str, Any]]:
+    task_cls = load_entry_point(spec.entry_point)
+    merged = {**spec.kwargs, **kwargs}
+    return task_cls, merged
+
+
+def make(id: str, **kwargs: Any) -> Any:
+    """Make one env: a PettingZoo ``ParallelEnv`` (swarm) or a Gymnasium env (episodic)."""
+    spec = task_spec(id)
+    if spec.kind == "episodic":
+        _check_kwargs(spec, load_entry_point(spec.entry_point), kwargs)
+        return gym.make(id, **kwargs)
+    task_cls, merged = _swarm_task_class(spec, kwargs)
+    return load_entry_point(_SWARM_PARALLEL)(task_cls, **merged)
+
+
+def make_vec(id: str, num_envs: int = 1, seed: int | None = None, **kwargs: Any) -> Any:
+    """Make the batched version of a task.
+
+    Swarm: the batched swarm env with ``num_envs`` copies. Episodic: ``gym.make_vec``
+    (``vectorization_mode`` may be passed; defaults to ``"sync"``); ``seed`` is applied by the
+    first ``reset`` of the returned vector env.
+    """
+    spec = task_spec(id)
+    if not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
+    if spec.kind == "episodic":
+        mode = kwargs.pop("vectorization_mode", "sync")
+        _check_kwargs(spec, load_entry_point(spec.entry_point), kwargs)
+        return gym.make_vec(id, num_envs=num_envs, vectorization_mode=mode, **kwargs)
+    task_cls, merged = _swarm_task_class(spec, kwargs)
+    return load_entry_point(_SWARM_BATCHED)(task_cls, num_envs=num_envs, seed=seed, **merged)
+
+
+def make_agent_vec(id: str, num_envs: int = 1, seed: int | None = None, **kwargs: Any) -> Any:
+    """A Gymnasium ``VectorEnv`` over (env copy, agent) pairs of a swarm task (parameter sharing)."""
+    spec = task_spec(id)
+    if spec.kind != "swarm":
+        raise ValueError(f"make_agent_vec needs a swarm task, {id!r} is {spec.kind}")
+    task_cls, merged = _swarm_task_class(spec, kwargs)
+    return load_entry_point(_SWARM_AGENT_VEC)(task_cls, num_envs=num_envs, seed=seed, **merged)
+
+
+# ---------------------------------------------------------------------- algorithms
+def register_algo(
+    name: str,
+    kind: AlgoKind,
+    entry_point: str | Callable[..., Any],
+    description: str = "",
+    *,
+    override: bool = False,
+) -> AlgoSpec:
+    """Register an algorithm name (``blackbox`` optimizer or step-based ``learner``)."""
+    if kind not in ("blackbox", "learner"):
+        raise ValueError(f"algorithm {name!r}: kind must be 'blackbox' or 'learner', got {kind!r}")
+    if name in _ALGOS and not override:
+        raise ValueError(f"algorithm {name!r} is already registered (pass override=True to replace it)")
+    spec = AlgoSpec(name, kind, entry_point, description)
+    _ALGOS[name] = spec
+    return spec
+
+
+def algo_spec(name: str) -> AlgoSpec:
+    """The :class:`AlgoSpec` of ``name``; raises ``KeyError`` naming the known names."""
+    _load_plugins()
+    try:
+        return _ALGOS[name]
+    except KeyError:
+        raise _unknown("algorithm", name, list(_ALGOS)) from None
+
+
+def list_algos(kind: AlgoKind | None = None) -> list[str]:
+    """Sorted names of all registered algorithms (optionally of one kind)."""
+    _load_plugins()
+    return sorted(a for a, s in _ALGOS.items() if kind is None or s.kind == kind)
+
+
+def make_optimizer(
+    name: str,
+    dim: int,
+    x0: Any = None,
+    sigma0: float = 1.0,
+    seed: int | None = None,
+    **hyper: Any,
+) -> Any:
+    """Build a black-box optimizer (maximising) by name.
+
+    ``x0`` defaults to zeros, ``sigma0`` is the initial standard deviation, ``hyper`` overrides
+    fields of the optimizer's hyper-parameter dataclass (unknown fields raise ``TypeError``).
+    """
+    spec = algo_spec(name)
+    if spec.kind != "blackbox":
+        raise ValueError(f"{name!r} is a {spec.kind}, not a black-box optimizer")
+    if not isinstance(dim, int) or isinstance(dim, bool) or dim < 1:
+        raise ValueError(f"dim must be a positive int, got {dim!r}")
+    cls = load_entry_point(spec.entry_point)
+    return cls(dim=dim, x0=x0, sigma0=sigma0, seed=seed, **hyper)
+
+
+def make_learner(name: str, **kwargs: Any) -> Any:
+    """Build a step-based learner (``learn(env, total_steps, callback)``) by name."""
+    spec = algo_spec(name)
+    if spec.kind != "learner":
+        raise ValueError(f"{name!r} is a {spec.kind}, not a step-based learner")
+    return load_entry_point(spec.entry_point)(**kwargs)
+
+
+# ------------------------------------------------------------------------ plug-ins
+def _load_plugins() -> None:
+    """Call every ``policy_search_zoo.tasks``/``.algos`` entry point once with this module."""
+    global _PLUGINS_LOADED
+    if _PLUGINS_LOADED:
+        return
+    _PLUGINS_LOADED = True
+    import sys
+
+    this = sys.modules[__name__]
+    for group in (TASK_ENTRY_POINT_GROUP, ALGO_ENTRY_POINT_GROUP):
+        for ep in metadata.entry_points(group=group):
+            try:
+                ep.load()(this)
+            except Exception as exc:  # a broken plug-in must not break the built-ins
+                import warnings
+
+                warnings.warn(f"plug-in {ep.name!r} ({ep.value}) failed to register: {exc!r}", stacklevel=2)
+
+
+# ------------------------------------------------------------------- built-in tasks
+def _builtin_tasks() -> None:
+    ns = NAMESPACE
+    rdv = "swarm_envs.tasks.rendezvous:Rendezvous"
+    pur = "swarm_envs.tasks.pursuit:Pursuit"
+    pmu = "swarm_envs.tasks.pursuit_multi:PursuitMulti"
+    register_task(
+        f"{ns}/RendezvousGlobal-v0",
+        "swarm",
+        rdv,
+        dict(n_agents=20, dynamics="double", torus=False, comm_radius=None),
+        "Rendezvous, 20 double-integrator unicycles, walls, global observations (thesis 4.4.2)",
+    )
+    register_task(
+        f"{ns}/RendezvousLocal-v0",
+        "swarm",
+        rdv,
+        dict(n_agents=20, dynamics="single", torus=False, comm_radius=40.0),
+        "Rendezvous, 20 single-integrator unicycles, Δ-disk neighbourhood d_c=40 (thesis 4.4.2)",
+    )
+    register_task(
+        f"{ns}/PursuitGlobal-v0",
+        "swarm",
+        pur,
+        dict(n_agents=10, comm_radius=None),
+        "Pursuit of one Voronoi evader on a torus, 10 pursuers, global (thesis 4.4.3)",
+    )
+    register_task(
+        f"{ns}/PursuitLocal-v0",
+        "swarm",
+        pur,
+        dict(n_agents=20, comm_radius=40.0, obs_radius=20.0, feature_set="comm"),
+        "Pursuit of one Voronoi evader, 20 pursuers, d_c=40, d_o=20, shortest-path protocol",
+    )
+    register_task(
+        f"{ns}/PursuitMulti-v0",
+        "swarm",
+        pmu,
+        dict(n_agents=50, n_evaders=5, comm_radius=None, capture_radius=3.0),
+        "Pursuit of 5 evaders by 50 pursuers, respawn on capture (thesis 4.4.4)",
+    )
+    hr = "episodic_envs.tasks.hole_reacher"
+    register_task(
+        f"{ns}/HoleReacherProMP-v0",
+        "episodic",
+        f"{hr}:HoleReacherProMPEnv",
+        description="5-link planar arm into a hole, ProMP 15 params (thesis 5.5.2, B.5.1)",
+    )
+    register_task(
+        f"{ns}/HoleReacher-v0",
+        "episodic",
+        f"{hr}:HoleReacherEnv",
+        description="step-based twin of HoleReacherProMP",
+        max_episode_steps=200,
+    )
+    mhr = "episodic_envs.tasks.multi_hole_reacher"
+    register_task(
+        f"{ns}/MultiHoleReacherProMP-v0",
+        "episodic",
+        f"{mhr}:MultiHoleReacherProMPEnv",
+        description="n planar arms sharing one hole, 15 params per arm (thesis 6.1.3)",
+    )
+    register_task(
+        f"{ns}/MultiHoleReacher-v0",
+        "episodic",
+        f"{mhr}:MultiHoleReacherEnv",
+        description="step-based twin of MultiHoleReacherProMP",
+        max_episode_steps=200,
+    )
+    tt = "episodic_envs.tasks.table_tennis"
+    register_task(
+        f"{ns}/TableTennisProMP-v0",
+        "episodic",
+        f"{tt}:TableTennisProMPEnv",
+        description="7-DoF WAM returns a ball to the far edge, ProMP 14 params (B.5.2)",
+    )
+    register_task(
+        f"{ns}/TableTennis-v0", "episodic", f"{tt}:TableTennisEnv", description="step-based twin of TableTennisProMP"
+    )
+    bp = "episodic_envs.tasks.beerpong"
+    register_task(
+        f"{ns}/BeerPongProMP-v0",
+        "episodic",
+        f"{bp}:BeerPongProMPEnv",
+        description="WAM throws a ball into a cup after one bounce, ProMP 12 params (B.5.3)",
+    )
+    register_task(f"{ns}/BeerPong-v0", "episodic", f"{bp}:BeerPongEnv", description="step-based twin of BeerPongProMP")
+    hj = "episodic_envs.tasks.hopper_jump"
+    register_task(
+        f"{ns}/HopperJumpProMP-v0",
+        "episodic",
+        f"{hj}:HopperJumpProMPEnv",
+        description="Gymnasium Hopper jumps onto a box, ProMP 9 params (B.5.4)",
+    )
+    register_task(
+        f"{ns}/HopperJump-v0", "episodic", f"{hj}:HopperJumpEnv", description="step-based twin of HopperJumpProMP"
+    )
+    register_task(
+        f"{ns}/ReacherProMP-v0",
+        "episodic",
+        "episodic_envs.wrappers:make_reacher_promp",
+        description="Gymnasium Reacher-v5 behind the generic ProMP black-box wrapper",
+    )
+
+
+# -------------------------------------------------------------- built-in algorithms
+def _builtin_algos() -> None:
+    bb = [
+        ("cma_es", "algos.cma_es:CMAES", "CMA-ES through pycma (Hansen 2016)"),
+        ("xnes", "algos.xnes:XNES", "exponential natural evolution strategies (Wierstra et al. 2014)"),
+        ("more", "algos.more.variants:MORE", "MORE, joint KL + entropy bound (Abdolmaleki et al. 2015)"),
+        ("more_ls", "algos.more.variants:MORELS", "MORE with the least-squares surrogate (thesis 5.4)"),
+        ("ca_more", "algos.more.variants:CAMORE", "coordinate-ascent MORE, decoupled trust regions (5.3.1)"),
+        ("cas_more", "algos.more.variants:CASMORE", "CA-MORE with evolution-path step-size control (5.3.2)"),
+        ("factorized_more", "algos.more.variants:FactorizedMORE", "block-diagonal MORE, one block per agent (6.1)"),
+        ("bbrl_ppo", "algos.bbrl:BBRLPPO", "black-box RL with PPO clipping (Otto et al. 2022)"),
+        ("bbrl_trpl", "algos.bbrl:BBRLTRPL", "black-box RL with trust-region projection layers (Otto et al. 2022)"),
+    ]
+    for name, ep, desc in bb:
+        register_algo(name, "blackbox", ep, desc)
+
+
+_builtin_tasks()
+_builtin_algos()
+
+__all__ = [
+    "AlgoSpec",
+    "TaskSpec",
+    "algo_spec",
+    "list_algos",
+    "list_tasks",
+    "load_entry_point",
+    "make",
+    "make_agent_vec",
+    "make_learner",
+    "make_optimizer",
+    "make_vec",
+    "register_algo",
+    "register_task",
+    "task_spec",
+]

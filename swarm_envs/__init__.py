@@ -1,0 +1,1 @@
+"""Batched swarm environments (PettingZoo parallel + batched numpy core)."""
