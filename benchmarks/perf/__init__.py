@@ -1,0 +1,1 @@
+"""Throughput benchmarks of the envs and optimizers (not timed tests)."""
