@@ -1,0 +1,191 @@
+"""The black-box episodic env: one ``step`` = one whole movement-primitive episode.
+
+Contract (every ProMP task in :mod:`episodic_envs.tasks` builds on it)
+---------------------------------------------------------------------
+A subclass of :class:`BlackBoxEnv`
+
+* calls ``super().__init__(param_dim=D, param_bound=B, render_mode=render_mode)`` (``B`` finite,
+  scalar or ``(D,)``), which builds ``action_space = Box(-B, B, (D,), float64)``;
+* implements ``_rollout(params, rngs, return_trajectories) -> dict[str, np.ndarray]`` where
+  ``params`` is ``(K, D)`` float64, finite and already clipped to ``±B``, and ``rngs`` is a list of
+  K ``np.random.Generator`` (row ``k`` must draw all of its randomness — context, noise — from
+  ``rngs[k]`` only, so rows are independent of K and of each other). It returns at least
+  ``"return"`` (K,) float (finite!), ``"is_success"`` (K,) bool and ``"length"`` (K,) int, plus
+  task metrics as (K,) arrays (e.g. ``"collision"``). When ``return_trajectories`` is true it may
+  add arrays with a leading K and more dimensions (e.g. ``"des_pos"`` (K, T, n_dof)).
+  Physically invalid episodes (joint limits, simulator instability) must end with a documented
+  penalty; a non-finite return is a bug and raises ``RuntimeError`` here;
+* implements ``_render_frames(params (D,), seed, every) -> list[np.ndarray (H, W, 3) uint8]``
+  for rendering (frames of steps 0, every, 2*every, ... and always the final step).
+
+The base class provides
+
+* input validation: params of the wrong shape or with NaN/inf raise ``ValueError`` naming the
+  expected shape; params outside ``±B`` are clipped (as fancy_gym does);
+* ``reset(seed=...)``: seeds ``self.np_random``; the observation is a constant ``[0.]``
+  (the tasks are non-contextual);
+* ``step(params (D,))``: draws ``episode_seed = self.np_random.integers(2**63)``, runs
+  ``_rollout(params[None], [np.random.default_rng(episode_seed)], ...)`` and returns
+  ``(obs, return, terminated=True, truncated=False, info)``; ``info`` holds ``episode_seed``,
+  ``is_success``, ``length``, every metric (as Python scalars) and, if
+  ``return_trajectories=True`` was passed to the constructor, ``info["trajectories"]``;
+* ``evaluate(params (K, D), seeds=None, return_trajectories=False)``: K episodes at once, a dict
+  of (K,) arrays (the rollout's keys plus ``"episode_seed"``). ``seeds=None`` draws K seeds from
+  ``self.np_random``; an ``int`` spawns K child seeds with ``np.random.SeedSequence(seed)``; a
+  sequence gives one seed per row. Row k equals ``step`` with the same params and seed:
+  ``evaluate(p[None], seeds=[info["episode_seed"]])`` reproduces a ``step`` exactly;
+* ``render_frames(params, seed, every=1)`` (validated) and ``render()`` for
+  ``render_mode="rgb_array"`` (the final frame of the last episode, or the start pose).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+__all__ = ["BlackBoxEnv", "episode_seeds"]
+
+_SEED_HIGH = 2**63
+_REQUIRED = {"return": np.floating, "is_success": np.bool_, "length": np.integer}
+
+
+def episode_seeds(n: int, seeds: int | Sequence[int] | np.ndarray | None, rng: np.random.Generator) -> np.ndarray:
+    """Resolve the ``seeds`` argument of :meth:`BlackBoxEnv.evaluate` to ``n`` int seeds (int64)."""
+    if seeds is None:
+        return rng.integers(_SEED_HIGH, size=n, dtype=np.int64)
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, (bool, np.bool_)):
+        if seeds < 0:
+            raise ValueError(f"seeds must be a non-negative int, got {seeds!r}")
+        children = np.random.SeedSequence(int(seeds)).spawn(n)
+        return np.array([int(c.generate_state(1, np.uint64)[0]) >> 1 for c in children], dtype=np.int64)
+    arr = np.asarray(seeds)
+    if arr.ndim != 1 or arr.shape[0] != n or not (np.issubdtype(arr.dtype, np.integer)) or arr.dtype == np.bool_:
+        raise ValueError(
+            f"seeds must be None, an int, or a sequence of {n} ints (one per parameter row), got {seeds!r}"
+        )
+    if np.any(arr < 0):
+        raise ValueError(f"seeds must be non-negative, got {seeds!r}")
+    return arr.astype(np.int64)
+
+
+class BlackBoxEnv(gym.Env):
+    """Gymnasium env whose action is a movement-primitive parameter vector (see module docstring)."""
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        param_dim: int,
+        param_bound: float | np.ndarray,
+        *,
+        render_mode: str | None = None,
+        return_trajectories: bool = False,
+    ) -> None:
+        if isinstance(param_dim, bool) or not isinstance(param_dim, (int, np.integer)) or param_dim < 1:
+            raise ValueError(f"param_dim must be a positive int, got {param_dim!r}")
+        bound = np.broadcast_to(np.asarray(param_bound, dtype=np.float64), (int(param_dim),)).copy()
+        if not np.all(np.isfinite(bound)) or np.any(bound <= 0):
+            raise ValueError(f"param_bound must be finite and positive (scalar or ({param_dim},)), got {param_bound!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.param_dim = int(param_dim)
+        self.param_bound = bound
+        self.render_mode = render_mode
+        self.return_trajectories = bool(return_trajectories)
+        self.action_space = gym.spaces.Box(-bound, bound, (self.param_dim,), np.float64)
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self._last_episode: tuple[np.ndarray, int] | None = None
+
+    # ------------------------------------------------------------------ subclass hooks
+    def _rollout(
+        self, params: np.ndarray, rngs: list[np.random.Generator], return_trajectories: bool
+    ) -> dict[str, np.ndarray]:
+        raise NotImplementedError(f"{type(self).__name__} must implement _rollout")
+
+    def _render_frames(self, params: np.ndarray, seed: int, every: int) -> list[np.ndarray]:
+        raise NotImplementedError(f"{type(self).__name__} does not implement rendering (_render_frames)")
+
+    # ------------------------------------------------------------------ validation
+    def _check_params(self, params: Any, batched: bool) -> np.ndarray:
+        expected = f"(K, {self.param_dim})" if batched else f"({self.param_dim},)"
+        try:
+            arr = np.asarray(params, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{type(self).__name__}: params must be a float array of shape {expected}") from exc
+        ok = arr.ndim == 2 and arr.shape[0] >= 1 and arr.shape[1] == self.param_dim if batched else arr.ndim == 1
+        if not ok or arr.shape[-1] != self.param_dim:
+            raise ValueError(f"{type(self).__name__}: params must have shape {expected}, got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            bad = np.argwhere(~np.isfinite(arr))[0].tolist()
+            raise ValueError(f"{type(self).__name__}: params must be finite, got {arr[tuple(bad)]} at index {bad}")
+        return np.clip(arr, -self.param_bound, self.param_bound)
+
+    def _run(self, params: np.ndarray, seeds: np.ndarray, return_trajectories: bool) -> dict[str, np.ndarray]:
+        k = params.shape[0]
+        rngs = [np.random.default_rng(int(s)) for s in seeds]
+        out = dict(self._rollout(params, rngs, return_trajectories))
+        for key, kind in _REQUIRED.items():
+            if key not in out:
+                raise RuntimeError(f"{type(self).__name__}._rollout did not return {key!r}")
+            arr = np.asarray(out[key])
+            if arr.shape != (k,) or not np.issubdtype(arr.dtype, kind):
+                raise RuntimeError(
+                    f"{type(self).__name__}._rollout: {key!r} must be a ({k},) {kind.__name__} array, "
+                    f"got {arr.dtype} {arr.shape}"
+                )
+        if not np.all(np.isfinite(out["return"])):
+            raise RuntimeError(f"{type(self).__name__}._rollout returned a non-finite return: {out['return']}")
+        out["episode_seed"] = seeds.astype(np.int64)
+        return out
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        params = self._check_params(action, batched=False)
+        seed = int(self.np_random.integers(_SEED_HIGH))
+        out = self._run(params[None], np.array([seed], dtype=np.int64), self.return_trajectories)
+        info: dict[str, Any] = {}
+        trajectories: dict[str, np.ndarray] = {}
+        for key, value in out.items():
+            arr = np.asarray(value)
+            if arr.ndim == 1:
+                info[key] = arr[0].item()
+            else:
+                trajectories[key] = arr[0]
+        if self.return_trajectories:
+            info["trajectories"] = trajectories
+        self._last_episode = (params, seed)
+        return np.zeros(1, np.float32), float(info.pop("return")), True, False, info
+
+    def evaluate(
+        self,
+        params: Any,
+        seeds: int | Sequence[int] | np.ndarray | None = None,
+        return_trajectories: bool = False,
+    ) -> dict[str, np.ndarray]:
+        """Run K episodes at once; row k equals ``step(params[k])`` with episode seed ``seeds[k]``."""
+        arr = self._check_params(params, batched=True)
+        seed_arr = episode_seeds(arr.shape[0], seeds, self.np_random)
+        return self._run(arr, seed_arr, return_trajectories)
+
+    def render_frames(self, params: Any, seed: int = 0, every: int = 1) -> list[np.ndarray]:
+        """RGB frames ``(H, W, 3)`` uint8 of one episode: steps 0, every, 2*every, ... and the last step."""
+        arr = self._check_params(params, batched=False)
+        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+        if isinstance(every, (bool, np.bool_)) or not isinstance(every, (int, np.integer)) or every < 1:
+            raise ValueError(f"every must be a positive int, got {every!r}")
+        return self._render_frames(arr, int(seed), int(every))
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        params, seed = self._last_episode or (np.zeros(self.param_dim), 0)
+        frames = self.render_frames(params, seed, every=10**9)
+        return frames[-1] if self._last_episode is not None else frames[0]
