@@ -1,0 +1,80 @@
+"""Shared part of the pursuit tasks: evader state, Voronoi evader moves, evader geometry."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from swarm_envs.core import SwarmTask
+from swarm_envs.evader import voronoi_direction
+from swarm_envs.neighbors import target_geometry
+from swarm_envs.world import step_points
+
+EVADER_SPEED = 2.0  # units per env step: twice the pursuers' v_max * 0.1 s (thesis 4.4.3)
+EVADER_MAX_CONSIDERED = 10  # the evader reacts to at most its 10 nearest pursuers
+
+
+class PursuitBase(SwarmTask):
+    """Pursuers (unicycles, ``omega_max = 2 pi``) and ``n_evaders`` scripted Voronoi evaders."""
+
+    task_name = "pursuit"
+    omega_max = 2.0 * np.pi
+    n_evaders = 1
+
+    def _init_evaders(self, obs_radius: float | None, evader_radius: float | None, evader_speed: float) -> None:
+        for name, v in (("obs_radius", obs_radius), ("evader_radius", evader_radius)):
+            if v is not None and not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number or None, got {v!r}")
+        if not (isinstance(evader_speed, (int, float)) and np.isfinite(evader_speed) and evader_speed >= 0):
+            raise ValueError(f"evader_speed must be a finite number >= 0, got {evader_speed!r}")
+        #: d_o: pursuers observe evaders within it; None = the largest possible distance (global)
+        self.obs_radius = float(obs_radius) if obs_radius is not None else self.geom.max_distance
+        #: radius within which an evader reacts to pursuers (default d_o, as in the original code)
+        self.evader_radius = float(evader_radius) if evader_radius is not None else self.obs_radius
+        self.evader_speed = float(evader_speed)
+        self.evaders = np.zeros((self.num_envs, self.n_evaders, 2))
+        self._ev_cache: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _spawn(self, rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
+        L = self.geom.size
+        low, high = (0.0, L) if self.geom.torus else (self.spawn_low, self.spawn_high)
+        pos = rng.uniform(low, high, size=(n, 2))
+        theta = rng.uniform(0.0, 2.0 * np.pi, size=n)
+        evaders = rng.uniform(low, high, size=(self.n_evaders, 2))
+        return {"pos": pos, "theta": theta, "evaders": evaders}
+
+    def _set_extra_state(self, e: int, state: Mapping[str, np.ndarray]) -> None:
+        self.evaders[e] = state["evaders"]
+
+    def _pre_move(self, env_mask: np.ndarray) -> None:
+        """Evaders move first, reacting to the pursuers' positions of the previous step."""
+        d = voronoi_direction(
+            self.evaders,
+            self.pos[:, None],
+            self.alive[:, None],
+            obs_radius=self.evader_radius,
+            world_size=self.geom.size,
+            torus=self.geom.torus,
+            max_considered=EVADER_MAX_CONSIDERED,
+        )
+        moved = step_points(self.evaders, d, self.evader_speed, self.geom)
+        self.evaders = np.where(env_mask[:, None, None], moved, self.evaders)
+        self._ev_cache = None
+
+    def evader_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """Distance and CCW bearing ``(E, N, n_evaders)`` from every pursuer to every evader."""
+        if self._ev_cache is None:
+            dist, bearing, _ = target_geometry(self.geom, self.pos, self.theta, self.evaders)
+            dist = np.where(self.alive[..., None], dist, np.inf)
+            self._ev_cache = (dist, bearing)
+        return self._ev_cache
+
+    def _invalidate(self) -> None:
+        self._ev_cache = None
+
+    def _extra_state_size(self) -> int:
+        return 2 * self.n_evaders
+
+    def _extra_state(self) -> list[np.ndarray]:
+        return [self.evaders.reshape(self.num_envs, -1) / self.geom.size]
