@@ -1,0 +1,175 @@
+"""``pszoo bench`` (a grid from a YAML config) and ``pszoo run`` (one run, printing its curve)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from dataclasses import asdict
+from typing import Any
+
+import yaml
+
+from benchmarks.runner.config import ConfigError, EvalSchedule, check_buildable, load_config, parse_config
+from benchmarks.runner.executors import make_executor
+from benchmarks.runner.grid import expand
+from benchmarks.runner.runner import run_grid, summarize
+from benchmarks.runner.store import Store
+from benchmarks.runner.trial import execute_trial
+
+DEFAULT_DB = "results/bench.sqlite"
+
+
+def parse_seed_tokens(tokens: Sequence[str]) -> list[int]:
+    """``["0", "3:6"]`` → ``[0, 3, 4, 5]`` (``a:b`` is a half-open range)."""
+    seeds: list[int] = []
+    for tok in tokens:
+        try:
+            if ":" in tok:
+                a, b = (int(x) for x in tok.split(":", 1))
+                if b <= a:
+                    raise ValueError
+                seeds.extend(range(a, b))
+            else:
+                seeds.append(int(tok))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"bad seed {tok!r}; expected an int or a range a:b with a < b") from None
+    if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"seeds must be distinct non-negative ints, got {seeds}")
+    return seeds
+
+
+def _default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _positive(text: str) -> int:
+    v = int(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
+def bench_main(argv: Sequence[str]) -> int:
+    """``pszoo bench CONFIG [--seeds ...] [--budget B] [--workers W] [--executor local|ray] [--address A]``."""
+    p = argparse.ArgumentParser(prog="pszoo bench", description="run a benchmark grid from a YAML config")
+    p.add_argument("config", help="YAML experiment config, e.g. benchmarks/configs/quick.yaml")
+    p.add_argument("--seeds", nargs="+", default=None, help="override the seeds: ints and/or ranges a:b")
+    p.add_argument("--budget", type=_positive, default=None, help="override every task's budget")
+    p.add_argument("--workers", type=_positive, default=None, help="parallel trials (default: CPUs available)")
+    p.add_argument("--executor", choices=["local", "ray"], default="local")
+    p.add_argument("--address", default=None, help="Ray cluster address (ray only; default: a local Ray)")
+    p.add_argument("--db", default=None, help=f"results database (default: the config's db or {DEFAULT_DB})")
+    p.add_argument("--tasks", nargs="+", default=None, help="only these task labels")
+    p.add_argument("--algos", nargs="+", default=None, help="only these algorithm labels")
+    p.add_argument("--dry-run", action="store_true", help="validate and list the grid, run nothing")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = p.parse_args(argv)
+    try:
+        seeds = None if args.seeds is None else parse_seed_tokens(args.seeds)
+    except argparse.ArgumentTypeError as exc:
+        p.error(str(exc))
+    try:
+        exp = load_config(args.config)
+        specs = expand(exp, seeds=seeds, budget=args.budget, only_tasks=args.tasks, only_algos=args.algos)
+        check_buildable(exp)
+        executor = make_executor(args.executor, args.workers or _default_workers(), args.address)
+    except (ConfigError, ValueError) as exc:
+        print(f"pszoo bench: {exc}", file=sys.stderr)
+        return 2
+    db = args.db or exp.db or DEFAULT_DB
+    if args.dry_run:
+        for s in specs:
+            print(f"{s.task:<28} {s.algo:<16} seed {s.seed:<4} budget {s.budget} {s.budget_unit}  {s.config_hash}")
+        print(f"{len(specs)} runs -> {db}")
+        return 0
+    with Store(db) as store:
+        report = run_grid(specs, store, executor, progress=not args.no_progress)
+    print(summarize(report))
+    print(f"results in {db}; render with: pszoo leaderboard --db {db}")
+    return 1 if report.failed else 0
+
+
+def _kv(items: Sequence[str] | None, what: str) -> dict[str, Any]:
+    """``["a=1", "b=[1, 2]"]`` → ``{"a": 1, "b": [1, 2]}`` (values parsed as YAML)."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"{what}: expected KEY=VALUE, got {item!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def format_curve(rows: Sequence[dict[str, Any]]) -> str:
+    """A fixed-width table of the iteration rows."""
+
+    def f(v: Any) -> str:
+        return "-" if v is None else f"{v:.4g}"
+
+    head = f"{'iter':>5} {'evals':>8} {'mean ret':>10} {'sample ret':>10} {'success':>8} {'collision':>9} {'wall s':>8}"
+    lines = [head]
+    for r in rows:
+        lines.append(
+            f"{r['iteration']:>5} {r['evaluations']:>8} {f(r['mean_return']):>10} {f(r['sample_return']):>10} "
+            f"{f(r['success_rate']):>8} {f(r['collision_rate']):>9} {r['wall_time']:>8.2f}"
+        )
+    return "\n".join(lines)
+
+
+def run_main(argv: Sequence[str]) -> int:
+    """``pszoo run --algo NAME --task ID --seed S --budget B`` — one run, its curve printed."""
+    p = argparse.ArgumentParser(prog="pszoo run", description="run one algorithm on one task and print its curve")
+    p.add_argument("--algo", required=True, help="registered algorithm name, e.g. cas_more")
+    p.add_argument("--task", required=True, help="episodic task id (pszoo/...) or bbob/f<f>-d<dim>-i<inst>")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--budget", type=_positive, required=True, help="evaluations (black-box) or env steps (learner)")
+    p.add_argument("--sigma0", type=float, default=None, help="initial std (default: the task's)")
+    p.add_argument("--hyper", nargs="*", metavar="KEY=VALUE", help="hyper-parameter overrides (YAML values)")
+    p.add_argument("--task-kwargs", nargs="*", metavar="KEY=VALUE", help="task keyword arguments (YAML values)")
+    p.add_argument("--eval-every", type=_positive, default=1)
+    p.add_argument("--eval-episodes", type=_positive, default=1)
+    p.add_argument("--import", dest="imports", nargs="*", default=[], help="plug-in modules or .py files")
+    p.add_argument("--db", default=None, help="also store the run (experiment 'single') in this database")
+    p.add_argument("--every", type=_positive, default=1, help="print every n-th iteration")
+    args = p.parse_args(argv)
+    raw = {
+        "name": "single",
+        "imports": args.imports,
+        "seeds": [args.seed],
+        "budget": args.budget,
+        "eval": asdict(EvalSchedule(args.eval_every, args.eval_episodes)),
+        "tasks": {"task": {"id": args.task, "sigma0": args.sigma0}},
+        "algorithms": {args.algo: {}},
+    }
+    try:
+        raw["tasks"]["task"]["kwargs"] = _kv(args.task_kwargs, "--task-kwargs")
+        raw["algorithms"][args.algo]["hyper"] = _kv(args.hyper, "--hyper")
+        exp = parse_config(raw, source="pszoo run")
+        check_buildable(exp)
+    except ConfigError as exc:
+        print(f"pszoo run: {exc}", file=sys.stderr)
+        return 2
+    (spec,) = expand(exp)
+    if args.db:
+        with Store(args.db) as store:
+            from benchmarks.runner.provenance import git_sha, package_versions
+
+            store.claim(spec, git_sha(), package_versions())
+            result = execute_trial(asdict(spec))
+            store.record(spec.run_id, result)
+    else:
+        result = execute_trial(asdict(spec))
+    if result["status"] != "done":
+        print(result["error"], file=sys.stderr)
+        return 1
+    rows = result["iterations"]
+    shown = [r for i, r in enumerate(rows) if i % args.every == 0 or i == len(rows) - 1]
+    print(f"{spec.algo_name} on {spec.task_id}, seed {spec.seed}, budget {spec.budget} {spec.budget_unit}")
+    print(format_curve(shown))
+    print(f"stopped: {result['stop_reason']}")
+    return 0

@@ -1,0 +1,360 @@
+"""Experiment configs: YAML → validated :class:`Experiment`.
+
+A config names tasks, algorithms, seeds and a budget (see ``benchmarks/README.md`` for the
+reference). :func:`load_config` checks structure and types (unknown keys, wrong types, unknown task
+or algorithm names) and raises :class:`ConfigError` naming the file, the key and what is allowed,
+before anything runs. :func:`check_buildable` goes one step further and builds every task once and
+every (task, algorithm) optimizer once, so bad task kwargs and unknown hyper-parameters are caught
+before the first trial too.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+import registry
+from benchmarks.runner import tasks as task_adapters
+
+TOP_KEYS = ("name", "description", "db", "imports", "seeds", "budget", "eval", "tasks", "algorithms")
+TASK_KEYS = ("id", "kwargs", "budget", "sigma0", "x0", "hyper", "eval")
+ALGO_KEYS = ("algo", "sigma0", "hyper", "per_task", "tasks")
+PER_TASK_KEYS = ("sigma0", "hyper")
+EVAL_KEYS = ("every", "episodes")
+
+
+class ConfigError(ValueError):
+    """A config that cannot run; the message names the file, the key and what is allowed."""
+
+
+@dataclass(frozen=True)
+class EvalSchedule:
+    """Evaluate the search distribution's mean every ``every`` iterations with ``episodes`` episodes."""
+
+    every: int = 1
+    episodes: int = 1
+
+
+@dataclass(frozen=True)
+class TaskEntry:
+    """One task of an experiment: a label, a task id and its settings."""
+
+    label: str
+    id: str
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+    budget: int | None = None
+    sigma0: float | None = None
+    x0: float | list[float] | None = None
+    hyper: Mapping[str, Any] = field(default_factory=dict)
+    eval: EvalSchedule | None = None
+
+
+@dataclass(frozen=True)
+class AlgoEntry:
+    """One algorithm of an experiment: a label, a registered name and its settings."""
+
+    label: str
+    algo: str
+    kind: str
+    sigma0: float | None = None
+    hyper: Mapping[str, Any] = field(default_factory=dict)
+    per_task: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    tasks: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A validated experiment config."""
+
+    name: str
+    source: str
+    seeds: tuple[int, ...]
+    budget: int
+    tasks: tuple[TaskEntry, ...]
+    algorithms: tuple[AlgoEntry, ...]
+    eval: EvalSchedule = EvalSchedule()
+    description: str = ""
+    db: str | None = None
+    imports: tuple[str, ...] = ()
+
+
+# ------------------------------------------------------------------------------ helpers
+def _err(source: str, key: str, msg: str) -> ConfigError:
+    return ConfigError(f"{source}: {key}: {msg}")
+
+
+def _check_keys(source: str, where: str, d: Mapping[str, Any], allowed: Sequence[str]) -> None:
+    bad = [k for k in d if k not in allowed]
+    if bad:
+        raise _err(source, where or "<top level>", f"unknown key(s) {bad}; allowed: {list(allowed)}")
+
+
+def _mapping(source: str, key: str, v: Any) -> dict[str, Any]:
+    if v is None:
+        return {}
+    if not isinstance(v, Mapping):
+        raise _err(source, key, f"expected a mapping, got {type(v).__name__} {v!r}")
+    bad = [k for k in v if not isinstance(k, str)]
+    if bad:
+        raise _err(source, key, f"keys must be strings, got {bad}")
+    return dict(v)
+
+
+def _pos_int(source: str, key: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise _err(source, key, f"expected a positive integer, got {v!r}")
+    return int(v)
+
+
+def _pos_float(source: str, key: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+        raise _err(source, key, f"expected a positive number, got {v!r}")
+    return float(v)
+
+
+def _str(source: str, key: str, v: Any) -> str:
+    if not isinstance(v, str) or not v:
+        raise _err(source, key, f"expected a non-empty string, got {v!r}")
+    return v
+
+
+def parse_seeds(source: str, key: str, v: Any) -> tuple[int, ...]:
+    """``n`` (int: seeds ``0..n-1``) or a list of distinct non-negative ints."""
+    if isinstance(v, bool):
+        raise _err(source, key, f"expected a positive int (number of seeds) or a list of ints, got {v!r}")
+    if isinstance(v, int):
+        return tuple(range(_pos_int(source, key, v)))
+    if isinstance(v, list) and v:
+        if any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in v):
+            raise _err(source, key, f"seeds must be non-negative ints, got {v!r}")
+        if len(set(v)) != len(v):
+            raise _err(source, key, f"seeds must be distinct, got {v!r}")
+        return tuple(int(s) for s in v)
+    raise _err(source, key, f"expected a positive int (number of seeds) or a non-empty list of ints, got {v!r}")
+
+
+def _eval(source: str, key: str, v: Any) -> EvalSchedule:
+    d = _mapping(source, key, v)
+    _check_keys(source, key, d, EVAL_KEYS)
+    return EvalSchedule(
+        every=_pos_int(source, f"{key}.every", d.get("every", 1)),
+        episodes=_pos_int(source, f"{key}.episodes", d.get("episodes", 1)),
+    )
+
+
+def _x0(source: str, key: str, v: Any) -> float | list[float] | None:
+    if v is None:
+        return None
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return float(v)
+    if isinstance(v, list) and all(isinstance(e, (int, float)) and not isinstance(e, bool) for e in v):
+        return [float(e) for e in v]
+    raise _err(source, key, f"expected a number or a list of numbers, got {v!r}")
+
+
+def import_plugins(imports: Sequence[str], base: Path | None = None) -> None:
+    """Import plug-in modules (``pkg.mod``) or files (``path/to/file.py``) that register tasks/algorithms."""
+    for item in imports:
+        if item.endswith(".py"):
+            path = Path(item)
+            if not path.is_absolute() and base is not None:
+                path = base / path
+            path = path.resolve()
+            name = "pszoo_plugin_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
+            if name in sys.modules:
+                continue
+            spec = importlib.util.spec_from_file_location(name, path)
+            if spec is None or spec.loader is None or not path.exists():
+                raise ImportError(f"plug-in file {str(path)!r} not found")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            spec.loader.exec_module(module)
+        else:
+            importlib.import_module(item)
+
+
+def resolve_imports(imports: Sequence[str], base: Path) -> tuple[str, ...]:
+    """Plug-in file paths made absolute (relative to the config file's folder); module names unchanged."""
+    out = []
+    for item in imports:
+        if item.endswith(".py") and not Path(item).is_absolute():
+            out.append(str((base / item).resolve()))
+        else:
+            out.append(item)
+    return tuple(out)
+
+
+# ------------------------------------------------------------------------------- loading
+def _task(source: str, label: str, v: Any) -> TaskEntry:
+    key = f"tasks.{label}"
+    if isinstance(v, str):
+        v = {"id": v}
+    d = _mapping(source, key, v)
+    _check_keys(source, key, d, TASK_KEYS)
+    if "id" not in d:
+        raise _err(source, key, "missing required key 'id' (a registered task id or bbob/f<id>-d<dim>-i<inst>)")
+    tid = _str(source, f"{key}.id", d["id"])
+    if task_adapters.is_bbob_id(tid):
+        try:
+            task_adapters.parse_bbob_id(tid)
+        except ValueError as exc:
+            raise _err(source, f"{key}.id", str(exc)) from None
+    else:
+        known = registry.list_tasks("episodic")
+        if tid not in known:
+            raise _err(
+                source,
+                f"{key}.id",
+                f"unknown task {tid!r}; allowed: registered episodic tasks {known} or bbob/f<1-24>-d<dim>-i<inst>",
+            )
+    return TaskEntry(
+        label=label,
+        id=tid,
+        kwargs=_mapping(source, f"{key}.kwargs", d.get("kwargs")),
+        budget=None if d.get("budget") is None else _pos_int(source, f"{key}.budget", d["budget"]),
+        sigma0=None if d.get("sigma0") is None else _pos_float(source, f"{key}.sigma0", d["sigma0"]),
+        x0=_x0(source, f"{key}.x0", d.get("x0")),
+        hyper=_mapping(source, f"{key}.hyper", d.get("hyper")),
+        eval=None if d.get("eval") is None else _eval(source, f"{key}.eval", d["eval"]),
+    )
+
+
+def _algo(source: str, label: str, v: Any, task_labels: Sequence[str]) -> AlgoEntry:
+    key = f"algorithms.{label}"
+    d = _mapping(source, key, v)
+    _check_keys(source, key, d, ALGO_KEYS)
+    name = _str(source, f"{key}.algo", d.get("algo", label))
+    known = registry.list_algos()
+    if name not in known:
+        raise _err(source, f"{key}.algo", f"unknown algorithm {name!r}; allowed: {known}")
+    kind = registry.algo_spec(name).kind
+    per_task = _mapping(source, f"{key}.per_task", d.get("per_task"))
+    clean: dict[str, dict[str, Any]] = {}
+    for t, pv in per_task.items():
+        if t not in task_labels:
+            raise _err(source, f"{key}.per_task.{t}", f"unknown task label {t!r}; allowed: {list(task_labels)}")
+        pd = _mapping(source, f"{key}.per_task.{t}", pv)
+        _check_keys(source, f"{key}.per_task.{t}", pd, PER_TASK_KEYS)
+        if pd.get("sigma0") is not None:
+            pd["sigma0"] = _pos_float(source, f"{key}.per_task.{t}.sigma0", pd["sigma0"])
+        pd["hyper"] = _mapping(source, f"{key}.per_task.{t}.hyper", pd.get("hyper"))
+        clean[t] = pd
+    only = d.get("tasks")
+    if only is not None:
+        if not isinstance(only, list) or not only:
+            raise _err(source, f"{key}.tasks", f"expected a non-empty list of task labels, got {only!r}")
+        bad = [t for t in only if t not in task_labels]
+        if bad:
+            raise _err(source, f"{key}.tasks", f"unknown task label(s) {bad}; allowed: {list(task_labels)}")
+        only = tuple(only)
+    return AlgoEntry(
+        label=label,
+        algo=name,
+        kind=kind,
+        sigma0=None if d.get("sigma0") is None else _pos_float(source, f"{key}.sigma0", d["sigma0"]),
+        hyper=_mapping(source, f"{key}.hyper", d.get("hyper")),
+        per_task=clean,
+        tasks=only,
+    )
+
+
+def parse_config(raw: Any, source: str = "<config>", base: Path | None = None) -> Experiment:
+    """Validate an already-parsed YAML document; ``source`` names it in error messages."""
+    top = _mapping(source, "<top level>", raw)
+    _check_keys(source, "", top, TOP_KEYS)
+    for req in ("name", "seeds", "budget", "tasks", "algorithms"):
+        if req not in top:
+            raise _err(source, req, "missing required key")
+    imports = top.get("imports") or []
+    if not isinstance(imports, list) or not all(isinstance(i, str) for i in imports):
+        raise _err(source, "imports", f"expected a list of module names or .py paths, got {imports!r}")
+    base = base or Path.cwd()
+    imports_t = resolve_imports(imports, base)
+    try:
+        import_plugins(imports_t)
+    except Exception as exc:
+        raise _err(source, "imports", f"cannot import plug-in: {exc!r}") from None
+    tasks_raw = _mapping(source, "tasks", top["tasks"])
+    if not tasks_raw:
+        raise _err(source, "tasks", "expected at least one task")
+    tasks = tuple(_task(source, label, v) for label, v in tasks_raw.items())
+    algos_raw = _mapping(source, "algorithms", top["algorithms"])
+    if not algos_raw:
+        raise _err(source, "algorithms", "expected at least one algorithm")
+    labels = [t.label for t in tasks]
+    algos = tuple(_algo(source, label, v, labels) for label, v in algos_raw.items())
+    db = top.get("db")
+    if db is not None:
+        db = _str(source, "db", db)
+    return Experiment(
+        name=_str(source, "name", top["name"]),
+        source=source,
+        seeds=parse_seeds(source, "seeds", top["seeds"]),
+        budget=_pos_int(source, "budget", top["budget"]),
+        tasks=tasks,
+        algorithms=algos,
+        eval=_eval(source, "eval", top.get("eval")),
+        description=str(top.get("description") or ""),
+        db=db,
+        imports=imports_t,
+    )
+
+
+def load_config(path: str | Path) -> Experiment:
+    """Read and validate a YAML experiment config."""
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: config file not found")
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    return parse_config(raw, source=str(path), base=path.parent)
+
+
+def check_buildable(exp: Experiment) -> None:
+    """Build every task once and every optimizer/learner once; raise :class:`ConfigError` on failure."""
+    import numpy as np
+
+    from benchmarks.runner.grid import trial_settings
+
+    built: dict[str, Any] = {}
+    try:
+        for t in exp.tasks:
+            if any(a.kind == "blackbox" and (a.tasks is None or t.label in a.tasks) for a in exp.algorithms):
+                try:
+                    built[t.label] = task_adapters.make_task(t.id, t.kwargs)
+                except Exception as exc:
+                    raise _err(exp.source, f"tasks.{t.label}", f"cannot build task {t.id!r}: {exc}") from None
+                if isinstance(t.x0, list) and len(t.x0) != built[t.label].dim:
+                    raise _err(
+                        exp.source, f"tasks.{t.label}.x0", f"expected {built[t.label].dim} values, got {len(t.x0)}"
+                    )
+        for a in exp.algorithms:
+            for t in exp.tasks:
+                if a.tasks is not None and t.label not in a.tasks:
+                    continue
+                s = trial_settings(exp, t, a)
+                try:
+                    if a.kind == "blackbox":
+                        task = built[t.label]
+                        x0 = task.default_x0 if s["x0"] is None else np.broadcast_to(s["x0"], (task.dim,))
+                        sigma0 = s["sigma0"] or task.default_sigma0
+                        registry.make_optimizer(a.algo, task.dim, x0=x0, sigma0=sigma0, seed=1, **s["hyper"])
+                    else:
+                        registry.make_learner(a.algo, seed=1, **s["hyper"])
+                except Exception as exc:
+                    raise _err(
+                        exp.source, f"algorithms.{a.label}", f"cannot build {a.algo!r} for task {t.label!r}: {exc!r}"
+                    ) from None
+    finally:
+        for task in built.values():
+            task.close()

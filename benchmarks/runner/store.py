@@ -1,0 +1,252 @@
+"""The results store: one SQLite file in WAL mode, one row per run plus per-iteration metrics.
+
+Crash safety: every state change is one transaction (``BEGIN IMMEDIATE`` … ``COMMIT``). A run is
+claimed with status ``running``; its iterations and its ``done`` status are written together in a
+single transaction when the trial has finished, after deleting whatever an earlier, interrupted
+attempt may have left. A SIGKILL therefore leaves either the old state or the new one — never a
+duplicate run (``run_id`` is the primary key) nor a half-written run. On rerun ``done`` runs are
+skipped and ``running`` (interrupted) or ``failed`` runs are run again.
+
+The store is single-writer: the runner's parent process does all writes; workers only compute.
+Schema: see ``benchmarks/README.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+SCHEMA_VERSION = 1
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    run_id TEXT PRIMARY KEY,
+    experiment TEXT NOT NULL,
+    task TEXT NOT NULL,
+    task_id TEXT NOT NULL,
+    algo TEXT NOT NULL,
+    algo_name TEXT NOT NULL,
+    kind TEXT NOT NULL,
+    seed INTEGER NOT NULL,
+    budget INTEGER NOT NULL,
+    budget_unit TEXT NOT NULL,
+    config_hash TEXT NOT NULL,
+    config_json TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('running', 'done', 'failed')),
+    attempts INTEGER NOT NULL DEFAULT 0,
+    git_sha TEXT,
+    versions_json TEXT,
+    host TEXT,
+    claimed_at REAL,
+    started_at REAL,
+    finished_at REAL,
+    wall_time REAL,
+    opt_time REAL,
+    n_iterations INTEGER,
+    evaluations INTEGER,
+    stop_reason TEXT,
+    error TEXT,
+    has_collision INTEGER,
+    final_mean_return REAL,
+    final_mean_success REAL,
+    final_mean_collision REAL,
+    final_sample_return REAL,
+    final_success_rate REAL,
+    final_collision_rate REAL,
+    UNIQUE (experiment, task, algo, seed, config_hash)
+);
+CREATE TABLE IF NOT EXISTS iterations (
+    run_id TEXT NOT NULL REFERENCES runs (run_id) ON DELETE CASCADE,
+    iteration INTEGER NOT NULL,
+    evaluations INTEGER NOT NULL,
+    wall_time REAL,
+    opt_time REAL,
+    mean_return REAL,
+    mean_success REAL,
+    mean_collision REAL,
+    sample_return REAL,
+    sample_return_max REAL,
+    success_rate REAL,
+    collision_rate REAL,
+    extra_json TEXT,
+    PRIMARY KEY (run_id, iteration)
+);
+CREATE INDEX IF NOT EXISTS runs_by_group ON runs (experiment, task, algo, status);
+"""
+
+ITERATION_COLUMNS = (
+    "iteration",
+    "evaluations",
+    "wall_time",
+    "opt_time",
+    "mean_return",
+    "mean_success",
+    "mean_collision",
+    "sample_return",
+    "sample_return_max",
+    "success_rate",
+    "collision_rate",
+)
+#: iteration columns that are measurements of time (excluded when comparing runs for equality)
+TIMING_COLUMNS = ("wall_time", "opt_time")
+
+
+class Store:
+    """A results database at ``path`` (created with its parent folder if missing)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.conn = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
+        self.conn.row_factory = sqlite3.Row
+        mode = self.conn.execute("PRAGMA journal_mode=WAL").fetchone()[0]
+        if mode.lower() != "wal":
+            raise RuntimeError(f"{self.path}: could not switch SQLite to WAL mode (got {mode!r})")
+        self.conn.execute("PRAGMA synchronous=NORMAL")
+        self.conn.execute("PRAGMA foreign_keys=ON")
+        with self.transaction():
+            for stmt in SCHEMA.split(";"):
+                if stmt.strip():
+                    self.conn.execute(stmt)
+            row = self.conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
+            if row is None:
+                self.conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+            elif int(row[0]) != SCHEMA_VERSION:
+                raise RuntimeError(f"{self.path}: schema version {row[0]}, this code writes {SCHEMA_VERSION}")
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @contextmanager
+    def transaction(self) -> Iterator[sqlite3.Connection]:
+        """``BEGIN IMMEDIATE`` … ``COMMIT`` (``ROLLBACK`` on error)."""
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            yield self.conn
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        self.conn.execute("COMMIT")
+
+    # ------------------------------------------------------------------------- writing
+    def statuses(self, run_ids: Iterable[str]) -> dict[str, str]:
+        """``run_id -> status`` for the given ids that exist in the store."""
+        ids = list(run_ids)
+        out: dict[str, str] = {}
+        for i in range(0, len(ids), 500):
+            chunk = ids[i : i + 500]
+            q = f"SELECT run_id, status FROM runs WHERE run_id IN ({','.join('?' * len(chunk))})"
+            out.update({r["run_id"]: r["status"] for r in self.conn.execute(q, chunk)})
+        return out
+
+    def claim(self, spec: Any, git_sha: str | None, versions: dict[str, str]) -> None:
+        """Insert (or reset) the run of ``spec`` with status ``running`` and no iterations."""
+        now = time.time()
+        with self.transaction() as c:
+            c.execute("DELETE FROM iterations WHERE run_id=?", (spec.run_id,))
+            c.execute(
+                """INSERT INTO runs (run_id, experiment, task, task_id, algo, algo_name, kind, seed, budget,
+                       budget_unit, config_hash, config_json, status, attempts, git_sha, versions_json, claimed_at)
+                   VALUES (?,?,?,?,?,?,?,?,?,?,?,?,'running',1,?,?,?)
+                   ON CONFLICT (run_id) DO UPDATE SET status='running', attempts=attempts+1, git_sha=excluded.git_sha,
+                       versions_json=excluded.versions_json, claimed_at=excluded.claimed_at, error=NULL,
+                       started_at=NULL, finished_at=NULL""",
+                (
+                    spec.run_id,
+                    spec.experiment,
+                    spec.task,
+                    spec.task_id,
+                    spec.algo,
+                    spec.algo_name,
+                    spec.kind,
+                    spec.seed,
+                    spec.budget,
+                    spec.budget_unit,
+                    spec.config_hash,
+                    spec.to_json(),
+                    git_sha,
+                    json.dumps(versions, sort_keys=True),
+                    now,
+                ),
+            )
+
+    def record(self, run_id: str, result: dict[str, Any]) -> None:
+        """Write a finished trial (``done`` with all iterations, or ``failed``) in one transaction."""
+        rows = result["iterations"]
+        with self.transaction() as c:
+            c.execute("DELETE FROM iterations WHERE run_id=?", (run_id,))
+            if result["status"] == "done":
+                c.executemany(
+                    f"INSERT INTO iterations ({', '.join(ITERATION_COLUMNS)}, extra_json, run_id) "
+                    f"VALUES ({', '.join('?' * (len(ITERATION_COLUMNS) + 2))})",
+                    [
+                        (*(r.get(k) for k in ITERATION_COLUMNS), json.dumps(r.get("extra", {}), sort_keys=True), run_id)
+                        for r in rows
+                    ],
+                )
+            last = rows[-1] if rows else {}
+            final_mean = next((r for r in reversed(rows) if r.get("mean_return") is not None), {})
+            cur = c.execute(
+                """UPDATE runs SET status=?, error=?, stop_reason=?, host=?, started_at=?, finished_at=?,
+                       wall_time=?, opt_time=?, n_iterations=?, evaluations=?, has_collision=?,
+                       final_mean_return=?, final_mean_success=?, final_mean_collision=?,
+                       final_sample_return=?, final_success_rate=?, final_collision_rate=?
+                   WHERE run_id=?""",
+                (
+                    result["status"],
+                    result.get("error"),
+                    result.get("stop_reason"),
+                    result.get("host"),
+                    result.get("started_at"),
+                    result.get("finished_at"),
+                    last.get("wall_time"),
+                    last.get("opt_time"),
+                    len(rows),
+                    last.get("evaluations"),
+                    int(bool(result.get("has_collision"))),
+                    final_mean.get("mean_return"),
+                    final_mean.get("mean_success"),
+                    final_mean.get("mean_collision"),
+                    last.get("sample_return"),
+                    last.get("success_rate"),
+                    last.get("collision_rate"),
+                    run_id,
+                ),
+            )
+            if cur.rowcount != 1:
+                raise KeyError(f"run {run_id!r} was not claimed in {self.path}")
+
+    # ------------------------------------------------------------------------- reading
+    def runs(self, experiment: str | None = None, status: str | None = "done") -> list[dict[str, Any]]:
+        """Run rows as dicts, optionally filtered by experiment and status."""
+        q, args = "SELECT * FROM runs WHERE 1=1", []
+        if experiment is not None:
+            q, args = q + " AND experiment=?", [*args, experiment]
+        if status is not None:
+            q, args = q + " AND status=?", [*args, status]
+        return [dict(r) for r in self.conn.execute(q + " ORDER BY experiment, task, algo, seed", args)]
+
+    def iterations(self, run_ids: Sequence[str]) -> dict[str, list[dict[str, Any]]]:
+        """``run_id -> [iteration rows]`` (ordered by iteration), ``extra_json`` decoded as ``extra``."""
+        out: dict[str, list[dict[str, Any]]] = {r: [] for r in run_ids}
+        ids = list(run_ids)
+        for i in range(0, len(ids), 500):
+            chunk = ids[i : i + 500]
+            q = f"SELECT * FROM iterations WHERE run_id IN ({','.join('?' * len(chunk))}) ORDER BY run_id, iteration"
+            for r in self.conn.execute(q, chunk):
+                d = dict(r)
+                d["extra"] = json.loads(d.pop("extra_json") or "{}")
+                out[d["run_id"]].append(d)
+        return out

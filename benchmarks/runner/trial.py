@@ -1,0 +1,75 @@
+"""One trial, as executed by a worker: a :class:`TrialSpec` dict in, a result dict out.
+
+:func:`execute_trial` is what both executors run (a process-pool worker or a Ray task). It never
+raises: failures come back as ``{"status": "failed", "error": <traceback>}`` so the parent records
+them identically whatever the executor. It never touches the results store — only the parent
+process writes, which keeps the store single-writer and every write one transaction.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+import traceback
+from typing import Any
+
+import numpy as np
+
+
+def execute_trial(spec: dict[str, Any]) -> dict[str, Any]:
+    """Run the trial described by ``spec`` (``dataclasses.asdict`` of a :class:`TrialSpec`)."""
+    started = time.time()
+    rows: list[dict[str, Any]] = []
+    try:
+        reason, has_collision = _run(spec, rows)
+        status, error = "done", None
+    except Exception:
+        reason, has_collision = "error", False
+        status, error = "failed", traceback.format_exc()
+    return {
+        "status": status,
+        "error": error,
+        "stop_reason": reason,
+        "iterations": rows,
+        "has_collision": has_collision,
+        "started_at": started,
+        "finished_at": time.time(),
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+    }
+
+
+def _run(spec: dict[str, Any], rows: list[dict[str, Any]]) -> tuple[str, bool]:
+    """Build the task and algorithm, run the protocol, append rows; (stop reason, has collision)."""
+    import registry
+    from benchmarks.runner.config import import_plugins
+    from benchmarks.runner.protocols import _OPT_STREAM, derived_seed, run_blackbox, run_learner
+    from benchmarks.runner.tasks import make_task
+
+    import_plugins(spec.get("imports", ()))
+    seed = int(spec["seed"])
+    common = dict(seed=seed, budget=int(spec["budget"]), eval_every=int(spec["eval_every"]))
+    common["eval_episodes"] = int(spec["eval_episodes"])
+    if spec["kind"] == "blackbox":
+        task = make_task(spec["task_id"], spec["task_kwargs"])
+        try:
+            x0 = task.default_x0 if spec["x0"] is None else np.broadcast_to(spec["x0"], (task.dim,)).astype(float)
+            sigma0 = task.default_sigma0 if spec["sigma0"] is None else float(spec["sigma0"])
+            opt = registry.make_optimizer(
+                spec["algo_name"],
+                task.dim,
+                x0=x0,
+                sigma0=sigma0,
+                seed=derived_seed(seed, _OPT_STREAM),
+                **spec["hyper"],
+            )
+            reason = run_blackbox(task, opt, log=rows.append, **common)
+            return reason, task.has_collision
+        finally:
+            task.close()
+    learner = registry.make_learner(spec["algo_name"], seed=derived_seed(seed, _OPT_STREAM), **spec["hyper"])
+    reason = run_learner(
+        lambda: registry.make(spec["task_id"], **spec["task_kwargs"]), learner, log=rows.append, **common
+    )
+    return reason, any(r["collision_rate"] is not None or r["mean_collision"] is not None for r in rows)
