@@ -15,6 +15,7 @@ seed continue each copy's own generator.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -28,6 +29,18 @@ from swarm_envs.world import DYNAMICS, V_MAX, WORLD_SIZE, Geometry, UnicyclePara
 DEFAULT_MAX_STEPS = 1024
 FEATURE_SETS: tuple[str, ...] = ("basic", "extended", "comm")
 ACTION_DIM = 2
+
+
+def make_task(task_cls: type[SwarmTask], num_envs: int = 1, **kwargs: Any) -> SwarmTask:
+    """Construct ``task_cls(num_envs, **kwargs)``; unknown kwargs raise ``TypeError`` naming them."""
+    if not (isinstance(task_cls, type) and issubclass(task_cls, SwarmTask)):
+        raise TypeError(f"task_cls must be a SwarmTask subclass, got {task_cls!r}")
+    params = inspect.signature(task_cls.__init__).parameters
+    allowed = sorted(n for n in params if n not in ("self", "num_envs"))
+    bad = sorted(k for k in kwargs if k not in allowed)
+    if bad:
+        raise TypeError(f"{task_cls.__name__}: unknown keyword argument(s) {bad}; allowed: {allowed}")
+    return task_cls(num_envs, **kwargs)
 
 
 def child_seeds(seed: int, num_envs: int) -> list[int]:
@@ -248,12 +261,9 @@ class SwarmTask:
         """Reset all env copies (or those in ``options['reset_mask']``); returns (obs, info).
 
         ``options``: ``n_agents`` (int or one per copy; active agents, at most the capacity) and
-        ``reset_mask`` (E,) bool.
+        ``reset_mask`` (E,) bool. Other keys are ignored.
         """
-        options = dict(options or {})
-        unknown = set(options) - {"n_agents", "reset_mask"}
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; allowed: ['n_agents', 'reset_mask']")
+        options = dict(options or {})  # other keys are ignored (PettingZoo's API test passes some)
         counts = self._resolve_counts(options)
         mask = options.get("reset_mask", None)
         if mask is None:
