@@ -1,0 +1,5 @@
+"""Scripted (non-learning) baseline controllers."""
+
+from algos.baselines.consensus import ConsensusController
+
+__all__ = ["ConsensusController"]
