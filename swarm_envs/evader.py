@@ -100,21 +100,27 @@ def _prepare(
         r = np.broadcast_to(r, lead)
     except ValueError:
         raise ValueError(f"obs_radius with shape {r.shape} does not broadcast to the batch shape {lead}") from None
-    if np.isnan(r).any() or (r <= 0).any():
+    if not (r > 0).all():
         raise ValueError(f"obs_radius must be > 0 (inf allowed), got {obs_radius!r}")
-    if not np.isfinite(e).all():
-        raise ValueError("evader_pos contains NaN or inf")
-    if ((e < 0) | (e > world_size)).any():
+    half = 0.5 * world_size
+    if not (np.abs(e - half) <= half).all():  # also catches NaN
+        if not np.isfinite(e).all():
+            raise ValueError("evader_pos contains NaN or inf")
         raise ValueError(f"evader_pos must lie in [0, world_size={world_size}]^2")
-    p_alive = p[a]
-    if not np.isfinite(p_alive).all():
-        raise ValueError("pursuer_pos contains NaN or inf for an alive pursuer")
-    if ((p_alive < 0) | (p_alive > world_size)).any():
-        raise ValueError(f"pursuer_pos of alive pursuers must lie in [0, world_size={world_size}]^2")
     b = int(np.prod(lead, dtype=np.int64))
-    e = np.broadcast_to(e, (*lead, 2)).reshape(b, 2)
-    a = np.broadcast_to(a, (*lead, n)).reshape(b, n)
-    p = np.where(a[..., None], np.broadcast_to(p, (*lead, n, 2)).reshape(b, n, 2), 0.0)
+    if e.shape[:-1] != lead:
+        e = np.broadcast_to(e, (*lead, 2))
+    if p.shape[:-2] != lead:
+        p = np.broadcast_to(p, (*lead, n, 2))
+    if a.shape[:-1] != lead:
+        a = np.broadcast_to(a, (*lead, n))
+    e, p, a = e.reshape(b, 2), p.reshape(b, n, 2), a.reshape(b, n)
+    if alive is not None:
+        p = np.where(a[..., None], p, 0.0)  # dead pursuers may hold anything
+    if not (np.abs(p - half) <= half).all():
+        if not np.isfinite(p).all():
+            raise ValueError("pursuer_pos contains NaN or inf for an alive pursuer")
+        raise ValueError(f"pursuer_pos of alive pursuers must lie in [0, world_size={world_size}]^2")
     return e, p, a, r.reshape(b), lead
 
 
@@ -139,25 +145,28 @@ def voronoi_direction(
     if torus:
         e = e + w * (e < 0.5 * w)
         cand = (p[:, None, :, :] + w * _TILE_OFFSETS[None, :, None, :]).reshape(bsz, 4 * n, 2)
-        cand_alive = np.tile(alive_b, (1, 4))
+        cand_alive = None if alive is None else np.concatenate([alive_b] * 4, axis=1)
         hi = 2.0 * w
     else:
         cand, cand_alive, hi = p, alive_b, w
 
     rel = cand - e[:, None, :]  # (B, C, 2)
     dist = np.sqrt(np.einsum("bck,bck->bc", rel, rel))
-    dist = np.where(cand_alive & (dist < r[:, None]), dist, np.inf)
+    in_range = dist < r[:, None]
+    if cand_alive is not None:
+        in_range &= cand_alive
+    dist = np.where(in_range, dist, np.inf)
 
     # keep the max_considered nearest candidates in range
+    rows = np.arange(bsz)
     if dist.shape[1] > max_considered:
         keep = np.argpartition(dist, max_considered - 1, axis=1)[:, :max_considered]
         # restore candidate order so that ties resolve by the lowest candidate index
         keep.sort(axis=1)
-        dist = np.take_along_axis(dist, keep, axis=1)
-        rel = np.take_along_axis(rel, keep[..., None], axis=1)
-    valid = np.isfinite(dist)  # (B, K)
+        dist = dist[rows[:, None], keep]
+        rel = rel[rows[:, None], keep]
+    valid = dist < np.inf  # (B, K)
     closest = np.argmin(dist, axis=1)
-    rows = np.arange(bsz)
     xi = rel[rows, closest]  # (B, 2): p - e*
     xi_norm = dist[rows, closest]
     active = valid[rows, closest] & (xi_norm > 0)
