@@ -1,0 +1,213 @@
+"""Lagrangian duals of the MORE updates (thesis 5.2.2, 5.3.1.1, 5.3.1.2, 6.2.1, Appendix B.1).
+
+All duals are solved in the standard frame of the current distribution ``π_t = N(μ_t, L Lᵀ)``:
+``x = μ_t + L z``, so ``π_t`` is ``N(0, I)`` and the surrogate is ``−½ zᵀA_z z + a_zᵀz + c``.
+With the eigendecomposition ``A_z = V diag(d) Vᵀ`` and ``b = Vᵀa_z`` every update is diagonal:
+
+* mean (5.3.1.1 / B.1.1): ``μ(λ) = (λΣ_t⁻¹ + A)⁻¹(λΣ_t⁻¹μ_t + a)`` ⇔ ``δz = V b/(λ + d)``,
+  ``KL_μ(λ) = ½ Σ b_i²/(λ + d_i)²``;
+* covariance (5.3.1.2 / B.1.2, with the entropy bonus ρ of 6.2.1):
+  ``Σ(ν) = (ν + ρ)(νΣ_t⁻¹ + A)⁻¹`` ⇔ ``Σ_z = V diag(r) Vᵀ``, ``r_i = (ν + ρ)/(ν + d_i)``,
+  ``KL_Σ(ν) = ½ Σ (r_i − 1 − log r_i)``;
+* joint (original MORE, 5.2.2): ``Λ = (ηΛ_t + A)/(η + ω)``, ``m = (ηm_t + a)/(η + ω)``: the mean is the
+  mean update at λ = η, the covariance ``r_i = (η + ω)/(η + d_i)``; for a given η the entropy
+  multiplier ω has the closed form that makes ``H(π) = β`` when the bound is active (else ω = 0).
+
+Each dual's derivative is ``ε − KL(multiplier)`` (for the joint dual after profiling out ω, which
+keeps it convex), so the dual minimum is the root of a monotone 1-D function on the domain where
+``multiplier·I + A_z`` is positive definite. :func:`solve_multiplier` brackets that root in
+``log(multiplier − lower bound)`` (starting from a warm start) and refines it with Brent's method;
+the PD barrier is the exact lower end of the bracket. A multiplier of 0 is returned when the
+unconstrained optimum already satisfies the bound (KKT: λ·(ε − KL) = 0).
+:func:`mean_dual` and :func:`cov_dual` evaluate the thesis's dual functions in the original
+coordinates for testing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+_T_MIN, _T_MAX = -700.0, 700.0  # log-range of (multiplier − lower bound)
+_BIG = 1e6  # finite stand-in for ±inf in the root-finding function
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """The surrogate in the distribution's standard frame: ``A_z = V diag(d) Vᵀ``, ``b = Vᵀ a_z``."""
+
+    d: np.ndarray
+    V: np.ndarray
+    b: np.ndarray
+
+    @classmethod
+    def from_model(cls, A_z: np.ndarray, a_z: np.ndarray, blocks: Sequence[int] | None = None) -> Spectrum:
+        """Eigendecomposition of ``A_z``; with ``blocks`` it is done per diagonal block (V stays block-diagonal)."""
+        A_z = 0.5 * (A_z + A_z.T)
+        n = A_z.shape[0]
+        if blocks is None or len(blocks) <= 1:
+            d, V = np.linalg.eigh(A_z)
+        else:
+            d = np.empty(n)
+            V = np.zeros((n, n))
+            s = 0
+            for size in blocks:
+                e = s + int(size)
+                d[s:e], V[s:e, s:e] = np.linalg.eigh(A_z[s:e, s:e])
+                s = e
+        return cls(d, V, V.T @ a_z)
+
+    def pd_bound(self, offset: float = 0.0) -> float:
+        """Smallest admissible multiplier: ``max(offset, −min d)`` (``ν I + A_z`` must be PD)."""
+        return max(offset, -float(self.d.min()))
+
+
+@dataclass(frozen=True)
+class DualSolution:
+    """Solution of a 1-D dual: multiplier, the update in the eigenbasis and its KL."""
+
+    multiplier: float
+    kl: float
+    success: bool
+    step: np.ndarray | None = None  # mean step δ in the eigenbasis (δz = V step)
+    scale: np.ndarray | None = None  # covariance eigen-scales r (Σ_z = V diag(r) Vᵀ)
+    omega: float = 0.0  # entropy multiplier (joint dual / entropy floor)
+
+
+def solve_multiplier(kl: Callable[[float], float], lower: float, eps: float, warm: float | None = None) -> float:
+    """Root of the non-increasing ``kl(x) = eps`` on ``x > lower``; ``lower`` itself if ``kl(lower⁺) ≤ eps``.
+
+    ``lower = 0`` means the unconstrained solution is admissible, so a multiplier of 0 is returned
+    when it satisfies the bound. Raises ``ValueError`` if the bound cannot be met for any multiplier.
+    """
+    x_of = lambda t: lower + math.exp(t)
+    with np.errstate(all="ignore"):
+        f = lambda t: _log_ratio(kl(x_of(t)), eps)
+        t0 = 0.0 if warm is None or not warm > lower else math.log(warm - lower)
+        t0 = min(max(t0, _T_MIN + 1), _T_MAX - 1)
+        f0 = f(t0)
+        if f0 == 0.0:
+            return x_of(t0)
+        step = 4.0
+        if f0 > 0:  # KL too large: increase the multiplier
+            lo, hi = t0, t0 + step
+            while f(hi) > 0:
+                lo, hi, step = hi, hi + step, step * 2
+                if hi > _T_MAX:
+                    raise ValueError("trust-region bound cannot be met for any multiplier")
+        else:  # KL small enough: decrease until it is too large or the lower end is reached
+            lo, hi = t0 - step, t0
+            while f(lo) <= 0:
+                hi, lo, step = lo, lo - step, step * 2
+                if lo < _T_MIN:
+                    return lower if lower == 0.0 or kl(lower) <= eps else x_of(_T_MIN)
+        t = brentq(f, lo, hi, xtol=1e-13, rtol=4 * np.finfo(float).eps, maxiter=200)
+    return x_of(t)
+
+
+def _log_ratio(v: float, eps: float) -> float:
+    """``log(v/eps)`` with ``0 ↦ −inf`` and NaN (outside the domain) treated as too large."""
+    if not v == v or v == math.inf:  # NaN (outside the domain) or infinite: too large
+        return _BIG
+    if v <= 0:
+        return -_BIG
+    return math.log(v) - math.log(eps)
+
+
+# ------------------------------------------------------------------------------ KL(multiplier)
+def mean_kl(spec: Spectrum, lam: float) -> float:
+    """``½ Σ b_i²/(λ + d_i)²``: KL of the mean update with multiplier λ."""
+    q = spec.b / (lam + spec.d)
+    return 0.5 * float(q @ q)
+
+
+def cov_scales(spec: Spectrum, nu: float, rho: float = 0.0, log_det_floor: float | None = None) -> tuple:
+    """Eigen-scales ``r_i = (ν + ρ + ω)/(ν + d_i)`` and ω ≥ 0 that keeps ``Σ log r_i ≥ log_det_floor``."""
+    den = nu + spec.d
+    num = nu + rho
+    omega = 0.0
+    if log_det_floor is not None:
+        need = math.exp((float(np.sum(np.log(den))) + log_det_floor) / spec.d.size)
+        omega = max(0.0, need - num)
+    return (num + omega) / den, omega
+
+
+def cov_kl_from_scales(r: np.ndarray) -> float:
+    """``½ Σ (r_i − 1 − log r_i)``: covariance KL of ``Σ_z = V diag(r) Vᵀ`` from ``I``."""
+    return 0.5 * float(np.sum(r - 1.0 - np.log(r)))
+
+
+# ------------------------------------------------------------------------------ solvers
+def solve_mean(spec: Spectrum, eps: float, warm: float | None = None) -> DualSolution:
+    """Mean dual (5.3.1.1): smallest-KL-violating-free λ ≥ 0 with ``KL_μ(λ) = ε`` (or λ = 0 inside)."""
+    lower = spec.pd_bound(0.0)
+    if not np.any(spec.b):
+        return DualSolution(lower, 0.0, True, np.zeros_like(spec.b))
+    try:
+        lam = solve_multiplier(lambda x: mean_kl(spec, x), lower, eps, warm)
+    except (ValueError, ArithmeticError):
+        return DualSolution(math.nan, math.nan, False)
+    if lam == lower and lower > 0:  # "hard case": the bound is not reachable from the PD side
+        return DualSolution(lam, math.nan, False)
+    step = spec.b / (lam + spec.d)
+    return DualSolution(lam, 0.5 * float(step @ step), True, step)
+
+
+def solve_cov(
+    spec: Spectrum,
+    eps: float,
+    rho: float = 0.0,
+    log_det_floor: float | None = None,
+    warm: float | None = None,
+) -> DualSolution:
+    """Covariance dual (5.3.1.2, 6.2.1): ν with ``KL_Σ(ν) = ε``; optional entropy floor (via ω)."""
+    lower = spec.pd_bound(0.0)
+    kl = lambda x: cov_kl_from_scales(cov_scales(spec, x, rho, log_det_floor)[0])
+    try:
+        nu = solve_multiplier(kl, lower, eps, warm)
+    except (ValueError, ArithmeticError):
+        return DualSolution(math.nan, math.nan, False)
+    with np.errstate(all="ignore"):
+        r, omega = cov_scales(spec, nu, rho, log_det_floor)
+    if not np.all(np.isfinite(r)) or np.any(r <= 0):
+        return DualSolution(nu, math.nan, False)
+    return DualSolution(nu, cov_kl_from_scales(r), True, scale=r, omega=omega)
+
+
+def solve_joint(spec: Spectrum, eps: float, log_det_floor: float, warm: float | None = None) -> DualSolution:
+    """Joint (η, ω) dual of original MORE (5.2.2): ``KL(π_η ‖ π_t) = ε`` s.t. ``Σ log r_i ≥ log_det_floor``."""
+    lower = spec.pd_bound(0.0)
+
+    def kl(x: float) -> float:
+        r, _ = cov_scales(spec, x, 0.0, log_det_floor)
+        return mean_kl(spec, x) + cov_kl_from_scales(r)
+
+    try:
+        eta = solve_multiplier(kl, lower, eps, warm)
+    except (ValueError, ArithmeticError):
+        return DualSolution(math.nan, math.nan, False)
+    with np.errstate(all="ignore"):
+        r, omega = cov_scales(spec, eta, 0.0, log_det_floor)
+        step = spec.b / (eta + spec.d)
+    if not (np.all(np.isfinite(r)) and np.all(r > 0) and np.all(np.isfinite(step))):
+        return DualSolution(eta, math.nan, False)
+    return DualSolution(eta, kl(eta), True, step, r, omega)
+
+
+# ------------------------------------------------------------------------------ thesis duals
+def mean_dual(lam: float, A: np.ndarray, a: np.ndarray, mu_t: np.ndarray, Sigma_t: np.ndarray, eps: float) -> float:
+    """``g_μ(λ) = λε + ½(m(λ)ᵀM(λ)⁻¹m(λ) − λ μ_tᵀΣ_t⁻¹μ_t)`` (5.3.1.1, original coordinates)."""
+    P = np.linalg.inv(Sigma_t)
+    M = lam * P + A
+    m = lam * P @ mu_t + a
+    return float(lam * eps + 0.5 * (m @ np.linalg.solve(M, m) - lam * mu_t @ P @ mu_t))
+
+
+def cov_dual(nu: float, A: np.ndarray, Sigma_t: np.ndarray, eps: float) -> float:
+    """``g_Σ(ν) = νε + ½ν(log|Λ(ν)⁻¹| − log|Λ_t⁻¹|)``, ``Λ(ν) = (νΣ_t⁻¹ + A)/ν`` (5.3.1.2)."""
+    Lam = (nu * np.linalg.inv(Sigma_t) + A) / nu
+    return float(nu * eps + 0.5 * nu * (-np.linalg.slogdet(Lam)[1] - np.linalg.slogdet(Sigma_t)[1]))

@@ -1,0 +1,103 @@
+"""Gaussian search distribution of the MORE family (thesis 2.4.2, 5.2.2, Appendix B.1).
+
+A multivariate normal ``N(mean, L Lᵀ)`` stored by its mean and lower Cholesky factor ``L``,
+with entropy, sampling from a caller-supplied seeded ``numpy.random.Generator``, and the closed-form
+KL divergence split into its mean and covariance parts (Appendix B.1):
+
+    KL(p ‖ q) = ½ (μ_q − μ_p)ᵀ Σ_q⁻¹ (μ_q − μ_p)                         (mean part)
+              + ½ (tr(Σ_q⁻¹ Σ_p) − n + log|Σ_q| − log|Σ_p|)              (covariance part)
+
+Everything here is numpy/scipy only (no torch), so other optimizers (e.g. BBRL-TRPL's trust-region
+projection) can reuse :func:`kl_mean_part`, :func:`kl_cov_part` and :func:`gaussian_kl`.
+All functions work with Cholesky factors and triangular solves, never with explicit inverses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_triangular
+
+LOG_2PI_E = float(np.log(2.0 * np.pi * np.e))
+
+
+def log_det_chol(chol: np.ndarray) -> float:
+    """``log|L Lᵀ|`` from a lower Cholesky factor ``L``."""
+    return 2.0 * float(np.sum(np.log(np.abs(np.diag(chol)))))
+
+
+def entropy_from_chol(chol: np.ndarray) -> float:
+    """Differential entropy ``½ log|2πe Σ|`` of ``N(·, L Lᵀ)`` (nats)."""
+    n = chol.shape[0]
+    return 0.5 * n * LOG_2PI_E + 0.5 * log_det_chol(chol)
+
+
+def kl_mean_part(mean_p: np.ndarray, mean_q: np.ndarray, chol_q: np.ndarray) -> float:
+    """Mean part of ``KL(p ‖ q)``: ``½ (μ_q − μ_p)ᵀ Σ_q⁻¹ (μ_q − μ_p)``."""
+    z = solve_triangular(chol_q, np.asarray(mean_q) - np.asarray(mean_p), lower=True, check_finite=False)
+    return 0.5 * float(z @ z)
+
+
+def kl_cov_part(chol_p: np.ndarray, chol_q: np.ndarray) -> float:
+    """Covariance part of ``KL(p ‖ q)``: ``½ (tr(Σ_q⁻¹Σ_p) − n + log|Σ_q| − log|Σ_p|)``."""
+    n = chol_p.shape[0]
+    M = solve_triangular(chol_q, chol_p, lower=True, check_finite=False)  # L_q⁻¹ L_p
+    return 0.5 * (float(np.sum(M * M)) - n + log_det_chol(chol_q) - log_det_chol(chol_p))
+
+
+def gaussian_kl(mean_p: np.ndarray, chol_p: np.ndarray, mean_q: np.ndarray, chol_q: np.ndarray) -> float:
+    """``KL(N(μ_p, L_p L_pᵀ) ‖ N(μ_q, L_q L_qᵀ))`` in nats."""
+    return kl_mean_part(mean_p, mean_q, chol_q) + kl_cov_part(chol_p, chol_q)
+
+
+def chol_from_sqrt(B: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factor of ``B Bᵀ`` via a QR decomposition of ``Bᵀ`` (no squaring of ``B``)."""
+    R = np.linalg.qr(B.T, mode="r")
+    L = R.T
+    signs = np.sign(np.diag(L))
+    signs[signs == 0] = 1.0
+    return L * signs[None, :]
+
+
+@dataclass
+class Gaussian:
+    """Search distribution ``N(mean, chol cholᵀ)``; ``chol`` is lower triangular with a positive diagonal."""
+
+    mean: np.ndarray
+    chol: np.ndarray
+
+    @classmethod
+    def isotropic(cls, mean: np.ndarray, sigma: float) -> Gaussian:
+        """``N(mean, σ² I)``."""
+        mean = np.asarray(mean, dtype=np.float64).copy()
+        return cls(mean, float(sigma) * np.eye(mean.size))
+
+    @property
+    def dim(self) -> int:
+        return int(self.mean.size)
+
+    @property
+    def cov(self) -> np.ndarray:
+        return self.chol @ self.chol.T
+
+    @property
+    def entropy(self) -> float:
+        return entropy_from_chol(self.chol)
+
+    def sample(self, rng: np.random.Generator, k: int) -> np.ndarray:
+        """``k`` samples, shape ``(k, n)``, drawn with ``rng``."""
+        z = rng.standard_normal((k, self.dim))
+        return self.mean[None, :] + z @ self.chol.T
+
+    def to_frame(self, X: np.ndarray) -> np.ndarray:
+        """Coordinates ``z = L⁻¹(x − μ)`` of rows of ``X`` in this distribution's standard frame."""
+        return solve_triangular(self.chol, (np.asarray(X) - self.mean).T, lower=True, check_finite=False).T
+
+    def is_valid(self) -> bool:
+        """Finite mean and Cholesky factor with a strictly positive diagonal."""
+        d = np.diag(self.chol)
+        return bool(np.all(np.isfinite(self.mean)) and np.all(np.isfinite(self.chol)) and np.all(d > 0))
+
+    def copy(self) -> Gaussian:
+        return Gaussian(self.mean.copy(), self.chol.copy())

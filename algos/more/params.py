@@ -1,0 +1,216 @@
+"""Hyper-parameters of the MORE family (thesis Table B.1, 5.2.2.2, 5.3.2, 5.5.2, 6.1, 6.2.1).
+
+Frozen dataclasses; a field left at ``None`` is derived from the dimension ``n`` (Table B.1) or from
+the ``preset``: ``"bbo"`` (black-box optimisation, the Table B.1 values) or ``"episodic"`` (episodic
+RL, 5.5.2: ε_μ = 0.05, ε_Σ = 0.005, 64 samples per iteration, α = 0.1, standard target
+normalisation). Explicit values always win over derived ones. Build them with ``Params.create(dim,
+**overrides)``; unknown names raise ``TypeError`` listing the allowed ones.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+from .surrogate import DATA_FACTOR, n_parameters
+
+PRESETS = ("bbo", "episodic")
+
+
+@dataclass(frozen=True)
+class SurrogateParams:
+    """Fields shared by every variant: sampling, buffer, surrogate and acceptance."""
+
+    popsize: int | None = None  # K, Table B.1: 4 + ⌊3 ln n⌋ (episodic: 64)
+    buffer_size: int | None = None  # Q_max, Table B.1: max(⌈1.5·#params(full)⌉, 8(n+1))
+    preset: str = "bbo"
+    whiten: bool = True
+    target_normalization: str | None = None  # "robust" (bbo) / "standard" (episodic) / "none"
+    v_clip: float = 3.0
+    kurtosis_threshold: float = 0.55
+    ridge: float = 1e-6
+    prior_weight: float = 1.0
+    kl_tol: float = 0.1  # accept an update iff its KL lies in [(1−tol)ε, (1+tol)ε] (or multiplier ≈ 0)
+    flat_iterations: int = 10  # stop() after this many consecutive batches of identical fitness
+
+    @classmethod
+    def create(cls, dim: int, **overrides: Any):
+        """Instance for dimension ``dim`` with every derived field filled in."""
+        allowed = sorted(f.name for f in fields(cls))
+        bad = sorted(set(overrides) - set(allowed))
+        if bad:
+            raise TypeError(f"{cls.__name__}: unknown hyper-parameter(s) {bad}; allowed: {allowed}")
+        hp = cls(**overrides)
+        if hp.preset not in PRESETS:
+            raise ValueError(f"{cls.__name__}: preset must be one of {PRESETS}, got {hp.preset!r}")
+        derived = {k: v for k, v in hp.derived(dim).items() if getattr(hp, k) is None}
+        hp = replace(hp, **derived)
+        hp.validate(dim)
+        return hp
+
+    def model_structure(self) -> str:
+        return "full"
+
+    def model_blocks(self) -> tuple[int, ...] | None:
+        return None
+
+    def derived(self, dim: int) -> dict[str, Any]:
+        """Defaults of the ``None`` fields for dimension ``dim`` and this preset."""
+        episodic = self.preset == "episodic"
+        p_max = n_parameters(dim, self.model_structure(), self.model_blocks())
+        return {
+            "popsize": 64 if episodic else 4 + int(math.floor(3 * math.log(dim))),
+            "buffer_size": max(math.ceil(1.5 * p_max), 8 * (dim + 1)),
+            "target_normalization": "standard" if episodic else "robust",
+        }
+
+    def validate(self, dim: int) -> None:
+        name = type(self).__name__
+        if not isinstance(self.popsize, int) or self.popsize < 1:
+            raise ValueError(f"{name}: popsize must be a positive int, got {self.popsize!r}")
+        min_buffer = math.ceil(DATA_FACTOR * (1 + dim))
+        if not isinstance(self.buffer_size, int) or self.buffer_size < min_buffer:
+            raise ValueError(
+                f"{name}: buffer_size must be an int >= {min_buffer} (enough for a linear model in {dim}-D), "
+                f"got {self.buffer_size!r}"
+            )
+        if self.target_normalization not in ("robust", "standard", "none"):
+            raise ValueError(
+                f"{name}: target_normalization must be 'robust', 'standard' or 'none', "
+                f"got {self.target_normalization!r}"
+            )
+        for field_name in ("v_clip", "kl_tol"):
+            if not getattr(self, field_name) > 0:
+                raise ValueError(f"{name}: {field_name} must be > 0, got {getattr(self, field_name)!r}")
+        if not self.ridge >= 0 or not self.prior_weight >= 0:
+            raise ValueError(f"{name}: ridge and prior_weight must be >= 0, got {self.ridge}, {self.prior_weight}")
+
+
+def _positive(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        if not (isinstance(v, (int, float)) and v > 0 and math.isfinite(v)):
+            raise ValueError(f"{type(obj).__name__}: {n} must be a positive finite number, got {v!r}")
+
+
+@dataclass(frozen=True)
+class MOREParams(SurrogateParams):
+    """Original MORE (5.2.2): one KL bound ε and the entropy schedule β = γ(H_t − H₀) + H₀ (5.2.2.2).
+
+    The surrogate is least squares without whitening and with standard target normalisation (the 2015
+    paper's Bayesian dimensionality-reduction regression is not reproduced; see the README).
+    """
+
+    whiten: bool = False
+    target_normalization: str | None = "standard"
+    eps: float | None = None  # joint KL bound (bbo 0.5, episodic 0.05)
+    entropy_gamma: float = 0.99  # γ of the entropy schedule
+    min_entropy_std: float = 1e-12  # H₀ = entropy of N(·, (min_entropy_std·σ₀)² I)
+
+    def derived(self, dim: int) -> dict[str, Any]:
+        out = super().derived(dim)
+        out["eps"] = 0.05 if self.preset == "episodic" else 0.5
+        return out
+
+    def validate(self, dim: int) -> None:
+        super().validate(dim)
+        _positive(self, "eps", "min_entropy_std")
+        if not 0.0 < self.entropy_gamma <= 1.0:
+            raise ValueError(f"{type(self).__name__}: entropy_gamma must lie in (0, 1], got {self.entropy_gamma!r}")
+
+
+@dataclass(frozen=True)
+class MORELSParams(MOREParams):
+    """MORE with the full least-squares surrogate of 5.4 (whitening, robust target normalisation)."""
+
+    whiten: bool = True
+    target_normalization: str | None = None
+
+
+@dataclass(frozen=True)
+class CAMOREParams(SurrogateParams):
+    """CA-MORE (5.3.1): decoupled mean/covariance bounds, fixed entropy schedule of 5.2.2.2.
+
+    ``entropy_gamma = None`` drops the entropy bound; ``entropy_bonus = ρ > 0`` is the maximum-entropy
+    objective of 6.2.1 (ρ in normalised-target units).
+    """
+
+    eps_mu: float | None = None  # Table B.1: 0.5 (episodic 0.05)
+    eps_sigma: float | None = None  # Table B.1: 1.5/(10 + n^1.5) (episodic 0.005)
+    entropy_gamma: float | None = 0.99
+    min_entropy_std: float = 1e-12
+    entropy_bonus: float = 0.0
+
+    def derived(self, dim: int) -> dict[str, Any]:
+        out = super().derived(dim)
+        episodic = self.preset == "episodic"
+        out["eps_mu"] = 0.05 if episodic else 0.5
+        out["eps_sigma"] = 0.005 if episodic else 1.5 / (10.0 + dim**1.5)
+        return out
+
+    def validate(self, dim: int) -> None:
+        super().validate(dim)
+        _positive(self, "eps_mu", "eps_sigma", "min_entropy_std")
+        if self.entropy_gamma is not None and not 0.0 < self.entropy_gamma <= 1.0:
+            raise ValueError(f"{type(self).__name__}: entropy_gamma must lie in (0, 1] or be None")
+        if not self.entropy_bonus >= 0:
+            raise ValueError(f"{type(self).__name__}: entropy_bonus must be >= 0, got {self.entropy_bonus!r}")
+
+
+@dataclass(frozen=True)
+class CASMOREParams(CAMOREParams):
+    """CAS-MORE (5.3): CA-MORE with evolution-path step-size control instead of the entropy schedule."""
+
+    entropy_gamma: float | None = None
+    c_sigma: float | None = None  # Table B.1: 1/(2 + n^0.75)
+    alpha: float | None = None  # 1 (bbo), 0.1 (episodic)
+    theta: float = 3.0 * math.pi / 8.0  # desired angle of the path-length recursion
+    step_size_control: bool = True
+
+    def derived(self, dim: int) -> dict[str, Any]:
+        out = super().derived(dim)
+        out["c_sigma"] = 1.0 / (2.0 + dim**0.75)
+        out["alpha"] = 0.1 if self.preset == "episodic" else 1.0
+        return out
+
+    def validate(self, dim: int) -> None:
+        super().validate(dim)
+        _positive(self, "alpha", "theta")
+        if not 0.0 < self.c_sigma < 1.0:
+            raise ValueError(f"{type(self).__name__}: c_sigma must lie in (0, 1), got {self.c_sigma!r}")
+
+
+@dataclass(frozen=True)
+class FactorizedMOREParams(CASMOREParams):
+    """Factorized MORE (6.1): CAS-MORE with a block-diagonal model and covariance, one block per agent.
+
+    ``blocks = (n_1, n_2, …)`` must sum to the dimension (``None``: a single block).
+    """
+
+    blocks: tuple[int, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.blocks is not None:
+            try:
+                blocks = tuple(int(b) for b in self.blocks)
+            except (TypeError, ValueError):
+                raise ValueError(f"blocks must be a sequence of positive ints, got {self.blocks!r}") from None
+            if any(b < 1 for b in blocks) or any(int(b) != b for b in self.blocks):
+                raise ValueError(f"blocks must be a sequence of positive ints, got {self.blocks!r}")
+            object.__setattr__(self, "blocks", blocks)
+
+    def model_structure(self) -> str:
+        return "block"
+
+    def model_blocks(self) -> tuple[int, ...] | None:
+        return self.blocks
+
+    def derived(self, dim: int) -> dict[str, Any]:
+        if self.blocks is not None and sum(self.blocks) != dim:
+            raise ValueError(
+                f"FactorizedMOREParams: blocks {list(self.blocks)} sum to {sum(self.blocks)}, expected {dim}"
+            )
+        out = super().derived(dim)
+        out["blocks"] = (dim,)
+        return out

@@ -1,0 +1,237 @@
+"""Quadratic least-squares surrogate of the MORE family (thesis 5.4, eq. 5.3).
+
+``F̂(x) = −½ xᵀA x + xᵀa + a₀`` fitted by ridge regression on quadratic features (5.4.1):
+
+* adaptive complexity (5.4.2): ``linear`` once ``|D| ≥ 1.1(1+n)``, ``diag`` once ``≥ 1.1(1+2n)``,
+  then ``full`` (or ``block`` for factorized MORE, 6.1.1.2) once ``|D| ≥ 1.1·(number of parameters)``;
+* whitening of the inputs (5.4.3.1) matched to the model structure (full/block Cholesky, or
+  per-coordinate scaling for the linear and diagonal models), standardisation of the feature columns,
+  and standard or robust target normalisation (5.4.3.2);
+* ridge regularisation towards a prior model (as the reference CAS-MORE code does): in the whitened
+  space with normalised targets the prior is the sphere ``−Σ x_i²/√(2n)``; ``prior_weight = 0`` gives
+  plain ridge regression towards zero.
+
+Feature ordering: ``[1, x, x_i x_j for (i ≤ j) in the structure's index pairs]``; a weight ``w_ij`` of
+``x_i x_j`` maps to ``A_ij = A_ji = −w_ij`` (``i < j``) and ``A_ii = −2 w_ii`` (the ``A = −(L + Lᵀ)`` of 5.4.2).
+The fitted model is kept in the whitened coordinates and in normalised target units; use
+:meth:`QuadraticModel.in_frame` for any other affine frame and :meth:`QuadraticModel.original`
+for the original coordinates.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.linalg as sla
+
+from .normalization import Whitening, robust_normalize, standardize_targets
+
+MODEL_KINDS = ("linear", "diag", "full", "block")
+DATA_FACTOR = 1.1  # 5.4.2: at least 10 % more samples than model parameters
+
+
+def n_quadratic_terms(dim: int, kind: str, blocks: Sequence[int] | None = None) -> int:
+    """Number of second-order features of a model kind."""
+    if kind == "linear":
+        return 0
+    if kind == "diag":
+        return dim
+    if kind == "full":
+        return dim * (dim + 1) // 2
+    if kind == "block":
+        return sum(b * (b + 1) // 2 for b in _blocks_or_full(blocks, dim))
+    raise ValueError(f"model kind must be one of {MODEL_KINDS}, got {kind!r}")
+
+
+def n_parameters(dim: int, kind: str, blocks: Sequence[int] | None = None) -> int:
+    """Parameters of a model kind: ``1 + n + quadratic terms`` (e.g. ``1 + n(n+3)/2`` for ``full``)."""
+    return 1 + dim + n_quadratic_terms(dim, kind, blocks)
+
+
+def select_model_kind(
+    n_data: int, dim: int, structure: str = "full", blocks: Sequence[int] | None = None
+) -> str | None:
+    """Richest model the data supports (5.4.2), ``None`` below the linear threshold.
+
+    ``structure`` is the richest kind allowed: ``"linear"``, ``"diag"``, ``"full"`` or ``"block"``.
+    """
+    if structure not in MODEL_KINDS:
+        raise ValueError(f"model structure must be one of {MODEL_KINDS}, got {structure!r}")
+    order = {"linear": ["linear"], "diag": ["linear", "diag"]}.get(structure, ["linear", "diag", structure])
+    chosen = None
+    for kind in order:
+        if n_data >= DATA_FACTOR * n_parameters(dim, kind, blocks):
+            chosen = kind
+    return chosen
+
+
+def _blocks_or_full(blocks: Sequence[int] | None, dim: int) -> list[int]:
+    return [dim] if blocks is None else [int(b) for b in blocks]
+
+
+@lru_cache(maxsize=64)
+def _pairs(dim: int, kind: str, blocks: tuple[int, ...] | None) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``(i, j)``, ``i ≤ j``, of the quadratic features (row-major upper triangle per block)."""
+    if kind == "linear":
+        e = np.zeros(0, dtype=np.intp)
+        return e, e
+    if kind == "diag":
+        r = np.arange(dim)
+        return r, r
+    starts = np.cumsum([0, *(_blocks_or_full(blocks, dim) if kind == "block" else [dim])])
+    I, J = [], []
+    for s, e in zip(starts[:-1], starts[1:]):
+        iu, ju = np.triu_indices(int(e - s))
+        I.append(iu + s)
+        J.append(ju + s)
+    return np.concatenate(I).astype(np.intp), np.concatenate(J).astype(np.intp)
+
+
+def quadratic_features(X: np.ndarray, kind: str, blocks: Sequence[int] | None = None) -> np.ndarray:
+    """Design matrix without the intercept column: ``[x, x_i x_j …]``, shape ``(Q, n + quadratic terms)``."""
+    X = np.asarray(X, dtype=np.float64)
+    I, J = _pairs(X.shape[1], kind, None if blocks is None else tuple(int(b) for b in blocks))
+    if I.size == 0:
+        return X.copy()
+    return np.concatenate([X, X[:, I] * X[:, J]], axis=1)
+
+
+def weights_to_model(w: np.ndarray, dim: int, kind: str, blocks: Sequence[int] | None = None):
+    """``(A, a)`` from the non-intercept weights ``w = [w_lin, w_quad]`` (see the module docstring)."""
+    a = np.array(w[:dim], dtype=np.float64)
+    A = np.zeros((dim, dim))
+    I, J = _pairs(dim, kind, None if blocks is None else tuple(int(b) for b in blocks))
+    if I.size:
+        wq = w[dim:]
+        A[I, J] = -wq
+        A[J, I] = -wq
+        diag = I == J
+        A[I[diag], I[diag]] = -2.0 * wq[diag]
+    return A, a
+
+
+@dataclass(frozen=True)
+class QuadraticModel:
+    """``−½ x_wᵀA_w x_w + a_wᵀx_w + c_w`` in the whitened coordinates ``x_w = whitening.transform(x)``."""
+
+    A_w: np.ndarray
+    a_w: np.ndarray
+    c_w: float
+    kind: str
+    whitening: Whitening
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """Model values at the rows of ``X`` (original coordinates, normalised target units)."""
+        Xw = self.whitening.transform(np.atleast_2d(X))
+        return -0.5 * np.einsum("ij,jk,ik->i", Xw, self.A_w, Xw) + Xw @ self.a_w + self.c_w
+
+    def in_frame(self, T: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(A_z, a_z, c_z)`` of the model in coordinates ``z`` with ``x = T z + t``."""
+        return self.whitening.pullback(self.A_w, self.a_w, self.c_w, T, t)
+
+    def original(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(A, a, a₀)`` in the original coordinates (exact back-transformation of 5.4.3.1)."""
+        n = self.a_w.size
+        return self.in_frame(np.eye(n), np.zeros(n))
+
+
+@dataclass(frozen=True)
+class SurrogateConfig:
+    """Settings of :func:`fit_surrogate`."""
+
+    whiten: bool = True
+    target_normalization: str = "robust"  # "robust" (Algorithm 1), "standard" or "none"
+    v_clip: float = 3.0
+    kurtosis_threshold: float = 0.55
+    ridge: float = 1e-6  # relative to the feature correlation matrix (unit diagonal)
+    prior_weight: float = 1.0  # 0: shrink towards 0; 1: towards the sphere prior
+
+    def __post_init__(self) -> None:
+        if self.target_normalization not in ("robust", "standard", "none"):
+            raise ValueError(
+                f"target_normalization must be 'robust', 'standard' or 'none', got {self.target_normalization!r}"
+            )
+        if not self.ridge >= 0:
+            raise ValueError(f"ridge must be >= 0, got {self.ridge}")
+
+
+def normalize_targets(y: np.ndarray, cfg: SurrogateConfig) -> np.ndarray:
+    """Targets after the configured normalisation (5.4.3.2)."""
+    if cfg.target_normalization == "robust":
+        return robust_normalize(y, cfg.v_clip, cfg.kurtosis_threshold)
+    if cfg.target_normalization == "standard":
+        return standardize_targets(y)
+    return np.asarray(y, dtype=np.float64).copy()
+
+
+def fit_surrogate(
+    X: np.ndarray,
+    y: np.ndarray,
+    kind: str,
+    cfg: SurrogateConfig = SurrogateConfig(),
+    blocks: Sequence[int] | None = None,
+) -> QuadraticModel:
+    """Fit a quadratic model of ``kind`` to the data ``(X, y)`` (5.4.1–5.4.3)."""
+    X = np.asarray(X, dtype=np.float64)
+    n = X.shape[1]
+    if kind not in MODEL_KINDS:
+        raise ValueError(f"model kind must be one of {MODEL_KINDS}, got {kind!r}")
+    yn = normalize_targets(y, cfg)
+    if cfg.whiten:
+        structure = {"linear": "diag", "diag": "diag", "full": "full", "block": "block"}[kind]
+        wh = Whitening.fit(X, structure, blocks)
+    else:
+        wh = Whitening.identity(n)
+    Phi = quadratic_features(wh.transform(X), kind, blocks)
+    # feature standardisation: centred, unit-variance columns (the intercept absorbs the centring)
+    mu = Phi.mean(axis=0)
+    Phi -= mu
+    sd = np.sqrt(np.mean(Phi * Phi, axis=0))
+    live = sd > 1e-14 * max(1.0, float(np.max(np.abs(mu))) if mu.size else 1.0)
+    scale = np.where(live, sd, 1.0)
+    Phi /= scale
+    Phi[:, ~live] = 0.0
+    Q = X.shape[0]
+    ym = float(yn.mean())
+    # prior weights in the standardised feature space (sphere prior on the squared terms)
+    w_prior = np.zeros(Phi.shape[1])
+    if cfg.prior_weight and kind != "linear":
+        I, J = _pairs(n, kind, None if blocks is None else tuple(int(b) for b in blocks))
+        sq = n + np.flatnonzero(I == J)
+        w_prior[sq] = -cfg.prior_weight / math.sqrt(2.0 * n) * scale[sq]
+    G = Phi.T @ Phi
+    G /= Q
+    rhs = Phi.T @ (yn - ym) / Q + cfg.ridge * w_prior
+    ws = _solve_ridge(G, rhs, cfg.ridge, live)
+    w = np.where(live, ws / scale, 0.0)
+    c_w = ym - float(mu @ w)
+    A_w, a_w = weights_to_model(w, n, kind, blocks)
+    return QuadraticModel(A_w, a_w, c_w, kind, wh)
+
+
+def _solve_ridge(G: np.ndarray, rhs: np.ndarray, ridge: float, live: np.ndarray) -> np.ndarray:
+    """Solve ``(G + ridge·I) w = rhs`` by Cholesky, raising the ridge until the system is PD."""
+    p = G.shape[0]
+    G = G.copy()
+    G[~live, :] = 0.0
+    G[:, ~live] = 0.0
+    G[~live, ~live] = 1.0
+    rhs = np.where(live, rhs, 0.0)
+    lam = ridge
+    idx = np.arange(p)
+    base = G[idx, idx].copy()
+    for _ in range(20):
+        G[idx, idx] = base + lam
+        try:
+            c = sla.cho_factor(G, lower=False, check_finite=False)
+            w = sla.cho_solve(c, rhs, check_finite=False)
+            if np.all(np.isfinite(w)):
+                return w
+        except np.linalg.LinAlgError:
+            pass
+        lam = max(10.0 * lam, 1e-10)
+    return np.zeros(p)
