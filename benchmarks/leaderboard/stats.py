@@ -1,0 +1,93 @@
+"""Interquartile mean with 95 % stratified bootstrap confidence intervals, computed by rliable.
+
+The runner's tables report, per task and algorithm, the IQM over seeds of a final metric and its
+percentile CI from rliable's stratified bootstrap (strata = tasks; a per-task table has one task,
+so the bootstrap resamples seeds). Learning curves do the same at every point of a common
+evaluation grid.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from rliable import library as rly
+from rliable import metrics
+from scipy import stats as sps
+
+CONFIDENCE = 0.95
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A point estimate with its confidence interval and the number of runs behind it."""
+
+    value: float
+    low: float
+    high: float
+    n: int
+
+    def negated(self) -> Estimate:
+        """The estimate of ``-x`` (IQM and percentile CIs are equivariant under negation)."""
+        return Estimate(-self.value, -self.high, -self.low, self.n)
+
+
+def _iqm_scalar(scores: np.ndarray) -> np.ndarray:
+    return np.array([metrics.aggregate_iqm(scores)])
+
+
+def iqm_per_frame(scores: np.ndarray) -> np.ndarray:
+    """IQM over runs (and tasks) of each frame of ``scores (runs, tasks, frames)``.
+
+    Equal to ``metrics.aggregate_iqm(scores[..., f])`` for every frame ``f``, vectorised.
+    """
+    return sps.trim_mean(scores.reshape(-1, scores.shape[-1]), proportiontocut=0.25, axis=0)
+
+
+def _rng(seed: int) -> np.random.RandomState:
+    # rliable (through arch) takes a legacy RandomState; a local one, never the global.
+    return np.random.RandomState(seed)
+
+
+def _estimates(data: Mapping[str, np.ndarray], func: Any, reps: int, seed: int) -> tuple[dict, dict]:
+    """rliable's ``get_interval_estimates`` (percentile CIs), without arch's RandomState deprecation notice."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+        return rly.get_interval_estimates(
+            data, func, reps=reps, confidence_interval_size=CONFIDENCE, random_state=_rng(seed)
+        )
+
+
+def iqm_ci(scores: Mapping[str, np.ndarray], reps: int = 2000, seed: int = 0) -> dict[str, Estimate]:
+    """``algo -> Estimate`` of the IQM of ``scores[algo]`` (shape ``(runs,)`` or ``(runs, tasks)``).
+
+    NaNs are dropped (a metric a run did not report); algorithms without values are left out.
+    """
+    data = {}
+    for algo, s in scores.items():
+        arr = np.asarray(s, dtype=np.float64)
+        arr = arr.reshape(arr.shape[0], -1) if arr.ndim else arr.reshape(1, 1)
+        arr = arr[~np.isnan(arr).any(axis=1)]
+        if arr.shape[0]:
+            data[algo] = arr
+    if not data:
+        return {}
+    point, interval = _estimates(data, _iqm_scalar, reps, seed)
+    return {
+        a: Estimate(float(point[a][0]), float(interval[a][0, 0]), float(interval[a][1, 0]), data[a].shape[0])
+        for a in data
+    }
+
+
+def iqm_curve(
+    curves: Mapping[str, np.ndarray], reps: int = 500, seed: int = 0
+) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``algo -> (iqm, low, high)`` per frame of ``curves[algo]`` of shape ``(runs, frames)``."""
+    data = {a: np.asarray(c, dtype=np.float64)[:, None, :] for a, c in curves.items() if len(c)}
+    if not data:
+        return {}
+    point, interval = _estimates(data, iqm_per_frame, reps, seed)
+    return {a: (point[a], interval[a][0], interval[a][1]) for a in data}
