@@ -17,7 +17,8 @@ Public API
     the evader has an edge of length ``evader_dist[e, i]`` to it, adjacent pursuers are joined by edges of
     length ``distances[e, i, j]`` (``distances (E, N, N)``, symmetric). ``inf`` where no path exists (and for
     dead pursuers). One ``scipy.sparse.csgraph.dijkstra`` call on the block-diagonal graph of all copies
-    (``E·N`` pursuer nodes followed by ``E`` evader nodes, every evader node a source, ``min_only``).
+    (``E·N`` pursuer nodes followed by ``E`` evader nodes, every evader node a source, ``min_only``; directed
+    edges evader -> observer and both directions between pursuers, so ``distances`` must be symmetric).
     ``observes (E, N)`` bool is decided by the task (thesis: ``d_ie ≤ d_o``; the old code used ``<``).
 ``normalise_path_lengths(lengths, comm_radius, *, cap_factor=5.0) -> float64``, same shape
     ``min(length / (cap_factor · comm_radius), 1)``; unreachable (``inf``) maps to 1 — the old code's
@@ -108,8 +109,10 @@ def evader_path_lengths(
         raise ValueError(f"observes must be a bool array of shape (E, N) = {(e, n)}, got {obs.dtype} {obs.shape}")
     obs = obs & a
 
-    ce, ci, cj = np.nonzero(np.triu(adj, k=1))  # undirected: each edge once
-    w_pp = d[ce, ci, cj]
+    # CSR rows in order: pursuer (e, i) at e*N + i with its neighbours (both directions), then evader e at
+    # E*N + e with its observers; np.nonzero yields them sorted, so the CSR arrays are built directly.
+    rows_pp, cols_local = np.nonzero(adj.reshape(e * n, n))
+    w_pp = d.reshape(e * n, n)[rows_pp, cols_local]
     if not (np.isfinite(w_pp).all() and (w_pp >= 0).all()):
         raise ValueError("distances must be finite and >= 0 for every pair of adjacent alive agents")
     se, si = np.nonzero(obs)
@@ -118,14 +121,16 @@ def evader_path_lengths(
         raise ValueError("evader_dist must be finite and >= 0 for every alive pursuer that observes the evader")
 
     n_nodes = e * n + e
-    rows = np.concatenate([ce * n + ci, e * n + se])
-    cols = np.concatenate([ce * n + cj, se * n + si])
-    # explicit zeros (coincident agents) stay edges in a csr matrix built from (data, (row, col))
-    graph = csr_matrix((np.concatenate([w_pp, w_pe]), (rows, cols)), shape=(n_nodes, n_nodes))
+    counts = np.concatenate([np.bincount(rows_pp, minlength=e * n), obs.sum(axis=1)])
+    indptr = np.zeros(n_nodes + 1, dtype=np.int32)
+    np.cumsum(counts, out=indptr[1:])
+    indices = np.concatenate([(rows_pp // n) * n + cols_local, se * n + si]).astype(np.int32)
+    # explicit zeros (coincident agents) stay edges in a csr matrix built from (data, indices, indptr)
+    graph = csr_matrix((np.concatenate([w_pp, w_pe]), indices, indptr), shape=(n_nodes, n_nodes))
     sources = e * n + np.unique(se)
     if sources.size == 0:
         return np.full((e, n), np.inf)
-    lengths = dijkstra(graph, directed=False, indices=sources, min_only=True)
+    lengths = dijkstra(graph, directed=True, indices=sources, min_only=True)
     out = lengths[: e * n].reshape(e, n)
     out[~a] = np.inf
     return out

@@ -147,6 +147,12 @@ def test_broadcast_many_evaders_per_copy_equals_loop() -> None:
     for i in range(3):
         for m in range(5):
             np.testing.assert_array_equal(got[i, m], direction(e[i, m], p[i], r=radius[i], torus=True))
+    # a per-evader alive mask broadcasts against shared pursuer positions
+    alive = rng.uniform(size=(3, 5, 12)) < 0.6
+    got = voronoi_direction(e, p[:, None], alive, obs_radius=35.0, world_size=W, torus=False)
+    for i in range(3):
+        for m in range(5):
+            np.testing.assert_array_equal(got[i, m], direction(e[i, m], p[i][alive[i, m]], r=35.0))
 
 
 def _ring(rng: np.random.Generator, centre: np.ndarray, n: int) -> np.ndarray:
