@@ -162,6 +162,9 @@ class SwarmTask:
 
     def _set_extra_state(self, e: int, state: Mapping[str, np.ndarray]) -> None:
         """Store task-specific parts of a spawned state (evaders) for env copy ``e``."""
+        extra = set(state) - {"pos", "theta", "vel"}
+        if extra:
+            raise ValueError(f"{type(self).__name__} has no state {sorted(extra)}")
 
     def _invalidate(self) -> None:
         """Called whenever positions changed (tasks drop cached geometry here)."""
@@ -291,6 +294,38 @@ class SwarmTask:
         self._invalidate()
         self.nb = self.compute_neighborhood()
         return self.observe(), {"alive": self.alive.copy()}
+
+    def set_state(
+        self,
+        env_index: int,
+        pos: Any,
+        theta: Any,
+        vel: Any = None,
+        **extra: Any,
+    ) -> None:
+        """Overwrite env copy ``env_index`` with ``n = len(pos)`` active agents (scripted scenarios,
+        replays). ``vel`` (n, 2) = (v, omega) defaults to zero; ``extra`` are task state (e.g.
+        ``evaders (n_evaders, 2)``). The step counter is kept; neighbours are recomputed."""
+        e = int(env_index)
+        if not 0 <= e < self.num_envs:
+            raise IndexError(f"env_index must lie in [0, {self.num_envs}), got {env_index!r}")
+        p = np.asarray(pos, dtype=np.float64)
+        n = p.shape[0] if p.ndim == 2 else -1
+        if p.ndim != 2 or p.shape[1] != 2 or not 1 <= n <= self.n_agents:
+            raise ValueError(f"pos must have shape (n, 2) with 1 <= n <= {self.n_agents}, got {p.shape}")
+        th = np.asarray(theta, dtype=np.float64)
+        v = np.zeros((n, 2)) if vel is None else np.asarray(vel, dtype=np.float64)
+        if th.shape != (n,) or v.shape != (n, 2):
+            raise ValueError(f"theta must have shape ({n},) and vel ({n}, 2), got {th.shape} and {v.shape}")
+        if not (np.isfinite(p).all() and np.isfinite(th).all() and np.isfinite(v).all()):
+            raise ValueError("pos, theta and vel must be finite")
+        if (p < 0).any() or (p > self.geom.size).any():
+            raise ValueError(f"pos must lie in [0, {self.geom.size}]^2")
+        self._set_extra_state(e, {k: np.asarray(x, dtype=np.float64) for k, x in extra.items()})
+        self.pos[e], self.theta[e], self.vel[e], self.alive[e] = 0.0, 0.0, 0.0, False
+        self.pos[e, :n], self.theta[e, :n], self.vel[e, :n], self.alive[e, :n] = p, th, v, True
+        self._invalidate()
+        self.nb = self.compute_neighborhood()
 
     def check_actions(self, actions: Any) -> np.ndarray:
         """Validate a batched action array ``(E, N, 2)``; raises naming the offending entries."""

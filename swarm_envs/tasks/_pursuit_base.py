@@ -45,7 +45,13 @@ class PursuitBase(SwarmTask):
         return {"pos": pos, "theta": theta, "evaders": evaders}
 
     def _set_extra_state(self, e: int, state: Mapping[str, np.ndarray]) -> None:
-        self.evaders[e] = state["evaders"]
+        extra = set(state) - {"pos", "theta", "vel", "evaders"}
+        if extra or "evaders" not in state:
+            raise ValueError(f"{type(self).__name__} state needs 'evaders' (and nothing else), got {sorted(state)}")
+        ev = np.asarray(state["evaders"], dtype=np.float64)
+        if ev.shape != (self.n_evaders, 2) or not np.isfinite(ev).all():
+            raise ValueError(f"evaders must be finite with shape ({self.n_evaders}, 2), got {ev.shape}")
+        self.evaders[e] = ev
 
     def _pre_move(self, env_mask: np.ndarray) -> None:
         """Evaders move first, reacting to the pursuers' positions of the previous step."""

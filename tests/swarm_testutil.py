@@ -1,0 +1,44 @@
+"""Helpers shared by the swarm-core tests (imported explicitly; not a conftest)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+GOLDEN = Path("/work/shared/golden")
+PRESETS = (
+    "pszoo/RendezvousGlobal-v0",
+    "pszoo/RendezvousLocal-v0",
+    "pszoo/PursuitGlobal-v0",
+    "pszoo/PursuitLocal-v0",
+    "pszoo/PursuitMulti-v0",
+)
+
+
+def golden(name: str) -> dict[str, np.ndarray]:
+    """Load ``golden/<name>.npz`` (skips the test when the golden folder is absent)."""
+    import pytest
+
+    path = GOLDEN / f"{name}.npz"
+    if not path.exists():
+        pytest.skip(f"golden file {path} not available")
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+def random_actions(task, rng: np.random.Generator) -> np.ndarray:
+    return rng.uniform(-1.0, 1.0, task.action_shape)
+
+
+def obs_equal(a, b) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    return np.array_equal(a, b)
+
+
+def obs_index(obs, idx):
+    """``obs[idx]`` for array or dict observations."""
+    if isinstance(obs, dict):
+        return {k: v[idx] for k, v in obs.items()}
+    return obs[idx]
