@@ -1,11 +1,13 @@
 """Voronoi evader: golden agreement, hand-computed cases, edge cases, invariances, bad input.
 
 Golden tolerance: 1e-12 absolute per component (observed max deviation ≈ 5e-15) against the directions the
-original deep_rl_for_swarms evader produced (golden/swarm_voronoi_evader_{box,torus}.npz).
+original deep_rl_for_swarms evader produced (golden/swarm_voronoi_evader_{box,torus}.npz), and the same
+tolerance on the positions of the 50 recorded evader steps of each pursuit rollout (golden/swarm_pursuit_*.npz).
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +45,18 @@ def test_golden_velocity_is_speed_times_direction() -> None:
         data["evader"], data["pursuers"], obs_radius=data["obs_radius"], max_speed=20.0, world_size=W, torus=True
     )
     np.testing.assert_allclose(vel, 20.0 * data["direction"], rtol=0, atol=1e-11)
+
+
+@pytest.mark.parametrize("case", ["c283_interior", "c283_corner", "c40_interior", "c40_corner"])
+def test_golden_pursuit_rollouts_replay_the_evader(case: str) -> None:
+    """Every recorded evader step is e + 2·d(e, pursuers of the previous step), wrapped as the reference does."""
+    meta = json.loads((GOLDEN / "swarm_meta.json").read_text())["cases"][case]
+    data = np.load(GOLDEN / meta["file"])
+    pursuers, evader = data["states"][:-1, :, :2], data["evader"]
+    d = voronoi_direction(evader[:-1], pursuers, obs_radius=meta["obs_radius"], world_size=W, torus=True)
+    nxt = evader[:-1] + 2.0 * d
+    nxt = np.where(nxt < 0, nxt + W, np.where(nxt > W, nxt - W, nxt))
+    np.testing.assert_allclose(nxt, evader[1:], rtol=0, atol=1e-12)
 
 
 # --- hand-computed cases -------------------------------------------------------------------------------------
