@@ -43,7 +43,8 @@ round-off can push it outside, where ``l`` is clipped to ``[0, L]``.
 Conventions where the reference is silent or breaks: a closest pursuer coinciding with the evader, or a
 zero-length ridge, gives direction ``(0, 0)`` (the reference would divide by zero); an evader coordinate of
 exactly ``W/2`` on the torus is not shifted (the reference crashes); ties for the closest pursuer pick the
-lowest candidate index (the reference picks one by Qhull's ridge order).
+lowest candidate index (the reference picks one by Qhull's ridge order); ties at the ``max_considered`` cut-off
+are broken arbitrarily (as by the reference's ``argsort``). Output is float64.
 """
 
 from __future__ import annotations

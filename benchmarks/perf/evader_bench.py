@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -42,15 +43,20 @@ def _load_oracle() -> Callable[..., np.ndarray]:
     return module.oracle_direction
 
 
-def _ms_per_call(fn: Callable[[], object], seconds: float) -> float:
+def _ms_per_call(fn: Callable[[], object], seconds: float, repeats: int = 5) -> float:
+    """Best of ``repeats`` blocks of ``seconds / repeats`` each (robust to load from other processes)."""
     fn()  # warm-up
-    calls, start = 0, time.perf_counter()
-    while True:
-        fn()
-        calls += 1
-        elapsed = time.perf_counter() - start
-        if elapsed >= seconds:
-            return 1e3 * elapsed / calls
+    best = np.inf
+    for _ in range(repeats):
+        calls, start = 0, time.perf_counter()
+        while True:
+            fn()
+            calls += 1
+            elapsed = time.perf_counter() - start
+            if elapsed >= seconds / repeats:
+                break
+        best = min(best, 1e3 * elapsed / calls)
+    return best
 
 
 def bench_evader(seconds: float, oracle: Callable[..., np.ndarray]) -> list[str]:
@@ -72,7 +78,7 @@ def bench_evader(seconds: float, oracle: Callable[..., np.ndarray]) -> list[str]
                 t_ours, t_base = _ms_per_call(ours, seconds), _ms_per_call(base, seconds)
                 rows.append(
                     f"| evader ({label}) | {n} | {n_env} | {t_ours:.3f} | {1e3 * t_ours / n_env:.1f} "
-                    f"| {t_base:.3f} | {t_base / t_ours:.0f}× |"
+                    f"| {t_base:.3f} | {t_base / t_ours:.1f}× |"
                 )
     return rows
 
@@ -111,6 +117,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seconds", type=float, default=0.3, help="timing budget per measurement")
     args = parser.parse_args(argv)
     oracle = _load_oracle()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"{os.cpu_count()} CPUs, 1-min load average {load:.1f} at start (shared machines inflate both columns)\n")
     print("| call | N | E | batched ms/call | µs/env | per-env scipy ms/call | speed-up |")
     print("|---|---|---|---|---|---|---|")
     for row in bench_evader(args.seconds, oracle) + bench_protocols(args.seconds):
