@@ -69,12 +69,19 @@ def _positive_scalar(name: str, value: Any, *, allow_inf: bool = False) -> float
     return v
 
 
+def _float_array(name: str, value: Any) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a numeric array, got {type(value).__name__}") from None
+
+
 def _prepare(
     evader_pos: Any, pursuer_pos: Any, alive: Any, obs_radius: Any, world_size: float, max_considered: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[int, ...]]:
     """Validate inputs; return flattened ``e (B,2)``, ``P (B,N,2)``, ``alive (B,N)``, ``r (B,)``, lead shape."""
-    e = np.asarray(evader_pos, dtype=np.float64)
-    p = np.asarray(pursuer_pos, dtype=np.float64)
+    e = _float_array("evader_pos", evader_pos)
+    p = _float_array("pursuer_pos", pursuer_pos)
     if e.ndim < 1 or e.shape[-1] != 2:
         raise ValueError(f"evader_pos must have shape (..., 2), got {e.shape}")
     if p.ndim < 2 or p.shape[-1] != 2:
@@ -96,7 +103,7 @@ def _prepare(
         raise ValueError(
             f"leading shapes do not broadcast: evader_pos {e.shape}, pursuer_pos {p.shape}, alive {a.shape}"
         ) from None
-    r = np.asarray(obs_radius, dtype=np.float64)
+    r = _float_array("obs_radius", obs_radius)
     try:
         r = np.broadcast_to(r, lead)
     except ValueError:

@@ -242,6 +242,8 @@ P2 = np.full((2, 3, 2), 40.0)
         ({"max_considered": 2.5}, "max_considered must be a positive int"),
         ({"max_speed": -1.0}, "max_speed must be a positive finite"),
         ({"max_speed": "fast"}, "max_speed must be a positive number"),
+        ({"obs_radius": "far"}, "obs_radius must be a numeric array"),
+        ({"pursuer_pos": [[["a", "b"]]]}, "pursuer_pos must be a numeric array"),
     ],
 )
 def test_bad_input_raises_clear_value_error(kwargs: dict, match: str) -> None:
