@@ -125,6 +125,8 @@ class ProMP:
         self.full_basis = full
         self._pos_basis = self.weight_scale * pos_basis
         self._vel_basis = self.weight_scale * dfull[:, learned] * phase_rate[:, None]
+        self._pos_basis_t = np.ascontiguousarray(self._pos_basis.T)
+        self._vel_basis_t = np.ascontiguousarray(self._vel_basis.T)
 
     @property
     def param_dim(self) -> int:
@@ -157,7 +159,7 @@ class ProMP:
         ``start_pos`` (``(n_dof,)`` or ``(K, n_dof)``) is added to the positions; default zeros.
         """
         w = self._weights(weights)
-        pos = np.einsum("tb,kdb->ktd", self._pos_basis, w)
+        pos = np.matmul(w, self._pos_basis_t).transpose(0, 2, 1)
         if start_pos is not None:
             start = np.asarray(start_pos, dtype=np.float64)
             if start.shape not in ((self.n_dof,), (w.shape[0], self.n_dof)):
@@ -166,8 +168,10 @@ class ProMP:
                     f"got {start.shape}"
                 )
             pos = pos + (start[:, None, :] if start.ndim == 2 else start)
+        else:
+            pos = np.ascontiguousarray(pos)
         if self.velocity_mode == "analytic":
-            vel = np.einsum("tb,kdb->ktd", self._vel_basis, w)
+            vel = np.ascontiguousarray(np.matmul(w, self._vel_basis_t).transpose(0, 2, 1))
         else:
             vel = np.empty_like(pos)
             if self.n_steps > 1:
