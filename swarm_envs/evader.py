@@ -49,6 +49,7 @@ are broken arbitrarily (as by the reference's ``argsort``). Output is float64.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -79,7 +80,7 @@ def _float_array(name: str, value: Any) -> np.ndarray:
 def _prepare(
     evader_pos: Any, pursuer_pos: Any, alive: Any, obs_radius: Any, world_size: float, max_considered: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[int, ...]]:
-    """Validate inputs; return flattened ``e (B,2)``, ``P (B,N,2)``, ``alive (B,N)``, ``r (B,)``, lead shape."""
+    """Validate inputs; return flattened ``e (B,2)``, ``P (B,N,2)``, ``alive (B,N)``, ``r (B,) or (1,)``, lead."""
     e = _float_array("evader_pos", evader_pos)
     p = _float_array("pursuer_pos", pursuer_pos)
     if e.ndim < 1 or e.shape[-1] != 2:
@@ -104,10 +105,11 @@ def _prepare(
             f"leading shapes do not broadcast: evader_pos {e.shape}, pursuer_pos {p.shape}, alive {a.shape}"
         ) from None
     r = _float_array("obs_radius", obs_radius)
-    try:
-        r = np.broadcast_to(r, lead)
-    except ValueError:
-        raise ValueError(f"obs_radius with shape {r.shape} does not broadcast to the batch shape {lead}") from None
+    if r.ndim:
+        try:
+            r = np.broadcast_to(r, lead)
+        except ValueError:
+            raise ValueError(f"obs_radius with shape {r.shape} does not broadcast to the batch shape {lead}") from None
     if not (r > 0).all():
         raise ValueError(f"obs_radius must be > 0 (inf allowed), got {obs_radius!r}")
     half = 0.5 * world_size
@@ -115,7 +117,7 @@ def _prepare(
         if not np.isfinite(e).all():
             raise ValueError("evader_pos contains NaN or inf")
         raise ValueError(f"evader_pos must lie in [0, world_size={world_size}]^2")
-    b = int(np.prod(lead, dtype=np.int64))
+    b = math.prod(lead)
     if e.shape[:-1] != lead:
         e = np.broadcast_to(e, (*lead, 2))
     if p.shape[:-2] != lead:
@@ -129,7 +131,7 @@ def _prepare(
         if not np.isfinite(p).all():
             raise ValueError("pursuer_pos contains NaN or inf for an alive pursuer")
         raise ValueError(f"pursuer_pos of alive pursuers must lie in [0, world_size={world_size}]^2")
-    return e, p, a, r.reshape(b), lead
+    return e, p, a, r.reshape(-1 if r.ndim else 1), lead
 
 
 def voronoi_direction(
