@@ -25,7 +25,9 @@ The rule (reference conventions)
    copy ``e* = e + W·[e < W/2]`` (per coordinate, so ``e* ∈ [W/2, 3W/2]²``), the pursuers are tiled at the
    offsets ``(0,0), (W,0), (0,W), (W,W)`` and the bounding box is ``[0, 2W]²``. The tiles contain every
    minimal image, so for ``obs_radius ≤ W/2`` this is exactly minimal-image geometry; for larger radii a
-   pursuer can appear through two images, as in the reference.
+   pursuer can appear through two images, as in the reference. The torus cell is bounded by that
+   ``[0, 2W]²`` box rather than by the evader's own images — a reference artifact that only shows when few
+   pursuers are in range (the ridge length, hence the sideways component, depends on where ``e*`` sits).
 2. The evader considers the candidates at distance ``< obs_radius`` (strict) from ``e*``; of these, at most
    ``max_considered`` nearest. None in range -> direction ``(0, 0)``.
 3. Its Voronoi cell (considered pursuers + the bounding box; the reference builds it with Qhull from the point
