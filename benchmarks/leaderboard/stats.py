@@ -8,7 +8,6 @@ evaluation grid.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -47,18 +46,31 @@ def iqm_per_frame(scores: np.ndarray) -> np.ndarray:
     return sps.trim_mean(scores.reshape(-1, scores.shape[-1]), proportiontocut=0.25, axis=0)
 
 
-def _rng(seed: int) -> np.random.RandomState:
-    # rliable (through arch) takes a legacy RandomState; a local one, never the global.
-    return np.random.RandomState(seed)
+class SeededStratifiedBootstrap(rly.StratifiedBootstrap):
+    """rliable's stratified bootstrap drawing its indices from its own generator.
+
+    rliable 1.2's ``StratifiedBootstrap.update_indices`` samples from the global ``np.random``
+    (its ``random_state`` argument never reaches the index draws), so results would depend on
+    global state. This subclass draws the same indices from the generator given as ``seed``; with
+    ``np.random.RandomState(s)`` it reproduces rliable exactly as if the global RNG were seeded ``s``.
+    """
+
+    def update_indices(self) -> tuple[np.ndarray, ...]:
+        indices = self._generator.choice(self._num_items, self._args_shape, replace=True)
+        if self._task_bootstrap:
+            tasks = self._generator.choice(self._num_tasks, self._strata_indices[0].shape, replace=True)
+            return (indices, tasks, *self._strata_indices[1:])
+        return (indices, *self._strata_indices)
 
 
 def _estimates(data: Mapping[str, np.ndarray], func: Any, reps: int, seed: int) -> tuple[dict, dict]:
-    """rliable's ``get_interval_estimates`` (percentile CIs), without arch's RandomState deprecation notice."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-        return rly.get_interval_estimates(
-            data, func, reps=reps, confidence_interval_size=CONFIDENCE, random_state=_rng(seed)
-        )
+    """What ``rliable.library.get_interval_estimates`` computes (percentile CIs), with a local seed."""
+    point, interval = {}, {}
+    for key, scores in data.items():
+        bs = SeededStratifiedBootstrap(scores, seed=np.random.RandomState(seed))
+        point[key] = func(scores)
+        interval[key] = bs.conf_int(func, reps=reps, size=CONFIDENCE, method="percentile")
+    return point, interval
 
 
 def iqm_ci(scores: Mapping[str, np.ndarray], reps: int = 2000, seed: int = 0) -> dict[str, Estimate]:

@@ -185,19 +185,9 @@ class Store:
     def record(self, run_id: str, result: dict[str, Any]) -> None:
         """Write a finished trial (``done`` with all iterations, or ``failed``) in one transaction."""
         rows = result["iterations"]
+        last = rows[-1] if rows else {}
+        final_mean = next((r for r in reversed(rows) if r.get("mean_return") is not None), {})
         with self.transaction() as c:
-            c.execute("DELETE FROM iterations WHERE run_id=?", (run_id,))
-            if result["status"] == "done":
-                c.executemany(
-                    f"INSERT INTO iterations ({', '.join(ITERATION_COLUMNS)}, extra_json, run_id) "
-                    f"VALUES ({', '.join('?' * (len(ITERATION_COLUMNS) + 2))})",
-                    [
-                        (*(r.get(k) for k in ITERATION_COLUMNS), json.dumps(r.get("extra", {}), sort_keys=True), run_id)
-                        for r in rows
-                    ],
-                )
-            last = rows[-1] if rows else {}
-            final_mean = next((r for r in reversed(rows) if r.get("mean_return") is not None), {})
             cur = c.execute(
                 """UPDATE runs SET status=?, error=?, stop_reason=?, host=?, started_at=?, finished_at=?,
                        wall_time=?, opt_time=?, n_iterations=?, evaluations=?, has_collision=?,
@@ -227,6 +217,16 @@ class Store:
             )
             if cur.rowcount != 1:
                 raise KeyError(f"run {run_id!r} was not claimed in {self.path}")
+            c.execute("DELETE FROM iterations WHERE run_id=?", (run_id,))
+            if result["status"] == "done":
+                c.executemany(
+                    f"INSERT INTO iterations ({', '.join(ITERATION_COLUMNS)}, extra_json, run_id) "
+                    f"VALUES ({', '.join('?' * (len(ITERATION_COLUMNS) + 2))})",
+                    [
+                        (*(r.get(k) for k in ITERATION_COLUMNS), json.dumps(r.get("extra", {}), sort_keys=True), run_id)
+                        for r in rows
+                    ],
+                )
 
     # ------------------------------------------------------------------------- reading
     def runs(self, experiment: str | None = None, status: str | None = "done") -> list[dict[str, Any]]:

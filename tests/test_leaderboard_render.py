@@ -1,0 +1,141 @@
+"""Leaderboard rendering on a fixture database (into tmp dirs), and the page in a headless Chromium."""
+
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_runner_fakes import fake_config
+
+from benchmarks.leaderboard.cli import leaderboard_main
+from benchmarks.runner.config import parse_config
+from benchmarks.runner.executors import LocalExecutor
+from benchmarks.runner.grid import expand
+from benchmarks.runner.runner import run_grid
+from benchmarks.runner.store import Store
+
+CHROMIUM = "/usr/bin/chromium"
+ALGOS = ("es", "es_big")
+
+
+@pytest.fixture(scope="module")
+def fixture_db(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tmp = tmp_path_factory.mktemp("lb")
+    cfg = fake_config(tmp, seeds=3, budget=48)
+    cfg["tasks"]["f1"] = {"id": "bbob/f1-d2-i1"}
+    cfg["tasks"]["walk"] = {"id": "fake/Walk-v0"}
+    cfg["algorithms"] = {
+        "es": {"algo": "fake_es", "tasks": ["quad", "f1"]},
+        "es_big": {"algo": "fake_es", "hyper": {"popsize": 16}, "tasks": ["quad", "f1"]},
+        "hill": {"algo": "fake_learner", "tasks": ["walk"]},
+    }
+    db = tmp / "fixture.sqlite"
+    with Store(db) as store:
+        report = run_grid(expand(parse_config(cfg, "t")), store, LocalExecutor(1), progress=False)
+    assert report.done == 15 and not report.failed
+    lines = ["algo,function,dim,instance,target,evals"]
+    for algo, speed in (("cma_es", 10), ("cas_more", 7)):
+        for f in (1, 8):
+            for inst in (1, 2):
+                for k in range(51):
+                    evals = (k + 1) * speed * f if k < 45 else "inf"
+                    lines.append(f"{algo},{f},5,{inst},{10 ** (2 - 0.2 * k)},{evals}")
+    (tmp / "summary.csv").write_text("\n".join(lines) + "\n")
+    return db
+
+
+def _render(db: Path, out: Path, bbob: bool = True) -> int:
+    summary = db.parent / ("summary.csv" if bbob else "absent.csv")
+    return leaderboard_main(
+        ["--db", str(db), "--out", str(out), "--bbob-summary", str(summary), "--reps", "100", "--curve-reps", "30"]
+    )
+
+
+def test_render_markdown_and_html(fixture_db: Path, tmp_path: Path) -> None:
+    out = tmp_path / "board"
+    (out / "plots").mkdir(parents=True)
+    (out / "plots" / "stale.png").write_bytes(b"old")
+    assert _render(fixture_db, out) == 0
+    md = (out / "README.md").read_text()
+    page = (out / "index.html").read_text()
+    assert not (out / "plots" / "stale.png").exists()
+    for task in ("quad — fake/Quadratic-v0", "f1 — bbob/f1-d2-i1", "walk — fake/Walk-v0"):
+        assert task in md and task in page
+    # every table carries budget and seed count
+    assert md.count("budget 48 evaluations · 3 seeds") >= 4 and "budget 48 steps · 3 seeds" in md
+    quad = md.split("### quad")[1].split("###")[0]
+    assert "collision rate" in quad and "success rate" in quad
+    rows = [ln for ln in quad.splitlines() if re.match(r"\| [12] \|", ln)]
+    assert sorted(r.split("|")[2].strip() for r in rows) == sorted(ALGOS)
+    values = [float(r.split("|")[3].split("[")[0]) for r in rows]
+    assert values == sorted(values, reverse=True)  # ranked by the return of the mean
+    assert "f − f_opt of the mean" in md.split("### f1")[1].split("###")[0]
+    images = re.findall(r"!\[[^\]]*\]\((plots/[^)]+)\)", md)
+    assert len(images) == 4 and all((out / p).stat().st_size > 1000 for p in images)
+    assert "BBOB 5-D" in md and "plots/bbob-ecdf-5d.png" in page
+    separators = [ln for ln in md.splitlines() if ln.startswith("|---")]
+    assert page.count("<table>") == len(separators) == 5  # 3 task tables + 2 provenance tables
+    assert "http://" not in page and "https://" not in page and "<script" not in page
+
+
+def test_render_without_bbob_and_empty_store(fixture_db: Path, tmp_path: Path) -> None:
+    assert _render(fixture_db, tmp_path / "a", bbob=False) == 0
+    assert "BBOB" not in (tmp_path / "a" / "README.md").read_text().split("## Provenance")[0].replace("bbob/", "")
+    with Store(tmp_path / "empty.sqlite"):
+        pass
+    assert _render(tmp_path / "empty.sqlite", tmp_path / "b", bbob=False) == 0
+    assert "No finished runs" in (tmp_path / "b" / "README.md").read_text()
+    assert _render(tmp_path / "missing.sqlite", tmp_path / "c") == 2
+
+
+@pytest.mark.browser
+def test_page_in_headless_chromium(fixture_db: Path, tmp_path: Path) -> None:
+    sync_api = pytest.importorskip("playwright.sync_api")
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"{CHROMIUM} not installed")
+    out = tmp_path / "board"
+    assert _render(fixture_db, out) == 0
+    page_file = out / "index.html"
+    args = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync"]  # fmt: skip
+    errors: list[str] = []
+    with sync_api.sync_playwright() as pw:
+        ctx = pw.chromium.launch_persistent_context(
+            str(tmp_path / "profile"), executable_path=CHROMIUM, headless=True, args=args
+        )
+        try:
+            page = ctx.new_page()
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("requestfailed", lambda r: errors.append(f"failed request {r.url}"))
+            page.goto(page_file.as_uri(), wait_until="load")
+            n_tables = page.locator("table").count()
+            images = page.eval_on_selector_all(
+                "img", "els => els.map(e => [e.getAttribute('src'), e.complete, e.naturalWidth])"
+            )
+            header_cells = page.eval_on_selector_all("table thead th", "els => els.length")
+            body_rows = page.eval_on_selector_all("table tbody tr", "els => els.length")
+        finally:
+            ctx.close()
+    assert errors == []
+    assert n_tables == 5 and header_cells > 20 and body_rows >= 8
+    assert len(images) == 4
+    for src, complete, width in images:
+        assert complete and width > 100, src
+    # a broken image must be detected by the same check
+    shutil.copy(page_file, out / "broken.html")
+    (out / "broken.html").write_text(page_file.read_text().replace("plots/curves-", "plots/missing-", 1))
+    with sync_api.sync_playwright() as pw:
+        ctx = pw.chromium.launch_persistent_context(
+            str(tmp_path / "profile2"), executable_path=CHROMIUM, headless=True, args=args
+        )
+        try:
+            page = ctx.new_page()
+            page.goto((out / "broken.html").as_uri(), wait_until="load")
+            widths = page.eval_on_selector_all("img", "els => els.map(e => e.naturalWidth)")
+        finally:
+            ctx.close()
+    assert np.min(widths) == 0
