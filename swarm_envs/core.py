@@ -184,9 +184,9 @@ class SwarmTask:
 
     def _pair_features(self, nb: Neighborhood) -> list[np.ndarray]:
         """Per-edge feature columns (M,) matching :meth:`pair_block`."""
-        cols = [nb.dist / self.d_norm, np.cos(nb.bearing), np.sin(nb.bearing)]
+        cols = [nb.dist / self.d_norm, nb.cos_bearing, nb.sin_bearing]
         if self.feature_set != "basic":
-            cols += [np.cos(nb.rel_orient), np.sin(nb.rel_orient)]
+            cols += [nb.cos_rel, nb.sin_rel]
             if self.dynamics == "double":
                 wv = world_velocity(self.theta, self.vel)
                 dv = (wv[nb.env, nb.src] - wv[nb.env, nb.dst]) / (2.0 * V_MAX)
@@ -221,11 +221,10 @@ class SwarmTask:
         nb = self.nb if nb is None else nb
         E, N = self.num_envs, self.n_agents
         pair = self._pair_features(nb)
-        pair_rows = np.stack(pair, axis=-1) if pair else np.zeros((nb.env.size, 0))
         local = self._local_features(nb)
         local_arr = np.stack(local, axis=-1) if local else np.zeros((E, N, 0))
         ev, ev_mask = self._evader_features(nb)
-        obs = self.obs_model.build(nb, pair_rows, local_arr, ev, ev_mask)
+        obs = self.obs_model.build(nb, pair, local_arr, ev, ev_mask)
         dead = ~self.alive
         if dead.any():
             if isinstance(obs, dict):

@@ -5,8 +5,11 @@ The neighbourhood graph is the global graph (all other active agents) or the Del
 ``d_ij <= comm_radius`` (thesis 4.4.1), with minimal-image distances on a torus. It is found
 either densely (broadcasting over ``(E, N, N)``) or with one :class:`scipy.spatial.cKDTree` over
 all env copies (env copies are stacked along a third, periodic coordinate spaced ``3 r`` apart,
-``boxsize`` handles the torus). Both paths compute every pair quantity with the same elementwise
-expression from the same inputs, so their results are identical, bit for bit.
+``boxsize`` handles the torus). Both paths evaluate every pair quantity with the same elementwise
+expressions on the same inputs, so their results are identical, bit for bit. ``backend="auto"``
+uses the kd-tree only when the dense ``(E, N, N)`` arrays would exceed ``DENSE_MAX_PAIRS``
+entries (at the thesis's densities the graph has a large share of all pairs, where broadcasting
+is faster than any tree).
 
 Result layout (:class:`Neighborhood`):
 
@@ -15,25 +18,28 @@ Result layout (:class:`Neighborhood`):
   increasing ``j``), padding rows masked out. ``K = N - 1`` unless ``max_neighbors`` caps it, in
   which case the ``K`` nearest neighbours are kept (ties by index).
 
-Angles are counter-clockwise (mathematical convention): ``bearing_ij = atan2(dy, dx) - theta_i``
-wrapped into ``[-pi, pi)``, ``dy, dx = p_j - p_i``; ``rel_orient_ij`` is where ``i`` appears in
-``j``'s frame (thesis ``theta^{i,j}``).
+Angles are counter-clockwise (mathematical convention): the bearing of ``j`` seen from ``i`` is
+``phi_ij = atan2(dy, dx) - theta_i`` with ``(dx, dy) = p_j - p_i``; the relative orientation
+``theta_ij`` (thesis A.2) is the bearing of ``i`` seen from ``j``. They are stored as cosines
+and sines, computed from the unit displacement and the headings without any ``atan2``;
+coincident agents have no direction (all four are 0).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from swarm_envs.world import Geometry, wrap_angle
+from swarm_envs.world import Geometry
 
 Backend = Literal["auto", "dense", "kdtree"]
 BACKENDS: tuple[str, ...] = ("auto", "dense", "kdtree")
-#: ``backend="auto"`` uses the kd-tree from this capacity on, when the radius is finite.
-KDTREE_MIN_AGENTS = 256
+#: ``backend="auto"`` switches to the kd-tree above this many dense pair entries ``E * N * N``.
+DENSE_MAX_PAIRS = 4_000_000
 
 
 @dataclass
@@ -46,15 +52,17 @@ class Neighborhood:
     env: np.ndarray
     src: np.ndarray
     dst: np.ndarray
-    disp: np.ndarray  # (M, 2) p_dst - p_src
+    disp: np.ndarray  # (M, 2) p_dst - p_src (minimal image)
     dist: np.ndarray
-    bearing: np.ndarray
-    rel_orient: np.ndarray
+    cos_bearing: np.ndarray
+    sin_bearing: np.ndarray
+    cos_rel: np.ndarray
+    sin_rel: np.ndarray
     count: np.ndarray  # (E, N) neighbourhood size |N(i)| (before any cap)
-    # padded (E, N, K) views; ``slot`` maps each kept edge to its flat padded index
+    # padded (E, N, K) block
     k: int
-    keep: np.ndarray  # (M,) bool, edge kept in the padded block
-    slot: np.ndarray  # (M_kept,) flat index into E*N*K
+    keep: np.ndarray | None  # (M,) bool edge kept in the padded block; None = all
+    slot: np.ndarray | None  # (M_kept,) flat index into E*N*K; None = edges fill the block in order
     mask: np.ndarray  # (E, N, K) bool
     idx: np.ndarray  # (E, N, K) neighbour index (0 in padding rows)
 
@@ -62,6 +70,16 @@ class Neighborhood:
     def group(self) -> np.ndarray:
         """Flat (env, i) id ``env * N + src`` of every edge."""
         return self.env * self.n_agents + self.src
+
+    @property
+    def bearing(self) -> np.ndarray:
+        """CCW bearing ``phi_ij`` in ``[-pi, pi]`` per edge."""
+        return np.arctan2(self.sin_bearing, self.cos_bearing)
+
+    @property
+    def rel_orient(self) -> np.ndarray:
+        """Relative orientation ``theta_ij`` in ``[-pi, pi]`` per edge."""
+        return np.arctan2(self.sin_rel, self.cos_rel)
 
     def adjacency(self) -> np.ndarray:
         """The neighbourhood graph as a dense bool matrix ``(E, N, N)``."""
@@ -77,62 +95,61 @@ class Neighborhood:
 
     def padded(self, values: np.ndarray, fill: float = 0.0) -> np.ndarray:
         """Scatter per-edge ``values`` (M, ...) into a ``(E, N, K, ...)`` block."""
-        tail = values.shape[1:]
-        out = np.full((self.num_envs * self.n_agents * self.k, *tail), fill, dtype=values.dtype)
-        out[self.slot] = values[self.keep]
-        return out.reshape(self.num_envs, self.n_agents, self.k, *tail)
+        shape = (self.num_envs, self.n_agents, self.k, *values.shape[1:])
+        if self.slot is None:
+            return values.reshape(shape)
+        out = np.full((self.num_envs * self.n_agents * self.k, *values.shape[1:]), fill, dtype=values.dtype)
+        out[self.slot] = values if self.keep is None else values[self.keep]
+        return out.reshape(shape)
+
+    def padded_columns(self, cols: list[np.ndarray], dtype: type = np.float32) -> np.ndarray:
+        """Stack per-edge columns into a zero-padded ``(E, N, K, len(cols))`` block of ``dtype``."""
+        n = self.num_envs * self.n_agents * self.k
+        out = np.zeros((n, len(cols)), dtype=dtype)
+        for c, col in enumerate(cols):
+            if self.slot is None:
+                out[:, c] = col
+            else:
+                out[self.slot, c] = col if self.keep is None else col[self.keep]
+        return out.reshape(self.num_envs, self.n_agents, self.k, len(cols))
 
 
-def _resolve_backend(backend: str, n_agents: int, radius: float | None) -> str:
+def _resolve_backend(backend: str, num_envs: int, n_agents: int, radius: float | None) -> str:
     if backend not in BACKENDS:
         raise ValueError(f"neighbor_backend must be one of {BACKENDS}, got {backend!r}")
     if backend == "auto":
-        return "kdtree" if radius is not None and n_agents >= KDTREE_MIN_AGENTS else "dense"
+        big = num_envs * n_agents * n_agents > DENSE_MAX_PAIRS
+        return "kdtree" if radius is not None and big else "dense"
     if backend == "kdtree" and radius is None:
         raise ValueError("neighbor_backend='kdtree' needs a finite comm_radius")
     return backend
 
 
-def _pair_quantities(geom, pos, theta, env, src, dst):
-    disp = geom.displacement(pos[env, dst] - pos[env, src])
-    dist = np.sqrt(disp[:, 0] * disp[:, 0] + disp[:, 1] * disp[:, 1])
-    ang = np.arctan2(disp[:, 1], disp[:, 0])
-    bearing = wrap_angle(ang - theta[env, src])
-    rel_orient = wrap_angle(ang + np.pi - theta[env, dst])
-    return disp, dist, bearing, rel_orient
+@lru_cache(maxsize=16)
+def _complete_edges(num_envs: int, n_agents: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All directed pairs ``i != j`` of every copy, in lexicographic order (read-only)."""
+    off = ~np.eye(n_agents, dtype=bool)
+    src, dst = np.nonzero(off)
+    env = np.repeat(np.arange(num_envs), src.size)
+    out = (env, np.tile(src, num_envs), np.tile(dst, num_envs))
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
-def _dense_edges(geom, pos, alive, radius):
-    E, N = alive.shape
-    pair_ok = alive[:, :, None] & alive[:, None, :]
-    pair_ok &= ~np.eye(N, dtype=bool)[None]
-    if radius is not None:
-        disp = geom.displacement(pos[:, None, :, :] - pos[:, :, None, :])
-        dist = np.sqrt(disp[..., 0] * disp[..., 0] + disp[..., 1] * disp[..., 1])
-        pair_ok &= dist <= radius
-    return np.nonzero(pair_ok)
+def _off_diagonal(a: np.ndarray) -> np.ndarray:
+    """Entries ``[e, i, j], i != j`` of ``(E, N, N, ...)`` in lexicographic order, flattened."""
+    E, N = a.shape[:2]
+    tail = a.shape[3:]
+    flat = a.reshape(E, N * N, *tail)[:, 1:]
+    return flat.reshape(E, N - 1, N + 1, *tail)[:, :, :N].reshape(E * N * (N - 1), *tail)
 
 
-def _kdtree_edges(geom, pos, alive, radius):
-    E, N = alive.shape
-    env_all, agent_all = np.nonzero(alive)
-    if env_all.size < 2:
-        empty = np.zeros(0, dtype=np.intp)
-        return empty, empty, empty
-    spacing = 3.0 * radius + 1.0
-    pts = np.column_stack([pos[env_all, agent_all], env_all * spacing])
-    if geom.torus:
-        box = [geom.size, geom.size, max(E, 1) * spacing]
-        pts[:, :2] = np.where(pts[:, :2] >= geom.size, 0.0, pts[:, :2])
-        tree = cKDTree(pts, boxsize=box)
-    else:
-        tree = cKDTree(pts)
-    pairs = tree.query_pairs(radius * (1.0 + 1e-9) + 1e-9, output_type="ndarray")
-    a = np.concatenate([pairs[:, 0], pairs[:, 1]])
-    b = np.concatenate([pairs[:, 1], pairs[:, 0]])
-    env, src, dst = env_all[a], agent_all[a], agent_all[b]
-    order = np.lexsort((dst, src, env))
-    return env[order], src[order], dst[order]
+def _direction_terms(dx, dy, dist, ci, si, cj, sj):
+    """cos/sin of the bearing (seen from i) and of the relative orientation (i seen from j)."""
+    inv = 1.0 / np.maximum(dist, 1e-300)
+    ux, uy = dx * inv, dy * inv
+    return ux * ci + uy * si, uy * ci - ux * si, -(ux * cj + uy * sj), ux * sj - uy * cj
 
 
 def compute_neighborhood(
@@ -146,65 +163,123 @@ def compute_neighborhood(
 ) -> Neighborhood:
     """Neighbourhoods of all active agents; ``radius=None`` is the global graph."""
     E, N = alive.shape
-    backend = _resolve_backend(backend, N, radius)
+    backend = _resolve_backend(backend, E, N, radius)
+    c, s = np.cos(theta), np.sin(theta)
+    complete = False
     if backend == "dense":
-        env, src, dst = _dense_edges(geom, pos, alive, radius)
+        px, py = pos[..., 0], pos[..., 1]
+        dx_d = geom.displacement(px[:, None, :] - px[:, :, None])
+        dy_d = geom.displacement(py[:, None, :] - py[:, :, None])
+        d2_d = dx_d * dx_d + dy_d * dy_d
+        complete = radius is None and bool(alive.all())
+        if complete:
+            dist_d = np.sqrt(d2_d)
+            env, src, dst = _complete_edges(E, N)
+            terms = _direction_terms(dx_d, dy_d, dist_d, c[:, :, None], s[:, :, None], c[:, None, :], s[:, None, :])
+            dx, dy, dist, cb, sb, cr, sr = (_off_diagonal(a) for a in (dx_d, dy_d, dist_d, *terms))
+        else:
+            ok = alive[:, :, None] & alive[:, None, :] & ~np.eye(N, dtype=bool)[None]
+            if radius is not None:
+                ok &= d2_d <= radius * radius
+            flat = np.flatnonzero(ok)
+            env, rem = np.divmod(flat, N * N)
+            src, dst = np.divmod(rem, N)
+            dx, dy, d2 = (a.reshape(-1).take(flat) for a in (dx_d, dy_d, d2_d))
+            dist = np.sqrt(d2)
     else:
         env, src, dst = _kdtree_edges(geom, pos, alive, radius)
-    disp, dist, bearing, rel_orient = _pair_quantities(geom, pos, theta, env, src, dst)
-    if backend == "kdtree":  # exact radius test with the shared distance expression
-        ok = dist <= radius
-        env, src, dst, disp, dist, bearing, rel_orient = (
-            x[ok] for x in (env, src, dst, disp, dist, bearing, rel_orient)
-        )
-    group = env * N + src
-    count_flat = np.bincount(group, minlength=E * N)
+        disp = geom.displacement(pos[env, dst] - pos[env, src])
+        dx, dy = disp[:, 0], disp[:, 1]
+        d2 = dx * dx + dy * dy
+        ok = d2 <= radius * radius  # exact radius test with the shared expression
+        env, src, dst, dx, dy = env[ok], src[ok], dst[ok], dx[ok], dy[ok]
+        dist = np.sqrt(d2[ok])
+    if not complete:
+        gi, gj = env * N + src, env * N + dst
+        cf, sf = c.reshape(-1), s.reshape(-1)
+        cb, sb, cr, sr = _direction_terms(dx, dy, dist, cf.take(gi), sf.take(gi), cf.take(gj), sf.take(gj))
+    if complete:
+        count_flat = np.full(E * N, N - 1, dtype=np.intp)
+    else:
+        count_flat = np.bincount(env * N + src, minlength=E * N)
     k = max(N - 1, 1) if max_neighbors is None else max(min(max_neighbors, N - 1), 1)
-    starts = np.concatenate([[0], np.cumsum(count_flat)[:-1]])
-    if count_flat.size and count_flat.max(initial=0) > k:
+    keep: np.ndarray | None = None
+    if count_flat.max(initial=0) > k:
         # keep the k nearest per agent (ties by index), in increasing index order
+        group = env * N + src
+        starts = np.concatenate([[0], np.cumsum(count_flat)[:-1]])
         by_dist = np.lexsort((dst, dist, group))
         rank_d = np.empty_like(by_dist)
         rank_d[by_dist] = np.arange(by_dist.size) - starts[group[by_dist]]
         keep = rank_d < k
         kept_group = group[keep]
+        kept_dst = dst[keep]
+    else:
+        kept_group, kept_dst = None, dst
+    if kept_dst.size == E * N * k:
+        slot = None  # every row valid, edges already in block order
+        mask = np.ones((E, N, k), dtype=bool)
+        idx = kept_dst.reshape(E, N, k)
+    else:
+        kept_group = env * N + src if kept_group is None else kept_group
         kept_counts = np.bincount(kept_group, minlength=E * N)
         kept_starts = np.concatenate([[0], np.cumsum(kept_counts)[:-1]])
-        rank = np.arange(kept_group.size) - kept_starts[kept_group]
-    else:
-        keep = np.ones(group.size, dtype=bool)
-        kept_group = group
-        rank = np.arange(group.size) - starts[group]
-    slot = kept_group * k + rank
-    mask = np.zeros(E * N * k, dtype=bool)
-    mask[slot] = True
-    idx = np.zeros(E * N * k, dtype=np.intp)
-    idx[slot] = dst[keep]
+        slot = kept_group * k + (np.arange(kept_group.size) - kept_starts[kept_group])
+        mask = np.zeros(E * N * k, dtype=bool)
+        mask[slot] = True
+        idx = np.zeros(E * N * k, dtype=np.intp)
+        idx[slot] = kept_dst
+        mask, idx = mask.reshape(E, N, k), idx.reshape(E, N, k)
     return Neighborhood(
         num_envs=E,
         n_agents=N,
         env=env,
         src=src,
         dst=dst,
-        disp=disp,
+        disp=np.stack([dx, dy], axis=-1),
         dist=dist,
-        bearing=bearing,
-        rel_orient=rel_orient,
+        cos_bearing=cb,
+        sin_bearing=sb,
+        cos_rel=cr,
+        sin_rel=sr,
         count=count_flat.reshape(E, N),
         k=k,
         keep=keep,
         slot=slot,
-        mask=mask.reshape(E, N, k),
-        idx=idx.reshape(E, N, k),
+        mask=mask,
+        idx=idx,
     )
+
+
+def _kdtree_edges(geom, pos, alive, radius):
+    E, N = alive.shape
+    env_all, agent_all = np.nonzero(alive)
+    if env_all.size < 2:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty, empty
+    spacing = 3.0 * radius + 1.0
+    pts = np.column_stack([pos[env_all, agent_all], env_all * spacing])
+    if geom.torus:
+        pts[:, :2] = np.where(pts[:, :2] >= geom.size, 0.0, pts[:, :2])
+        tree = cKDTree(pts, boxsize=[geom.size, geom.size, max(E, 1) * spacing])
+    else:
+        tree = cKDTree(pts)
+    pairs = tree.query_pairs(radius * (1.0 + 1e-9) + 1e-9, output_type="ndarray")
+    a = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    b = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    env, src, dst = env_all[a], agent_all[a], agent_all[b]
+    order = np.lexsort((dst, src, env))
+    return env[order], src[order], dst[order]
 
 
 def target_geometry(
     geom: Geometry, pos: np.ndarray, theta: np.ndarray, targets: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Distance ``(E, N, M)``, CCW bearing ``(E, N, M)`` and displacement ``(E, N, M, 2)`` from
-    every agent to every target point ``targets (E, M, 2)`` (e.g. evaders)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Distance, cos and sin of the CCW bearing ``(E, N, M)`` and displacement ``(E, N, M, 2)``
+    from every agent to every target point ``targets (E, M, 2)`` (e.g. evaders)."""
     disp = geom.displacement(targets[:, None, :, :] - pos[:, :, None, :])
-    dist = np.sqrt(disp[..., 0] * disp[..., 0] + disp[..., 1] * disp[..., 1])
-    bearing = wrap_angle(np.arctan2(disp[..., 1], disp[..., 0]) - theta[:, :, None])
-    return dist, bearing, disp
+    dx, dy = disp[..., 0], disp[..., 1]
+    dist = np.sqrt(dx * dx + dy * dy)
+    c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
+    cb, sb, _, _ = _direction_terms(dx, dy, dist, c, s, c, s)
+    return dist, cb, sb, disp

@@ -47,8 +47,8 @@ class FeatureBlock:
     def size(self) -> int:
         return len(self.names)
 
-    def clip(self, x: np.ndarray) -> np.ndarray:
-        return np.clip(x, np.asarray(self.low, np.float32), np.asarray(self.high, np.float32))
+    def clip(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        return np.clip(x, np.asarray(self.low, np.float32), np.asarray(self.high, np.float32), out=out)
 
 
 def unit_block(names: tuple[str, ...], signed: tuple[bool, ...]) -> FeatureBlock:
@@ -168,13 +168,13 @@ class ObservationModel:
     def build(
         self,
         nb: Neighborhood,
-        pair_rows: np.ndarray,
+        pair_cols: list[np.ndarray],
         local: np.ndarray,
         evader_rows: np.ndarray | None = None,
         evader_mask: np.ndarray | None = None,
     ) -> np.ndarray | dict[str, np.ndarray]:
-        """``pair_rows`` (M, F) per edge of ``nb``; ``local`` (E, N, L); evaders (E, N, M_e, G)."""
-        rows = self.pair.clip(nb.padded(pair_rows.astype(np.float32)))
+        """``pair_cols``: F per-edge columns (M,) of ``nb``; ``local`` (E, N, L); evaders (E, N, M_e, G)."""
+        rows = nb.padded_columns(pair_cols)  # pair features are bounded by construction (float32 cast)
         weight = nb.mask.astype(np.float32)
         local = self.local.clip(local.astype(np.float32))
         sets = [(rows, weight)]

@@ -34,7 +34,7 @@ class PursuitBase(SwarmTask):
         self.evader_radius = float(evader_radius) if evader_radius is not None else self.obs_radius
         self.evader_speed = float(evader_speed)
         self.evaders = np.zeros((self.num_envs, self.n_evaders, 2))
-        self._ev_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._ev_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _spawn(self, rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
         L = self.geom.size
@@ -68,12 +68,12 @@ class PursuitBase(SwarmTask):
         self.evaders = np.where(env_mask[:, None, None], moved, self.evaders)
         self._ev_cache = None
 
-    def evader_geometry(self) -> tuple[np.ndarray, np.ndarray]:
-        """Distance and CCW bearing ``(E, N, n_evaders)`` from every pursuer to every evader."""
+    def evader_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Distance, cos and sin of the CCW bearing ``(E, N, n_evaders)`` from every pursuer to every
+        evader (distance ``inf`` for inactive pursuers)."""
         if self._ev_cache is None:
-            dist, bearing, _ = target_geometry(self.geom, self.pos, self.theta, self.evaders)
-            dist = np.where(self.alive[..., None], dist, np.inf)
-            self._ev_cache = (dist, bearing)
+            dist, cb, sb, _ = target_geometry(self.geom, self.pos, self.theta, self.evaders)
+            self._ev_cache = (np.where(self.alive[..., None], dist, np.inf), cb, sb)
         return self._ev_cache
 
     def _invalidate(self) -> None:

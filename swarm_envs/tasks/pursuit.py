@@ -116,7 +116,7 @@ class Pursuit(PursuitBase):
     def path_lengths(self, nb: Neighborhood) -> np.ndarray:
         """Normalised shortest comm-graph path length from every pursuer to the evader ``(E, N)``."""
         if self._path_cache is None:
-            dist, _ = self.evader_geometry()
+            dist = self.evader_geometry()[0]
             d_e = dist[..., 0]
             observes = (d_e <= self.obs_radius) & self.alive
             raw = protocols.evader_path_lengths(
@@ -133,14 +133,9 @@ class Pursuit(PursuitBase):
 
     def _local_features(self, nb: Neighborhood) -> list[np.ndarray]:
         cols = super()._local_features(nb)
-        dist, bearing = self.evader_geometry()
-        d, b = dist[..., 0], bearing[..., 0]
+        d, cb, sb = (x[..., 0] for x in self.evader_geometry())
         seen = d <= self.obs_radius
-        cols += [
-            np.where(seen, d / self.obs_radius, 1.0),
-            np.where(seen, np.cos(b), 0.0),
-            np.where(seen, np.sin(b), 0.0),
-        ]
+        cols += [np.where(seen, d / self.obs_radius, 1.0), np.where(seen, cb, 0.0), np.where(seen, sb, 0.0)]
         if self.feature_set == "comm":
             cols.append(self.path_lengths(nb))
         return cols

@@ -102,9 +102,9 @@ class PursuitMulti(PursuitBase):
         return unit_block(("d_evader", "cos_evader", "sin_evader"), (False, True, True)), self.n_evaders
 
     def _evader_features(self, nb: Neighborhood) -> tuple[np.ndarray, np.ndarray]:
-        dist, bearing = self.evader_geometry()
+        dist, cb, sb = self.evader_geometry()
         seen = dist <= self.obs_radius
-        rows = np.stack([np.where(seen, dist / self.obs_radius, 1.0), np.cos(bearing), np.sin(bearing)], axis=-1)
+        rows = np.stack([np.where(seen, dist / self.obs_radius, 1.0), cb, sb], axis=-1)
         rows = np.where(seen[..., None], rows, np.array([1.0, 0.0, 0.0]))
         return rows, seen
 
