@@ -39,7 +39,7 @@ from .stepsize import EvolutionPath
 from .surrogate import SurrogateConfig, fit_surrogate, select_model_kind
 
 ZERO_MULTIPLIER = 1e-12  # a multiplier at or below this counts as "≈ 0" (bound inactive)
-MAX_CHOL_RATIO = 1e15  # stop() once the Cholesky diagonal spans more than this
+MAX_CHOL_RATIO = 1e7  # stop() once the Cholesky diagonal spans more than this (cond(Σ) ≥ ratio²)
 
 
 class _MOREFamily(BlackBoxOptimizer):
@@ -235,6 +235,25 @@ class _PathStepSize(_DecoupledUpdate):
         return {"step_size_factor": sigma, "path_length": float(np.linalg.norm(self.path.path))}
 
 
+class _ScheduledEntropy(_DecoupledUpdate):
+    """Fixed entropy schedule after the decoupled updates: H_{t+1} = β = γ(H_t − H₀) + H₀ (5.2.2.2, 5.3.3).
+
+    The covariance returned by the covariance dual is rescaled so that its entropy equals the schedule
+    (the dual shapes the covariance, the schedule sets its size).
+    """
+
+    def _entropy_log_det_floor(self) -> float | None:
+        return None  # the schedule is applied by rescaling, not as a bound inside the dual
+
+    def _entropy_control(self, old: Gaussian, diag: dict[str, Any]) -> dict[str, Any]:
+        if self.hp.entropy_gamma is None or diag["model_type"] == "none":
+            return {}
+        beta = self.hp.entropy_gamma * (old.entropy - self.min_entropy) + self.min_entropy
+        sigma = math.exp((beta - self.dist.entropy) / self.dim)
+        self.dist = Gaussian(self.dist.mean, self.dist.chol * sigma)
+        return {"step_size_factor": sigma}
+
+
 class MORE(_JointUpdate):
     """Original MORE (Abdolmaleki et al. 2015; thesis 5.2.2) with a least-squares surrogate."""
 
@@ -249,7 +268,7 @@ class MORELS(_JointUpdate):
     name = "more_ls"
 
 
-class CAMORE(_DecoupledUpdate):
+class CAMORE(_ScheduledEntropy):
     """Coordinate-ascent MORE: decoupled trust regions, fixed entropy schedule (5.3.1)."""
 
     Params = CAMOREParams
