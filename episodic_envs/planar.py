@@ -20,6 +20,7 @@ points are materialised.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -152,6 +153,7 @@ def segments_intersect(
     return (d1 != d2) & (d3 != d4)
 
 
+@functools.lru_cache(maxsize=32)
 def _nonadjacent_pairs(n_links: int) -> tuple[np.ndarray, np.ndarray]:
     pairs = [(i, j) for i in range(n_links) for j in range(i + 2, n_links)]
     return np.array([p[0] for p in pairs], dtype=int), np.array([p[1] for p in pairs], dtype=int)

@@ -1,0 +1,287 @@
+"""Hole reacher: geometry, reward, golden agreement with fancy_gym, ProMP vs step twin, rendering."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import registry  # noqa: F401  (registers the ids)
+from episodic_envs import planar
+from episodic_envs.tasks.hole_reacher import (
+    FANCY,
+    THESIS,
+    HoleReacherEnv,
+    HoleReacherModel,
+    HoleReacherProMPEnv,
+    make_config,
+)
+
+GOLDEN = Path("/work/shared/golden")
+FIXED = dict(random_start=False, hole_width=0.25, hole_x=2.0, hole_depth=1.0)
+
+
+def seg(*pts: tuple[float, float]) -> np.ndarray:
+    """Joint positions (n+1, 2) of a polyline."""
+    return np.array(pts, dtype=np.float64)
+
+
+# ----------------------------------------------------------------------------- geometry
+@pytest.mark.parametrize(
+    "joints,hit",
+    [
+        (seg((0, 0), (0, 1), (1, 1)), False),  # above ground
+        (seg((0, 0), (1, -0.5)), True),  # into the ground left of the hole
+        (seg((2, 0.5), (2, -0.5)), False),  # straight down the hole centre
+        (seg((2, 0.5), (2, -1.5)), True),  # through the hole floor
+        (seg((2.05, 0.5), (2.3, -0.3)), True),  # through the right wall
+        (seg((1.9, 0.0), (1.9, -0.9)), False),  # along the left wall (boundary x is free)
+        (seg((0, 0), (1.0, 0.0), (2.0, 0.0)), False),  # lying on the ground (y = 0 is free)
+        (seg((3, 1), (3, -1e-9)), True),  # just below ground right of the hole
+    ],
+)
+def test_soil_collision_constructed_cases(joints: np.ndarray, hit: bool) -> None:
+    for n in (None, 100):
+        assert bool(planar.soil_collision(joints[None], 2.0, 0.2, 1.0, n_samples=n)[0]) is hit
+
+
+def test_sampled_check_misses_a_corner_the_continuous_one_catches() -> None:
+    # both end points are free, the middle of the link cuts the hole's left corner (1.9, 0)
+    link = seg((1.5, 0.05), (2.0, -0.06))
+    assert planar.soil_collision(link[None], 2.0, 0.2, 1.0)[0]
+    assert not planar.soil_collision(link[None], 2.0, 0.2, 1.0, n_samples=2)[0]
+    assert planar.soil_collision(link[None], 2.0, 0.2, 1.0, n_samples=100)[0]
+    short = seg((0.904, 0.0995), (1.904, -0.0005))  # in the soil only for s in (0.995, 0.996)
+    assert planar.soil_collision(short[None], 2.0, 0.2, 1.0)[0]
+    assert not planar.soil_collision(short[None], 2.0, 0.2, 1.0, n_samples=100)[0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-3, 3), min_size=4, max_size=4), st.integers(2, 40))
+def test_sampled_soil_check_equals_brute_force(coords: list[float], n: int) -> None:
+    a, b = np.array(coords[:2]), np.array(coords[2:])
+    pts = a + np.linspace(0, 1, n)[:, None] * (b - a)
+    left, right, floor = 1.9, 2.1, -1.0
+    x, y = pts[:, 0], pts[:, 1]
+    brute = np.any(((x < left) & (y < 0)) | ((x > right) & (y < 0)) | ((x > left) & (x < right) & (y < floor)))
+    fast = planar.soil_collision(np.stack([a, b])[None], 2.0, 0.2, 1.0, n_samples=n)[0]
+    margin = min(np.abs(x - left).min(), np.abs(x - right).min(), np.abs(y).min(), np.abs(y - floor).min())
+    if margin > 1e-9:  # away from exact-boundary ties
+        assert bool(fast) == bool(brute)
+
+
+def test_self_collision_and_prefilter() -> None:
+    folded = np.array([0.0, 2.5, 2.5, 0.0, 0.0])  # links 1 and 3 cross
+    joints, angles = planar.forward_kinematics(folded[None], np.ones(5), return_angles=True)
+    assert planar.self_collision(joints)[0] and planar.self_collision(joints, angles)[0]
+    bent = np.array([np.pi / 2, -0.6, -0.6, -0.6, -0.6])  # a smooth curve: no collision
+    joints, angles = planar.forward_kinematics(bent[None], np.ones(5), return_angles=True)
+    assert not planar.self_collision(joints)[0] and not planar.self_collision(joints, angles)[0]
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-np.pi, np.pi, size=(2000, 5))
+    joints, angles = planar.forward_kinematics(q, np.ones(5), return_angles=True)
+    full = planar.self_collision(joints)
+    assert 0 < full.sum() < len(q)
+    np.testing.assert_array_equal(planar.self_collision(joints, angles), full)
+
+
+def test_forward_kinematics_upright_and_base() -> None:
+    joints = planar.forward_kinematics(np.array([[np.pi / 2, 0, 0, 0, 0]]), np.ones(5), base=np.array([3.0, 0.0]))
+    np.testing.assert_allclose(joints[0, :, 0], 3.0, atol=1e-12)
+    np.testing.assert_allclose(joints[0, :, 1], np.arange(6.0), atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- reward
+def test_thesis_reward_terms() -> None:
+    m = HoleReacherModel(THESIS)
+    ctx = {k: np.asarray(v)[None] for k, v in m.sample_context(np.random.default_rng(0)).items()}
+    u = np.full((1, 5), 2.0)  # tau = 20
+    z = np.zeros((1, 5))
+
+    def r(ee: tuple[float, float], collided: bool, terminal: bool, dense: bool = True) -> float:
+        mm = m if dense else HoleReacherModel(make_config(reward="sparse"))
+        joints = np.zeros((1, 6, 2))
+        joints[0, -1] = ee
+        return float(mm.reward(joints, u, z, np.array([collided]), np.array([terminal]), ctx)[0][0])
+
+    d = np.hypot(1.0, 1.1)
+    assert r((1.0, 1.0), False, False) == pytest.approx(np.exp(-d) - 0.2)
+    assert r((2.0, -0.6), False, False) == pytest.approx(1.6 - 0.2)
+    assert r((2.0, -0.6), False, True) == pytest.approx(np.exp(-0.5) - 0.2)
+    assert r((2.0, -0.6), True, True) == pytest.approx(0.25 * np.exp(-0.5) - 0.2)
+    assert r((2.0, -0.6), False, False, dense=False) == pytest.approx(-0.02)
+    assert r((2.0, -0.6), True, True, dense=False) == pytest.approx(0.25 * np.exp(-0.5) - 0.02)
+
+
+def test_noisy_depth_and_fixed_geometry() -> None:
+    env = HoleReacherProMPEnv(noisy=True)
+    assert env.config.depth_noise == (0.98, 1.02)
+    depths = np.array([env.model.sample_context(np.random.default_rng(i))["hole_depth"] for i in range(200)])
+    assert depths.min() >= 0.98 and depths.max() <= 1.02 and depths.std() > 0.005
+    ctx = HoleReacherProMPEnv().model.sample_context(np.random.default_rng(0))
+    assert (ctx["hole_x"], ctx["hole_width"], ctx["hole_depth"]) == (2.0, 0.2, 1.0)
+    np.testing.assert_allclose(ctx["goal"], [2.0, -0.1])
+    np.testing.assert_allclose(ctx["q0"], [np.pi / 2, 0, 0, 0, 0])
+
+
+def test_param_dims_and_bounds() -> None:
+    env = gym.make("pszoo/HoleReacherProMP-v0")
+    assert env.unwrapped.param_dim == 15 and np.all(np.isfinite(env.action_space.high))
+    fancy = gym.make("pszoo/HoleReacherProMP-v0", config="fancy")
+    assert fancy.unwrapped.param_dim == 25 and np.all(np.isfinite(fancy.action_space.high))
+
+
+def test_unknown_and_bad_kwargs_raise() -> None:
+    with pytest.raises(TypeError, match="hole_wdth"):
+        HoleReacherProMPEnv(hole_wdth=0.3)
+    with pytest.raises(ValueError, match="reward"):
+        HoleReacherProMPEnv(reward="medium")
+    with pytest.raises(ValueError, match="config"):
+        HoleReacherProMPEnv(config="alr")
+    with pytest.raises(ValueError, match="hole_depth"):
+        HoleReacherEnv(hole_depth=-1.0)
+    with pytest.raises(ValueError, match="noisy"):
+        HoleReacherEnv(noisy="yes")
+
+
+# ----------------------------------------------------------------------------- episodes
+def test_zero_params_stay_upright_without_collision() -> None:
+    env = HoleReacherProMPEnv()
+    out = env.evaluate(np.zeros((1, 15)), seeds=0)
+    assert out["length"][0] == 200 and not out["collision"][0]
+    assert out["action_cost"][0] == 0.0 and out["final_ee_y"][0] == pytest.approx(5.0)
+
+
+def test_folding_params_end_with_penalty_not_nan() -> None:
+    env = HoleReacherProMPEnv(reward="sparse")
+    last_basis = np.tile([0.0, 0.0, 1.0], 5)  # constant weights would cancel with the zero start
+    out = env.evaluate(np.stack([2 * np.pi * last_basis, -2 * np.pi * last_basis, 1e9 * last_basis]), seeds=0)
+    assert np.all(out["collision"]) and np.all(out["length"] < 200) and np.all(np.isfinite(out["return"]))
+
+
+@pytest.mark.parametrize("kwargs", [dict(), dict(reward="sparse", noisy=True), dict(config="fancy")])
+def test_evaluate_rows_equal_steps(kwargs: dict) -> None:
+    env = gym.make("pszoo/HoleReacherProMP-v0", **kwargs)
+    base = env.unwrapped
+    env.reset(seed=42)
+    params = np.random.default_rng(1).normal(scale=0.4, size=(6, base.param_dim))
+    infos = [env.step(p) for p in params]
+    batch = base.evaluate(params, seeds=[i[4]["episode_seed"] for i in infos])
+    for k, (_, ret, _, _, info) in enumerate(infos):
+        assert batch["return"][k] == ret
+        for key in ("is_success", "length", "collision", "final_goal_dist"):
+            assert batch[key][k] == info[key]
+
+
+def test_step_twin_reproduces_promp_episode() -> None:
+    """Feeding the ProMP env's executed commands to the step twin gives the same rewards."""
+    for kwargs in (dict(), dict(config="fancy"), dict(reward="sparse", noisy=True)):
+        promp = HoleReacherProMPEnv(**kwargs)
+        params = np.random.default_rng(3).normal(scale=0.5, size=(4, promp.param_dim))
+        out = promp.evaluate(params, seeds=[0, 1, 2, 3], return_trajectories=True)
+        twin = HoleReacherEnv(**kwargs)
+        for k in range(4):
+            twin.reset(seed=int(out["episode_seed"][k]))
+            total, t = 0.0, 0
+            while True:
+                obs, r, term, trunc, info = twin.step(out["action"][k, t].astype(np.float32))
+                assert r == pytest.approx(out["step_reward"][k, t], abs=1e-5)
+                total, t = total + r, t + 1
+                if term or trunc:
+                    break
+            assert t == out["length"][k] and total == pytest.approx(out["return"][k], abs=1e-4)
+            assert info["collision"] == out["collision"][k] and info["is_success"] == out["is_success"][k]
+            np.testing.assert_allclose(obs[:5], out["pos"][k, t - 1], atol=1e-4)
+
+
+def test_step_env_bad_actions_and_order() -> None:
+    env = HoleReacherEnv()
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(5))
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (11,) and obs[-1] == 0.0
+    with pytest.raises(ValueError, match=r"\(5,\)"):
+        env.step(np.zeros(4))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full(5, np.nan))
+    obs2 = env.step(np.zeros(5, np.float32))[0]
+    assert obs2[-1] == pytest.approx(1 / 200)
+
+
+# ----------------------------------------------------------------------------- golden
+@pytest.mark.parametrize("variant", ["v0", "fixed"])
+@pytest.mark.parametrize("group", ["std", "s03"])
+def test_golden_promp_episodes(variant: str, group: str) -> None:
+    g = dict(np.load(GOLDEN / f"holereacher_promp_{variant}_{group}.npz"))
+    env = HoleReacherProMPEnv(config="fancy", **(FIXED if variant == "fixed" else {}))
+    out = env.evaluate(g["params"], seeds=g["reset_seed"].astype(np.int64), return_trajectories=True)
+    np.testing.assert_array_equal(out["length"], g["ep_length"])
+    np.testing.assert_array_equal(out["collision"], g["is_collided"])
+    np.testing.assert_array_equal(out["is_success"], g["is_success"])
+    np.testing.assert_allclose(out["return"], g["ep_return"], rtol=1e-6, atol=1e-4)
+    np.testing.assert_allclose(out["des_pos"], g["des_pos"], atol=2e-6)
+    rows = np.arange(len(g["params"]))
+    final_ee = out["joints"][rows, out["length"] - 1, -1]
+    np.testing.assert_allclose(final_ee, g["final_ee"], atol=1e-5)
+    np.testing.assert_allclose(np.nan_to_num(out["step_reward"]), np.nan_to_num(g["step_rewards"]), atol=1e-5)
+
+
+@pytest.mark.parametrize("variant", ["v0", "fixed"])
+@pytest.mark.parametrize("group", ["random", "const"])
+def test_golden_step_episodes(variant: str, group: str) -> None:
+    g = dict(np.load(GOLDEN / f"holereacher_step_{variant}_{group}.npz"))
+    env = HoleReacherEnv(config="fancy", **(FIXED if variant == "fixed" else {}))
+    for e, seed in enumerate(g["reset_seed"]):
+        obs, _ = env.reset(seed=int(seed))
+        np.testing.assert_array_equal(obs[:5], g["init_joint_angles"][e].astype(np.float32))
+        steps = []
+        for t in range(200):
+            obs, r, term, trunc, info = env.step(g["actions"][e, t])
+            flags = (info["collision"], info["soil_collision"], info["self_collision"] or info["joint_limit"])
+            steps.append((r, *flags, *obs[:5]))
+            if term or trunc:
+                break
+        n = g["length"][e]
+        rec = np.array(steps, dtype=np.float64)
+        assert len(rec) == n and term == g["terminated"][e, n - 1] and trunc == g["truncated"][e, n - 1]
+        np.testing.assert_allclose(rec[:, 0], g["reward"][e, :n], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(rec[:, 1].astype(bool), g["is_collided"][e, :n])
+        np.testing.assert_array_equal(rec[:, 2].astype(bool), g["wall_collision"][e, :n])
+        np.testing.assert_array_equal(rec[:, 3].astype(bool), g["self_collision"][e, :n])
+        np.testing.assert_allclose(rec[:, 4:], g["joint_pos"][e, :n], atol=1e-6)
+        assert rec[:, 0].sum() == pytest.approx(g["ep_return"][e], abs=1e-10)
+
+
+def test_fancy_preset_constants() -> None:
+    assert FANCY.control == "velocity" and FANCY.collision_samples == 100 and FANCY.n_basis == 5
+    assert FANCY.max_action == pytest.approx(2 * np.pi, abs=1e-6) and FANCY.weight_scale == 2.0
+
+
+# ----------------------------------------------------------------------------- rendering
+def test_render_frames_and_rgb_array() -> None:
+    env = gym.make("pszoo/HoleReacherProMP-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    frames = env.unwrapped.render_frames(np.zeros(15), seed=0, every=50)
+    assert len(frames) == 1 + 4 and all(f.shape == frame.shape for f in frames)
+    step_env = gym.make("pszoo/HoleReacher-v0", render_mode="rgb_array")
+    step_env.reset(seed=0)
+    step_env.step(step_env.action_space.sample())
+    assert step_env.render().shape == frame.shape
+
+
+def test_pszoo_render_cli(tmp_path: Path) -> None:
+    params = tmp_path / "p.npy"
+    np.save(params, np.linspace(-0.5, 0.5, 15))
+    out = tmp_path / "ep.gif"
+    cmd = [sys.executable, "-m", "benchmarks.cli", "render", "pszoo/HoleReacherProMP-v0"]
+    res = subprocess.run(cmd + ["--params", str(params), "--out", str(out)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert out.stat().st_size > 1000 and out.read_bytes()[:3] == b"GIF"
