@@ -4,6 +4,8 @@ Wierstra, Schaul, Glasmachers, Sun, Peters, Schmidhuber (2014), *Natural evoluti
 JMLR 15, Algorithm 5. The search distribution is ``N(m, σ² B Bᵀ)`` with ``det B = 1``; the
 natural-gradient step on the local coordinates is applied through the matrix exponential,
 ``B ← B expm(η_B/2 · G_B)`` and ``σ ← σ exp(η_σ/2 · G_σ)``, so ``A = σB`` stays non-singular.
+``G_B`` is symmetric, so ``expm`` is evaluated exactly through its eigendecomposition
+(:func:`sym_expm`, equal to ``scipy.linalg.expm`` to rounding and much faster for small n).
 
 Fitness shaping uses the rank-based utilities of the paper,
 ``u_k ∝ max(0, ln(λ/2 + 1) − ln k)`` normalised to sum one, minus ``1/λ``.
@@ -19,7 +21,6 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
 from algos.base import BlackBoxOptimizer, StopStatus
 
@@ -43,12 +44,19 @@ def decoupled_kl(mean_new: np.ndarray, cov_new: np.ndarray, mean_old: np.ndarray
         L_new = np.linalg.cholesky(cov_new)
     except np.linalg.LinAlgError:
         return float("nan"), float("nan")
-    dm = scipy.linalg.solve_triangular(L_old, mean_new - mean_old, lower=True)
-    M = scipy.linalg.solve_triangular(L_old, L_new, lower=True)
+    # numpy's solve, not scipy's triangular solver: scipy's bundled OpenBLAS threads make tiny solves take ms
+    dm = np.linalg.solve(L_old, mean_new - mean_old)
+    M = np.linalg.solve(L_old, L_new)
     n = cov_old.shape[0]
     logdet_ratio = 2.0 * float(np.sum(np.log(np.diag(L_old))) - np.sum(np.log(np.diag(L_new))))
     kl_cov = 0.5 * (float(np.sum(M * M)) - n + logdet_ratio)
     return 0.5 * float(dm @ dm), max(kl_cov, 0.0)
+
+
+def sym_expm(S: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a symmetric matrix, ``V diag(exp(w)) Vᵀ``."""
+    w, V = np.linalg.eigh(0.5 * (S + S.T))
+    return (V * np.exp(w)) @ V.T
 
 
 def check_hyper(cls: type, overrides: dict[str, Any]) -> None:
@@ -152,7 +160,7 @@ class XNES(BlackBoxOptimizer):
         self._m = self._m + hp.eta_mean * self._sigma * self._B @ grad_delta
         sigma_factor = math.exp(0.5 * hp.eta_sigma * G_sigma)
         self._sigma *= sigma_factor
-        self._B = self._B @ scipy.linalg.expm(0.5 * hp.eta_B * G_B)
+        self._B = self._B @ sym_expm(0.5 * hp.eta_B * G_B)
         self._best_history.append(float(f.max()))
         if hp.tol_fun_iters and len(self._best_history) > hp.tol_fun_iters:
             del self._best_history[0]

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import registry
 from algos.base import StopStatus
 
-NAMES = ["cma_es", "xnes"]
+NAMES = ["cma_es", "xnes", "bbrl_ppo", "bbrl_trpl"]
 SMALL = {"bbrl_ppo": {"popsize": 16, "epochs": 5}, "bbrl_trpl": {"popsize": 16, "epochs": 5}}
 
 
