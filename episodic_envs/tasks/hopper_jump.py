@@ -1,0 +1,264 @@
+"""Hopper jump onto a box (thesis 5.5.2.4, App. B.5.4): ``pszoo/HopperJumpProMP-v0`` and ``pszoo/HopperJump-v0``."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import gymnasium
+import mujoco
+import numpy as np
+
+from episodic_envs import mujoco_core as mc
+from episodic_envs.mujoco_envs import Control, Episodes, MujocoProMPEnv, MujocoStepEnv, MujocoTask
+
+#: Gymnasium's Hopper-v5 model, loaded with MjSpec and extended at run time
+HOPPER_XML = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets", "hopper.xml")
+JOINTS = ("thigh_joint", "leg_joint", "foot_joint")
+GEAR = (200.0, 200.0, 200.0)  # N m per unit control (Gymnasium's motors)
+KP = np.array([1.0, 1.0, 1.0])  # normalised torque per rad
+KD = np.array([0.1, 0.1, 0.1])  # normalised torque per rad/s
+FRAME_SKIP = 4  # 4 x 2 ms = 8 ms control step (fancy_gym, Gymnasium)
+N_STEPS = 250  # 2 s episodes (fancy_gym)
+N_BASIS = 3
+MP_DURATION = 0.6  # s: the ProMP spans the take-off; afterwards its last target is held
+MP_BASIS_WIDTH = 0.02  # narrow normalised RBFs: fast crouch-then-extend transitions
+PARAM_BOUND = 3.0  # rad: weights are offsets from the standing pose
+
+BOX_HALF_LENGTH = 0.25  # m, along x (box top is 0.5 m x 0.5 m)
+BOX_HALF_DEPTH = 2.0  # m, the box reaches below the floor; its top height is set by moving it
+BOX_X_RANGE = (0.6, 0.7)  # box centre x (m)
+BOX_HEIGHT_RANGE = (0.38, 0.42)  # box top height (m)
+BOX_X_NOMINAL = 0.65
+BOX_HEIGHT_NOMINAL = 0.4
+
+HEIGHT_THRESHOLD = 2.0  # h_max threshold of R_height / R_dist
+BOX_HEIGHT_BONUS_THRESHOLD = 1.6  # h_T threshold of R_box
+HEALTHY_Z = 0.7
+HEALTHY_STATE = 100.0
+ON_BOX_TOLERANCE = 0.05  # m: sole within this of the box top (and touching it)
+
+
+def hopper_reward_terms(
+    h_max: np.ndarray,
+    h_final: np.ndarray,
+    d_min: np.ndarray,
+    d_final: np.ndarray,
+    healthy: np.ndarray,
+    on_box: np.ndarray,
+    vx_final: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """The reward terms of thesis App. B.5.4 (arrays over episodes).
+
+    ``R_height = 5 h_max`` if ``h_max < 2``; else ``10 + h_T`` if the hopper did not fall (healthy at
+    T, cond. 1) and ``2 h_max`` if it is falling over (cond. 2). ``R_dist = -5`` if ``h_max < 2``
+    else ``-5 d_{f,c,T}``; ``R_min_dist = -2 d_{f,c}``; ``R_healthy`` in {0, 1};
+    ``R_box = 5`` on the box with ``h_T > 1.6``; ``R_box_vel = -min(10 v_x^2, 1)`` on the box.
+    """
+    high = h_max >= HEIGHT_THRESHOLD
+    r_height = np.where(high, np.where(healthy, 10.0 + h_final, 2.0 * h_max), 5.0 * h_max)
+    r_dist = np.where(high, -5.0 * d_final, -5.0)
+    r_min_dist = -2.0 * d_min
+    r_healthy = healthy.astype(np.float64)
+    success = on_box & (h_final > BOX_HEIGHT_BONUS_THRESHOLD)
+    r_box = np.where(success, 5.0, 0.0)
+    r_box_vel = np.where(on_box, -np.minimum(10.0 * vx_final**2, 1.0), 0.0)
+    total = r_height + r_dist + r_min_dist + r_healthy + r_box + r_box_vel
+    return {
+        "task_reward": total,
+        "is_success": success,
+        "r_height": r_height,
+        "r_dist": r_dist,
+        "r_min_dist": r_min_dist,
+        "r_healthy": r_healthy,
+        "r_box": r_box,
+        "r_box_vel": r_box_vel,
+    }
+
+
+class HopperJumpTask(MujocoTask):
+    """Physics, noise and reward of the hopper jump (shared by the ProMP env and its step twin)."""
+
+    n_steps = N_STEPS
+    frame_skip = FRAME_SKIP
+    n_basis = N_BASIS
+    promp_kwargs = {"zero_start": True, "duration": MP_DURATION, "basis_width": MP_BASIS_WIDTH}
+    action_cost_weight = 1e-4
+    invalid_penalty = 10.0
+    check_joint_limits = False  # targets beyond a limit just press the joint against it
+    camera = "track"
+    joints = JOINTS
+
+    def __init__(self, noisy: bool = True) -> None:
+        self.noisy = bool(noisy)
+        self.kp, self.kd = KP.copy(), KD.copy()
+        self._finish_init(self.build_model("pd"))
+
+    def build_model(self, control: Control) -> mujoco.MjModel:
+        spec = mujoco.MjSpec.from_file(HOPPER_XML)
+        spec.modelname = "hopper_jump"
+        for act in list(spec.actuators):
+            spec.delete(act)
+        mc.add_joint_actuators(spec, JOINTS, GEAR, control, KP, KD)
+        box = spec.worldbody.add_body(name="box", pos=[BOX_X_NOMINAL, 0.0, BOX_HEIGHT_NOMINAL - BOX_HALF_DEPTH])
+        box.add_geom(
+            name="box_geom",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[BOX_HALF_LENGTH, BOX_HALF_LENGTH, BOX_HALF_DEPTH],
+            rgba=[0.35, 0.35, 0.8, 1.0],
+            condim=3,
+        )
+        box.add_site(name="box_top", pos=[0.0, 0.0, BOX_HALF_DEPTH])
+        foot = spec.body("foot")
+        # sole: the bottom of the foot capsule (geom centre (-0.065, 0, 0.1), radius 0.06)
+        foot.add_site(name="sole", pos=[-0.065, 0.0, 0.04])
+        mc.add_position_sensor(spec, "sole", "sole")
+        mc.add_position_sensor(spec, "box_top", "box_top")
+        mc.add_contact_sensor(spec, "foot_box", "foot_geom", "box_geom")
+        return mc.compile_spec(spec)
+
+    def sample_box(self, rng: np.random.Generator) -> tuple[float, float]:
+        """Box centre x and top height of one episode (fixed nominal values if not noisy)."""
+        if not self.noisy:
+            return BOX_X_NOMINAL, BOX_HEIGHT_NOMINAL
+        return float(rng.uniform(*BOX_X_RANGE)), float(rng.uniform(*BOX_HEIGHT_RANGE))
+
+    def setup(self, sim: mc.BatchedSim, rngs: list[np.random.Generator]) -> Episodes:
+        boxes = np.array([self.sample_box(r) for r in rngs]).reshape(len(rngs), 2)
+        models = sim.model_copies(len(rngs))
+        bid = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, "box")
+        for m, (x, h) in zip(models, boxes):
+            m.body_pos[bid] = (x, 0.0, h - BOX_HALF_DEPTH)
+        init = np.repeat(sim.make_state()[None], len(rngs), axis=0)
+        return Episodes(init, models, {"box_x": boxes[:, 0], "box_height": boxes[:, 1]})
+
+    def task_reward(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> dict[str, np.ndarray]:
+        qpos = sim.part(rec.state, "qpos")
+        qvel = sim.part(rec.state, "qvel")
+        torso_z = qpos[:, :, 1]
+        box_top = np.stack([eps.ctx["box_x"], np.zeros_like(eps.ctx["box_x"]), eps.ctx["box_height"]], axis=-1)
+        sole = sim.sensor(rec.sensordata, "sole")
+        dist = np.linalg.norm(sole - box_top[:, None, :], axis=-1)
+        h_final = torso_z[:, -1]
+        healthy = (
+            (h_final >= HEALTHY_Z)
+            & (np.abs(qpos[:, -1, 2:]) <= HEALTHY_STATE).all(axis=-1)
+            & (np.abs(qvel[:, -1]) <= HEALTHY_STATE).all(axis=-1)
+        )
+        touching = sim.sensor(rec.sensordata, "foot_box")[:, -1, 0] > 0
+        on_box = touching & (np.abs(sole[:, -1, 2] - eps.ctx["box_height"]) <= ON_BOX_TOLERANCE)
+        out = hopper_reward_terms(
+            torso_z.max(axis=1), h_final, dist.min(axis=1), dist[:, -1], healthy, on_box, qvel[:, -1, 0]
+        )
+        out.update(
+            max_height=torso_z.max(axis=1),
+            final_height=h_final,
+            min_box_distance=dist.min(axis=1),
+            final_box_distance=dist[:, -1],
+            on_box=on_box,
+            healthy=healthy,
+            box_x=eps.ctx["box_x"],
+            box_height=eps.ctx["box_height"],
+        )
+        return out
+
+    def trajectories(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> dict[str, np.ndarray]:
+        at = slice(self.frame_skip - 1, None, self.frame_skip)
+        return {"torso": sim.part(rec.state[:, at], "qpos")[..., :3], "sole": sim.sensor(rec.sensordata[:, at], "sole")}
+
+
+_DOC = """
+
+    ## Description
+    Gymnasium's Hopper (its installed ``hopper.xml``, loaded with ``mujoco.MjSpec``) stands in front
+    of a box (0.5 m x 0.5 m top, centre x ~ U{box_x}, top height ~ U{box_h}) and must jump onto it
+    (thesis 5.5.2.4). MuJoCo timestep 2 ms (RK4, as Gymnasium), control step 8 ms (frame skip 4),
+    250 control steps (2 s).
+
+    ## Rewards
+    Thesis App. B.5.4 (see :func:`hopper_reward_terms`): ``R_task = R_height + R_dist + R_min_dist
+    + R_healthy + R_box + R_box_vel`` from the torso's maximum height ``h_max`` and final height
+    ``h_T``, the minimum and final distance of the sole to the box's top centre, healthiness at T
+    (torso z >= 0.7, |joint angles|, |velocities| <= 100) and whether the foot stands on the box at T.
+    Per control step ``-1e-4 * tau_t`` (``tau_t``: sum of squared normalised torques), plus
+    ``R_task`` at the last step. Success: on the box with ``h_T > 1.6``.
+
+    ## Starting State
+    Gymnasium's standing pose, no reset noise; noise (``noisy=True``) on the box distance and height.
+
+    ## Episode End
+    After 250 control steps; a simulator instability ends it early with return ``-10 - cost``.
+"""
+
+
+class HopperJumpProMPEnv(MujocoProMPEnv):
+    __doc__ = (
+        """Hopper jump onto a box with a ProMP policy (black-box, one ``step`` = one episode)."""
+        + _DOC.format(box_x=BOX_X_RANGE, box_h=BOX_HEIGHT_RANGE)
+        + """
+    ## Action Space
+    ``Box(-3, 3, (9,))``: ProMP weights (rad), 3 normalised RBF basis functions x 3 joints (thigh,
+    leg, foot), DoF-major, with ``zero_start`` (the trajectory starts at the standing pose).
+    Desired positions/velocities are tracked by PD control ``a = clip(kp (q_d - q) + kd (qd_d - qd),
+    -1, 1)`` (kp = 1, kd = 0.1 per rad, rad/s; torque = 200 a N m) inside MuJoCo.
+
+    ## Observation Space
+    ``Box(-1, 1, (1,))``, constantly 0 (non-contextual).
+
+    ## Arguments
+    ``noisy=True`` (box noise), ``n_threads=None`` (rollout threads, default: usable CPUs, <= 8),
+    ``render_mode=None|"rgb_array"``, ``return_trajectories=False``.
+
+    ## Example
+    >>> import gymnasium as gym, numpy as np, registry
+    >>> env = gym.make("pszoo/HopperJumpProMP-v0")
+    >>> out = env.unwrapped.evaluate(np.zeros((4, 9)), seeds=0)
+    >>> out["return"].shape
+    (4,)
+    """
+    )
+
+    def __init__(
+        self,
+        noisy: bool = True,
+        n_threads: int | None = None,
+        render_mode: str | None = None,
+        return_trajectories: bool = False,
+    ) -> None:
+        super().__init__(
+            HopperJumpTask(noisy),
+            PARAM_BOUND,
+            render_mode=render_mode,
+            return_trajectories=return_trajectories,
+            n_threads=n_threads,
+        )
+
+
+class HopperJumpEnv(MujocoStepEnv):
+    __doc__ = (
+        """Step-based twin of :class:`HopperJumpProMPEnv` (same physics, noise and reward)."""
+        + _DOC.format(box_x=BOX_X_RANGE, box_h=BOX_HEIGHT_RANGE)
+        + """
+    ## Action Space
+    ``Box(-1, 1, (3,))``: normalised torques of thigh, leg, foot (x 200 N m).
+
+    ## Observation Space
+    ``Box(-inf, inf, (7,))``: the 3 joint angles, their velocities and ``t / 250``.
+
+    ## Arguments
+    ``noisy=True``, ``render_mode=None|"rgb_array"``.
+
+    ## Example
+    >>> import gymnasium as gym, registry
+    >>> env = gym.make("pszoo/HopperJump-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape
+    (7,)
+    """
+    )
+
+    def __init__(self, noisy: bool = True, render_mode: str | None = None) -> None:
+        super().__init__(HopperJumpTask(noisy), render_mode=render_mode)
+
+
+__all__: list[Any] = ["HopperJumpEnv", "HopperJumpProMPEnv", "HopperJumpTask", "hopper_reward_terms"]

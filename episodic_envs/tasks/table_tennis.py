@@ -1,0 +1,293 @@
+"""Table tennis with the 7-DoF WAM (thesis 5.5.2.2, App. B.5.2): TableTennisProMP-v0 and TableTennis-v0."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from episodic_envs import mujoco_core as mc
+from episodic_envs import wam
+from episodic_envs.mujoco_envs import Control, Episodes, MujocoProMPEnv, MujocoStepEnv, MujocoTask
+
+# --- scene (ITTF dimensions; the robot stands behind the +x end) ---------------------------------
+TABLE_HALF = (1.37, 0.7625)  # 2.74 m x 1.525 m
+TABLE_HEIGHT = 0.76
+NET_HEIGHT = 0.1525
+BALL_RADIUS = 0.02
+WAM_BASE = (2.0, 0.0, 1.2)  # shoulder (DH frame 0), rotated 180 deg about z to face the table
+WAM_BASE_QUAT = (0.0, 0.0, 0.0, 1.0)
+RACKET_RADIUS = 0.075
+RACKET_OFFSET = 0.175  # blade centre from the flange along the flange z axis (m)
+#: start posture: blade centre near the ball's path at (1.6, 0.3, 0.96), blade facing -x (IK)
+Q_START = np.array([-0.604, 0.985, -0.266, 2.062, 0.945, 0.575, 1.404])
+#: ball start and nominal velocity: one bounce on the robot's half, then towards the racket
+BALL_POS = (-0.62, 0.3, 1.0)
+BALL_VEL = (3.0, 0.0, 1.45)
+BALL_VX_NOISE = 0.1  # initial x-velocity ~ U(vx - 0.1, vx + 0.1) m/s when noisy
+
+# --- reward (App. B.5.2) --------------------------------------------------------------------------
+GOAL = np.array([-1.3, 0.0, 0.77])
+EDGE_X = -1.3  # p_{g,x}
+FAR_EDGE_X = -TABLE_HALF[0]
+COND4_X = -1.25
+SUCCESS_X = FAR_EDGE_X + 0.10  # lands within the last 10 cm of the table
+
+# --- control --------------------------------------------------------------------------------------
+FRAME_SKIP = 4  # 2 ms physics, 8 ms control (fancy_gym)
+N_STEPS = 350  # 2.8 s (fancy_gym)
+N_BASIS = 2
+MP_DURATION = 1.4  # s: the swing's fastest point is at 0.7 s, when the ball arrives
+PARAM_BOUND = 1.5  # rad
+#: normalised PD gains (per rad, per rad/s): fancy_gym's WAM gains divided by the torque limits
+KP = np.array([200.0, 300.0, 100.0, 100.0, 10.0, 10.0, 2.5]) / wam.TORQUE_LIMIT
+KD = np.array([7.0, 15.0, 5.0, 2.5, 0.3, 0.3, 0.05]) / wam.TORQUE_LIMIT
+
+
+def rho(x: np.ndarray) -> np.ndarray:
+    """The distance transform ``rho(x) = 1 - x / (1 + x)`` of App. B.5.2 (1 at 0, -> 0 for large x)."""
+    return 1.0 - x / (1.0 + x)
+
+
+def table_tennis_reward(
+    d_ball_racket: np.ndarray, d_ball_goal: np.ndarray, hit: np.ndarray, on_table: np.ndarray, landing_x: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(R_task, condition 1..4)`` of App. B.5.2 for arrays over episodes.
+
+    cond. 1: not hit -> ``0.2 rho(d_br)``; cond. 2: hit, did not land on the table ->
+    ``0.5 rho(d_br) + rho(d_bg)``; cond. 3: landed on the table at ``x >= -1.25`` ->
+    ``2 rho(d_br) + 3 rho(|x - p_gx|)``; cond. 4: landed at ``x < -1.25`` -> ``5 rho(d_br) + 10 |x|``.
+    """
+    lx = np.where(on_table, landing_x, 0.0)
+    cond = np.where(~hit, 1, np.where(~on_table, 2, np.where(lx >= COND4_X, 3, 4)))
+    r_br = rho(d_ball_racket)
+    reward = np.select(
+        [cond == 1, cond == 2, cond == 3],
+        [0.2 * r_br, 0.5 * r_br + rho(d_ball_goal), 2.0 * r_br + 3.0 * rho(np.abs(lx - EDGE_X))],
+        5.0 * r_br + 10.0 * np.abs(lx),
+    )
+    return reward, cond
+
+
+class TableTennisTask(MujocoTask):
+    """Physics, noise and reward of the table-tennis task (shared by the ProMP env and its step twin)."""
+
+    n_steps = N_STEPS
+    frame_skip = FRAME_SKIP
+    n_basis = N_BASIS
+    promp_kwargs = {"duration": MP_DURATION}
+    action_cost_weight = 1e-3
+    invalid_penalty = 1.0
+    camera = "side"
+    joints = wam.JOINTS
+
+    def __init__(self, noisy: bool = True) -> None:
+        self.noisy = bool(noisy)
+        self.kp, self.kd = KP.copy(), KD.copy()
+        self._finish_init(self.build_model("pd"))
+
+    def build_model(self, control: Control) -> mujoco.MjModel:
+        spec = wam.new_scene("table_tennis")
+        world = spec.worldbody
+        world.add_camera(name="side", pos=[0.3, -3.6, 2.2], xyaxes=[1, 0, 0, 0, 0.5, 0.87])
+        (hx, hy), top = TABLE_HALF, TABLE_HEIGHT
+        world.add_geom(
+            name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, 0.02], pos=[0, 0, top - 0.02],
+            rgba=[0.05, 0.25, 0.55, 1], contype=1, conaffinity=1,
+        )  # fmt: skip
+        world.add_geom(
+            name="net", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.005, hy + 0.15, NET_HEIGHT / 2],
+            pos=[0, 0, top + NET_HEIGHT / 2], rgba=[0.9, 0.9, 0.9, 0.6], contype=1, conaffinity=1,
+        )  # fmt: skip
+        for sx in (-1, 1):
+            for sy in (-1, 1):
+                world.add_geom(
+                    type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.03, 0.03, (top - 0.04) / 2],
+                    pos=[sx * (hx - 0.2), sy * (hy - 0.1), (top - 0.04) / 2], contype=0, conaffinity=0,
+                    rgba=[0.2, 0.2, 0.2, 1],
+                )  # fmt: skip
+        world.add_site(name="goal", pos=GOAL.tolist(), size=[0.02, 0, 0], rgba=[0, 1, 0, 0.5])
+        flange = wam.add_wam(world, WAM_BASE, WAM_BASE_QUAT)
+        racket = flange.add_body(name="racket", pos=[0, 0, wam.DH_D[6]])
+        racket.add_geom(
+            name="handle", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, RACKET_OFFSET - RACKET_RADIUS],
+            size=[0.012, 0, 0], mass=0.05, contype=0, conaffinity=0, rgba=[0.55, 0.35, 0.2, 1],
+        )  # fmt: skip
+        racket.add_geom(
+            name="racket", type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=[0, 0, RACKET_OFFSET],
+            quat=[np.sqrt(0.5), 0, np.sqrt(0.5), 0], size=[RACKET_RADIUS, 0.008, 0], mass=0.1,
+            contype=2, conaffinity=2, rgba=[0.8, 0.1, 0.1, 1],
+        )  # fmt: skip
+        racket.add_site(name="racket_center", pos=[0, 0, RACKET_OFFSET])
+        wam.add_ball(spec, BALL_POS, radius=BALL_RADIUS)
+        mc.add_joint_actuators(spec, wam.JOINTS, wam.TORQUE_LIMIT, control, KP, KD)
+        mc.add_position_sensor(spec, "ball_pos", "ball")
+        mc.add_position_sensor(spec, "racket_pos", "racket_center")
+        mc.add_contact_sensor(spec, "ball_racket", "ball", "racket")
+        mc.add_contact_sensor(spec, "ball_table", "ball", "table")
+        mc.add_contact_sensor(spec, "ball_floor", "ball", "floor")
+        return mc.compile_spec(spec)
+
+    def sample_ball_velocity(self, rng: np.random.Generator) -> np.ndarray:
+        """Initial ball velocity of one episode (noise on x only)."""
+        v = np.array(BALL_VEL, dtype=np.float64)
+        if self.noisy:
+            v[0] += rng.uniform(-BALL_VX_NOISE, BALL_VX_NOISE)
+        return v
+
+    def setup(self, sim: mc.BatchedSim, rngs: list[np.random.Generator]) -> Episodes:
+        qpos = sim.model.qpos0.copy()
+        qpos[self.qadr] = Q_START
+        ball_q = sim.model.jnt_qposadr[sim.model.joint("ball_free").id]
+        ball_v = sim.model.jnt_dofadr[sim.model.joint("ball_free").id]
+        base = sim.make_state(qpos)
+        init = np.repeat(base[None], len(rngs), axis=0)
+        vels = np.array([self.sample_ball_velocity(r) for r in rngs]).reshape(len(rngs), 3)
+        qv = sim.slices["qvel"]
+        init[:, qv.start + ball_v : qv.start + ball_v + 3] = vels
+        assert sim.part(init, "qpos")[0, ball_q + 2] == BALL_POS[2]
+        return Episodes(init, None, {"ball_vx": vels[:, 0]})
+
+    def task_reward(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> dict[str, np.ndarray]:
+        ball = sim.sensor(rec.sensordata, "ball_pos")
+        racket = sim.sensor(rec.sensordata, "racket_pos")
+        d_br = np.linalg.norm(ball - racket, axis=-1).min(axis=1)
+        d_bg = np.linalg.norm(ball - GOAL, axis=-1).min(axis=1)
+        hit_mask = sim.sensor(rec.sensordata, "ball_racket")[..., 0] > 0
+        hit = hit_mask.any(axis=1)
+        n = ball.shape[1]
+        first_hit = mc.first_true(hit_mask)
+        after = np.arange(n)[None, :] > first_hit[:, None]
+        table = (sim.sensor(rec.sensordata, "ball_table")[..., 0] > 0) & after
+        floor = (sim.sensor(rec.sensordata, "ball_floor")[..., 0] > 0) & after
+        land_step = mc.first_true(table | floor)
+        landed = land_step < n
+        rows = np.arange(ball.shape[0])
+        landing = ball[rows, np.minimum(land_step, n - 1)]
+        on_table = landed & table[rows, np.minimum(land_step, n - 1)]
+        reward, cond = table_tennis_reward(d_br, d_bg, hit, on_table, landing[:, 0])
+        success = on_table & (landing[:, 0] <= SUCCESS_X)
+        return {
+            "task_reward": reward,
+            "is_success": success,
+            "hit": hit,
+            "landed_on_table": on_table,
+            "landed": landed,
+            "landing_x": np.where(landed, landing[:, 0], 0.0),
+            "landing_y": np.where(landed, landing[:, 1], 0.0),
+            "min_ball_racket_distance": d_br,
+            "min_ball_goal_distance": d_bg,
+            "condition": cond.astype(np.int64),
+            "ball_vx": eps.ctx["ball_vx"],
+        }
+
+    def trajectories(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> dict[str, np.ndarray]:
+        at = slice(self.frame_skip - 1, None, self.frame_skip)
+        return {
+            "ball": sim.sensor(rec.sensordata[:, at], "ball_pos"),
+            "racket": sim.sensor(rec.sensordata[:, at], "racket_pos"),
+        }
+
+
+_DOC = """
+
+    ## Description
+    A 7-DoF Barrett WAM (our own MJCF: published DH kinematics, link masses, joint limits; gravity
+    compensated) stands behind the +x end of an ITTF table (2.74 m x 1.525 m, top at 0.76 m). A
+    40 mm, 2.7 g ball is launched from above the opponent's half (start {pos}, velocity {vel} m/s),
+    bounces once on the robot's half and must be returned to land near the opponent's far edge
+    (x = -1.37 m). MuJoCo timestep 2 ms, control step 8 ms (frame skip 4), 350 control steps (2.8 s).
+
+    ## Rewards
+    Thesis App. B.5.2 (see :func:`table_tennis_reward`): from the minimum ball-racket distance, the
+    minimum ball-goal distance (goal (-1.3, 0, 0.77)), whether the racket touched the ball, and the
+    first table/floor contact after the hit (landing point). Sparse in time: ``-1e-3 tau_t`` per
+    control step (``tau_t``: sum of squared normalised torques), ``R_task`` at the last step.
+    Success: the returned ball first lands on the table within 10 cm of the far edge (x <= -1.27).
+
+    ## Starting State
+    The arm at a fixed posture (racket near the ball's path); the ball's initial x-velocity is
+    ``{vx} + U(-{noise}, {noise})`` m/s when ``noisy=True``.
+"""
+
+
+class TableTennisProMPEnv(MujocoProMPEnv):
+    __doc__ = (
+        """Table tennis with a ProMP policy for the 7 WAM joints (black-box, one ``step`` = one episode)."""
+        + _DOC.format(pos=BALL_POS, vel=BALL_VEL, vx=BALL_VEL[0], noise=BALL_VX_NOISE)
+        + """
+    ## Action Space
+    ``Box(-1.5, 1.5, (14,))``: ProMP weights (rad, offsets from the start posture), 2 normalised RBF
+    basis functions per joint, DoF-major; phase duration 1.4 s, then the last target is held.
+    Tracked by PD control inside MuJoCo (fancy_gym's WAM gains, torques clipped to the WAM limits).
+
+    ## Observation Space
+    ``Box(-1, 1, (1,))``, constantly 0 (non-contextual).
+
+    ## Episode End
+    After 350 control steps. A desired joint position outside the joint range, or a simulator
+    instability, ends the episode at that step with return ``-1 - excess - cost`` (``excess``:
+    summed limit excess in rad) and no success.
+
+    ## Arguments
+    ``noisy=True``, ``n_threads=None`` (rollout threads), ``render_mode=None|"rgb_array"``,
+    ``return_trajectories=False``.
+
+    ## Example
+    >>> import gymnasium as gym, numpy as np, registry
+    >>> env = gym.make("pszoo/TableTennisProMP-v0")
+    >>> out = env.unwrapped.evaluate(np.zeros((2, 14)), seeds=0)
+    >>> sorted(out)[:3]
+    ['action_cost', 'ball_vx', 'condition']
+    """
+    )
+
+    def __init__(
+        self,
+        noisy: bool = True,
+        n_threads: int | None = None,
+        render_mode: str | None = None,
+        return_trajectories: bool = False,
+    ) -> None:
+        super().__init__(
+            TableTennisTask(noisy),
+            PARAM_BOUND,
+            render_mode=render_mode,
+            return_trajectories=return_trajectories,
+            n_threads=n_threads,
+        )
+
+
+class TableTennisEnv(MujocoStepEnv):
+    __doc__ = (
+        """Step-based twin of :class:`TableTennisProMPEnv` (same physics, noise and reward)."""
+        + _DOC.format(pos=BALL_POS, vel=BALL_VEL, vx=BALL_VEL[0], noise=BALL_VX_NOISE)
+        + """
+    ## Action Space
+    ``Box(-1, 1, (7,))``: normalised joint torques (x the WAM torque limits).
+
+    ## Observation Space
+    ``Box(-inf, inf, (15,))``: 7 joint angles, 7 joint velocities and ``t / 350``.
+
+    ## Episode End
+    After 350 control steps (reward ``-1e-3 tau_t`` each step plus ``R_task`` at the last), or at a
+    simulator instability (reward ``-1``).
+
+    ## Arguments
+    ``noisy=True``, ``render_mode=None|"rgb_array"``.
+
+    ## Example
+    >>> import gymnasium as gym, registry
+    >>> env = gym.make("pszoo/TableTennis-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape
+    (15,)
+    """
+    )
+
+    def __init__(self, noisy: bool = True, render_mode: str | None = None) -> None:
+        super().__init__(TableTennisTask(noisy), render_mode=render_mode)
+
+
+__all__: list[Any] = ["TableTennisEnv", "TableTennisProMPEnv", "TableTennisTask", "rho", "table_tennis_reward"]
