@@ -174,13 +174,15 @@ class ObservationModel:
         evader_mask: np.ndarray | None = None,
     ) -> np.ndarray | dict[str, np.ndarray]:
         """``pair_cols``: F per-edge columns (M,) of ``nb``; ``local`` (E, N, L); evaders (E, N, M_e, G)."""
-        rows = nb.padded_columns(pair_cols)  # pair features are bounded by construction (float32 cast)
-        weight = nb.mask.astype(np.float32)
+        # pair features are bounded by construction; set rows are float32, embeddings use float64
+        dtype = np.float32 if self.model == "set" else np.float64
+        rows = nb.padded_columns(pair_cols, dtype)
+        weight = nb.mask.astype(dtype)
         local = self.local.clip(local.astype(np.float32))
         sets = [(rows, weight)]
         if self.evaders is not None:
-            ev = self.evaders.clip(evader_rows.astype(np.float32))
-            sets.append((ev, evader_mask.astype(np.float32)))
+            ev = self.evaders.clip(evader_rows.astype(dtype))
+            sets.append((ev, evader_mask.astype(dtype)))
         if self.model == "set":
             out = {"neighbors": rows, "mask": weight}
             if self.evaders is not None:
