@@ -184,7 +184,7 @@ def test_tell_rejects_bad_shapes_and_keeps_state():
     opt = CASMORE(dim=3, seed=0)
     X = opt.ask()
     before = opt.state_dict()
-    with pytest.raises(ValueError, match=r"f must have shape \(%d,\)" % X.shape[0]):
+    with pytest.raises(ValueError, match=rf"f must have shape \({X.shape[0]},\)"):
         opt.tell(X, np.zeros(X.shape[0] + 1))
     with pytest.raises(ValueError, match=r"X must have shape \(n, 3\)"):
         opt.tell(X[:, :2], np.zeros(X.shape[0]))

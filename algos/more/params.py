@@ -105,7 +105,7 @@ class MOREParams(SurrogateParams):
     whiten: bool = False
     target_normalization: str | None = "standard"
     eps: float | None = None  # joint KL bound (bbo 0.5, episodic 0.05)
-    entropy_gamma: float = 0.99  # γ of the entropy schedule
+    entropy_gamma: float = 0.9995  # γ of the entropy schedule
     min_entropy_std: float = 1e-12  # H₀ = entropy of N(·, (min_entropy_std·σ₀)² I)
 
     def derived(self, dim: int) -> dict[str, Any]:
@@ -138,7 +138,7 @@ class CAMOREParams(SurrogateParams):
 
     eps_mu: float | None = None  # Table B.1: 0.5 (episodic 0.05)
     eps_sigma: float | None = None  # Table B.1: 1.5/(10 + n^1.5) (episodic 0.005)
-    entropy_gamma: float | None = 0.99
+    entropy_gamma: float | None = 0.9995
     min_entropy_std: float = 1e-12
     entropy_bonus: float = 0.0
 

@@ -27,6 +27,7 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg.blas import dsyrk
 
 from .normalization import Whitening, robust_normalize, standardize_targets
 
@@ -92,12 +93,27 @@ def _pairs(dim: int, kind: str, blocks: tuple[int, ...] | None) -> tuple[np.ndar
 
 
 def quadratic_features(X: np.ndarray, kind: str, blocks: Sequence[int] | None = None) -> np.ndarray:
-    """Design matrix without the intercept column: ``[x, x_i x_j …]``, shape ``(Q, n + quadratic terms)``."""
+    """Design matrix without the intercept column: ``[x, x_i x_j …]``, shape ``(Q, n + quadratic terms)``.
+
+    Built row-block by row-block of the upper triangle (one vectorised product per coordinate),
+    in the order of :func:`_pairs`.
+    """
     X = np.asarray(X, dtype=np.float64)
-    I, J = _pairs(X.shape[1], kind, None if blocks is None else tuple(int(b) for b in blocks))
-    if I.size == 0:
-        return X.copy()
-    return np.concatenate([X, X[:, I] * X[:, J]], axis=1)
+    n = X.shape[1]
+    out = np.empty((X.shape[0], n + n_quadratic_terms(n, kind, blocks)))
+    out[:, :n] = X
+    if kind == "diag":
+        np.multiply(X, X, out=out[:, n:])
+    elif kind in ("full", "block"):
+        sizes = _blocks_or_full(blocks, n) if kind == "block" else [n]
+        k, start = n, 0
+        for size in sizes:
+            end = start + size
+            for i in range(start, end):
+                np.multiply(X[:, i : i + 1], X[:, i:end], out=out[:, k : k + end - i])
+                k += end - i
+            start = end
+    return out
 
 
 def weights_to_model(w: np.ndarray, dim: int, kind: str, blocks: Sequence[int] | None = None):
@@ -160,7 +176,16 @@ class SurrogateConfig:
 
 
 def normalize_targets(y: np.ndarray, cfg: SurrogateConfig) -> np.ndarray:
-    """Targets after the configured normalisation (5.4.3.2)."""
+    """Targets after the configured normalisation (5.4.3.2).
+
+    Both normalisations are invariant to positive rescaling, so the targets are first divided by their
+    largest magnitude: this keeps squares and fourth powers finite for values up to ~1e308.
+    """
+    y = np.asarray(y, dtype=np.float64)
+    if cfg.target_normalization != "none":
+        top = float(np.max(np.abs(y))) if y.size else 0.0
+        if top > 0 and np.isfinite(top):
+            y = y / top
     if cfg.target_normalization == "robust":
         return robust_normalize(y, cfg.v_clip, cfg.kurtosis_threshold)
     if cfg.target_normalization == "standard":
@@ -203,8 +228,7 @@ def fit_surrogate(
         I, J = _pairs(n, kind, None if blocks is None else tuple(int(b) for b in blocks))
         sq = n + np.flatnonzero(I == J)
         w_prior[sq] = -cfg.prior_weight / math.sqrt(2.0 * n) * scale[sq]
-    G = Phi.T @ Phi
-    G /= Q
+    G = dsyrk(1.0 / Q, Phi.T, trans=0)  # upper triangle of ΦᵀΦ/Q (all that the Cholesky solve reads)
     rhs = Phi.T @ (yn - ym) / Q + cfg.ridge * w_prior
     ws = _solve_ridge(G, rhs, cfg.ridge, live)
     w = np.where(live, ws / scale, 0.0)

@@ -1,0 +1,61 @@
+"""Convergence of the MORE family on sphere and Rosenbrock in 10-D (target 1e-8 at the mean).
+
+Budgets (function evaluations) are about 1.5–2× what the default settings need over the seeds
+tested (see algos/more/README.md). Original MORE (no whitening, standard target normalisation) does
+not reach 1e-8 on Rosenbrock within its budget; its test asserts what it does reach.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import registry
+
+N = 10
+TARGET = 1e-8
+
+
+def sphere(X: np.ndarray) -> np.ndarray:
+    return np.sum(X * X, axis=1)
+
+
+def rosenbrock(X: np.ndarray) -> np.ndarray:
+    return np.sum(100.0 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1.0 - X[:, :-1]) ** 2, axis=1)
+
+
+def minimise(name: str, f, x0: float, sigma0: float, budget: int, seed: int, **hyper) -> tuple[float, int]:
+    """Run until f(mean) < TARGET or the budget is spent; returns (f(mean), evaluations)."""
+    opt = registry.make_optimizer(name, N, x0=np.full(N, x0), sigma0=sigma0, seed=seed, **hyper)
+    fm = float(f(opt.mean[None])[0])
+    while opt.evaluations < budget and fm >= TARGET and not opt.stop():
+        X = opt.ask()
+        opt.tell(X, -f(X))
+        fm = float(f(opt.mean[None])[0])
+    return fm, opt.evaluations
+
+
+SPHERE_BUDGET = 1000
+ROSEN_BUDGETS = {"cas_more": 4000, "ca_more": 10000, "more_ls": 10000, "factorized_more": 8000}
+BLOCKS = {"factorized_more": {"blocks": [5, 5]}}
+
+
+@pytest.mark.parametrize("name", ["cas_more", "ca_more", "more_ls", "more", "factorized_more"])
+def test_sphere(name):
+    fm, evals = minimise(name, sphere, 1.0, 1.0, SPHERE_BUDGET, seed=1, **BLOCKS.get(name, {}))
+    assert fm < TARGET, (fm, evals)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("name", sorted(ROSEN_BUDGETS))
+def test_rosenbrock(name, seed):
+    fm, evals = minimise(name, rosenbrock, 0.5, 0.5, ROSEN_BUDGETS[name], seed=seed, **BLOCKS.get(name, {}))
+    assert fm < TARGET, (fm, evals)
+
+
+@pytest.mark.slow
+def test_original_more_on_rosenbrock_reaches_what_the_readme_states():
+    # README: original MORE gets below 1e-3 on Rosenbrock 10-D within 20 000 evaluations (not 1e-8)
+    fm, evals = minimise("more", rosenbrock, 0.5, 0.5, 20000, seed=1)
+    assert fm < 1e-3, (fm, evals)

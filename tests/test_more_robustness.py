@@ -1,0 +1,150 @@
+"""Robustness of the MORE family: non-finite/constant fitness, extreme scales, ill-conditioning,
+non-PD models, and property tests of the trust-region invariants (hypothesis)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import registry
+from algos.more import CASMORE
+from algos.more.duals import Spectrum, solve_cov, solve_joint, solve_mean
+from algos.more.gaussian import kl_cov_part, kl_mean_part
+
+NAMES = ["more", "more_ls", "ca_more", "cas_more", "factorized_more"]
+
+
+def sphere(X: np.ndarray) -> np.ndarray:
+    return -np.sum((X - 0.5) ** 2, axis=1)
+
+
+def healthy(opt) -> bool:
+    return bool(np.all(np.isfinite(opt.mean)) and np.all(np.isfinite(opt.cov)) and np.all(np.diag(opt.dist.chol) > 0))
+
+
+def drive(opt, f, iters):
+    diags = []
+    for _ in range(iters):
+        X = opt.ask()
+        diags.append(opt.tell(X, f(X)))
+        assert healthy(opt), diags[-1]
+        if opt.stop():
+            break
+    return diags
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_nan_and_inf_fitness(name):
+    rng = np.random.default_rng(0)
+    opt = registry.make_optimizer(name, 4, seed=1)
+
+    def noisy(X):
+        y = sphere(X)
+        bad = rng.random(y.size) < 0.3
+        y[bad] = rng.choice([np.nan, np.inf, -np.inf], bad.sum())
+        return y
+
+    diags = drive(opt, noisy, 40)
+    assert sum(d["n_nonfinite"] for d in diags) > 0
+    X = opt.ask()
+    d = opt.tell(X, np.full(X.shape[0], np.nan))  # a batch without any finite value is ignored
+    assert d["skipped"] and healthy(opt)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_constant_fitness(name):
+    opt = registry.make_optimizer(name, 3, seed=2)
+    drive(opt, lambda X: np.full(X.shape[0], 7.0), 30)
+    assert opt.stop() and "flat fitness" in opt.stop().reason
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("fscale", [1e-150, 1e150])
+def test_tiny_and_huge_fitness_scales(name, fscale):
+    opt = registry.make_optimizer(name, 4, seed=3)
+    drive(opt, lambda X: fscale * sphere(X), 40)
+    assert -sphere(opt.mean[None])[0] < -sphere(np.zeros((1, 4)))[0]  # it still makes progress
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("x0,sigma0", [(1e6, 1e-9), (0.0, 1e6)])
+def test_tiny_and_huge_search_scales(name, x0, sigma0):
+    opt = registry.make_optimizer(name, 3, x0=np.full(3, x0), sigma0=sigma0, seed=4)
+    drive(opt, lambda X: -np.sum((X - x0) ** 2, axis=1), 40)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_ill_conditioned_objective(name):
+    w = np.logspace(0, 10, 5)
+    opt = registry.make_optimizer(name, 5, seed=5)
+    drive(opt, lambda X: -np.sum(w * X**2, axis=1), 60)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_non_pd_models(name):
+    # a convex objective (we maximise): every fitted model has A negative definite, the saddle
+    # x0·x1 an indefinite one; the duals must stay on the PD side of their barrier
+    for f in (lambda X: np.sum(X**2, axis=1), lambda X: X[:, 0] * X[:, 1] - 0.1 * np.sum(X**2, axis=1)):
+        opt = registry.make_optimizer(name, 3, seed=6)
+        drive(opt, f, 30)
+
+
+def test_ill_conditioned_initial_covariance():
+    opt = CASMORE(dim=4, seed=7)
+    opt.dist.chol = np.diag([1e-6, 1.0, 1e3, 1.0])
+    drive(opt, sphere, 40)
+
+
+# ------------------------------------------------------------------------------ properties
+def random_spectrum(seed: int, n: int, definite: bool) -> Spectrum:
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n)) * 10 ** rng.uniform(-3, 3)
+    A = A @ A.T if definite else A + A.T
+    a = rng.standard_normal(n) * 10 ** rng.uniform(-3, 3)
+    return Spectrum.from_model(A, a)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(1, 8),
+    definite=st.booleans(),
+    eps=st.floats(1e-4, 2.0),
+    rho=st.sampled_from([0.0, 0.5]),
+)
+def test_property_duals_never_exceed_their_bound(seed, n, definite, eps, rho):
+    spec = random_spectrum(seed, n, definite)
+    I = np.eye(n)
+    sm = solve_mean(spec, eps)
+    if sm.success:
+        assert kl_mean_part(spec.V @ sm.step, np.zeros(n), I) <= eps * (1 + 1e-6)
+        assert np.all(sm.multiplier + spec.d > 0)
+    sc = solve_cov(spec, eps, rho=rho)
+    assert sc.success  # the covariance bound can always be met
+    L_new = np.linalg.cholesky(spec.V @ np.diag(sc.scale) @ spec.V.T)
+    assert kl_cov_part(L_new, I) <= eps * (1 + 1e-6)
+    sj = solve_joint(spec, eps, log_det_floor=-0.1)
+    if sj.success:
+        assert sj.kl <= eps * (1 + 1e-6) and np.sum(np.log(sj.scale)) >= -0.1 - 1e-9
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), definite=st.booleans())
+def test_property_accepted_steps_within_tolerance(seed, definite):
+    rng = np.random.default_rng(seed)
+    n = 4
+    A = rng.standard_normal((n, n))
+    A = A @ A.T if definite else A + A.T
+    a = rng.standard_normal(n) * 3
+
+    def f(X):
+        return -0.5 * np.einsum("ij,jk,ik->i", X, A, X) + X @ a
+
+    opt = CASMORE(dim=n, seed=seed % 1000)
+    for d in drive(opt, f, 15):
+        if d["accepted_mean"]:
+            assert d["kl_mean"] <= opt.hp.eps_mu * (1 + opt.hp.kl_tol)
+        if d["accepted_cov"]:
+            assert d["kl_cov"] <= opt.hp.eps_sigma * (1 + opt.hp.kl_tol)
