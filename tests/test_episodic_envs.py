@@ -1,0 +1,120 @@
+"""Every registered episodic id: Gymnasium's env_checker, gym.make, gym.make_vec, determinism.
+
+Ids whose module has not landed yet are skipped with a reason; everything else must pass.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import warnings
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+import registry  # noqa: E402
+
+EPISODIC = registry.list_tasks("episodic")
+BLACKBOX = [t for t in EPISODIC if "ProMP" in t]  # naming convention; asserted in the test
+STEP_BASED = [t for t in EPISODIC if t not in BLACKBOX]
+
+
+def _require(task_id: str) -> None:
+    entry = registry.task_spec(task_id).entry_point
+    module = entry.partition(":")[0] if isinstance(entry, str) else None
+    if module is not None and importlib.util.find_spec(module) is None:
+        pytest.skip(f"{task_id}: module {module!r} does not exist yet")
+
+
+def _params(env: gym.Env, k: int, seed: int) -> np.ndarray:
+    base = env.unwrapped
+    scale = np.minimum(0.3, base.param_bound)
+    return np.random.default_rng(seed).uniform(-1, 1, size=(k, base.param_dim)) * scale
+
+
+def test_expected_ids_are_registered() -> None:
+    for tid in ("pszoo/HoleReacherProMP-v0", "pszoo/HoleReacher-v0", "pszoo/MultiHoleReacherProMP-v0"):
+        assert tid in EPISODIC and tid in gym.registry
+
+
+@pytest.mark.parametrize("task_id", EPISODIC)
+def test_env_checker(task_id: str) -> None:
+    _require(task_id)
+    env = gym.make(task_id)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the checker's style hints (e.g. non-normalised boxes)
+            check_env(env.unwrapped)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("task_id", EPISODIC)
+def test_make_vec_and_determinism(task_id: str) -> None:
+    _require(task_id)
+    venv = gym.make_vec(task_id, num_envs=2, vectorization_mode="sync")
+    try:
+        obs, _ = venv.reset(seed=7)
+        assert obs.shape[0] == 2 and venv.observation_space.contains(obs)
+        venv.action_space.seed(0)
+        actions = venv.action_space.sample()
+        obs1, r1, term1, trunc1, _ = venv.step(actions)
+        venv.reset(seed=7)
+        obs2, r2, term2, trunc2, _ = venv.step(actions)
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(obs1, obs2)
+        assert np.all(np.isfinite(r1))
+    finally:
+        venv.close()
+
+
+@pytest.mark.parametrize("task_id", BLACKBOX)
+def test_blackbox_step_equals_evaluate(task_id: str) -> None:
+    _require(task_id)
+    env = gym.make(task_id)
+    try:
+        base = env.unwrapped
+        assert hasattr(base, "evaluate") and hasattr(base, "param_dim"), f"{task_id} is not a BlackBoxEnv"
+        env.reset(seed=11)
+        params = _params(env, 2, 0)
+        steps = [env.step(p) for p in params]
+        out = base.evaluate(params, seeds=[s[4]["episode_seed"] for s in steps])
+        for key in ("return", "is_success", "length"):
+            assert out[key].shape == (2,)
+        for k, (_, ret, terminated, truncated, info) in enumerate(steps):
+            assert terminated and not truncated
+            assert out["return"][k] == ret and out["length"][k] == info["length"]
+            assert out["is_success"][k] == info["is_success"]
+        np.testing.assert_array_equal(
+            base.evaluate(params, seeds=3)["return"], base.evaluate(params, seeds=3)["return"]
+        )
+        with pytest.raises(ValueError, match="finite"):
+            base.evaluate(np.full((1, base.param_dim), np.nan))
+        with pytest.raises(ValueError, match=str(base.param_dim)):
+            base.evaluate(np.zeros((1, base.param_dim + 1)))
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("task_id", STEP_BASED)
+def test_step_based_episode_ends_cleanly(task_id: str) -> None:
+    _require(task_id)
+    env = gym.make(task_id)
+    try:
+        assert not hasattr(env.unwrapped, "evaluate")
+        obs, _ = env.reset(seed=0)
+        limit = env.spec.max_episode_steps or 10_000
+        zero = np.zeros(env.action_space.shape, env.action_space.dtype)
+        for _ in range(limit):
+            obs, r, terminated, truncated, _ = env.step(zero)
+            assert env.observation_space.contains(obs) and np.isfinite(r)
+            if terminated or truncated:
+                break
+        assert terminated or truncated, f"{task_id}: no episode end within {limit} steps"
+    finally:
+        env.close()
