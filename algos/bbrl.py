@@ -37,7 +37,7 @@ import scipy.optimize
 import torch
 
 from algos.base import BlackBoxOptimizer, StopStatus
-from algos.xnes import check_hyper, decoupled_kl, gaussian_entropy
+from algos.xnes import check_hyper, decoupled_kl
 
 _DT = torch.float64
 
@@ -192,12 +192,17 @@ class _BBRL(BlackBoxOptimizer):
             "model": self.name,
             "kl_mean": kl_mean,
             "kl_cov": kl_cov,
-            "entropy": gaussian_entropy(new_cov),
+            "entropy": self.entropy,
             "step_size_factor": float(np.exp(np.mean(np.log(sd_new / sd_old)))),
             "accepted_mean": accepted,
             "accepted_cov": accepted,
             "loss": loss,
         }
+
+    @property
+    def entropy(self) -> float:
+        """Entropy of the search distribution, from the Cholesky diagonal (no factorisation of ``cov``)."""
+        return 0.5 * self.dim * math.log(2 * math.pi * math.e) + float(self._log_diag.detach().sum())
 
     def stop(self) -> StopStatus:
         """Base criteria, then the largest standard deviation below ``tol_std``."""
