@@ -51,21 +51,26 @@ CASES = [
 ]
 
 
-def _time(fn: Callable[[], object], seconds: float, min_calls: int = 3) -> float:
-    """Seconds per call of ``fn`` (median of batches, after one warm-up call)."""
-    fn()
-    calls, times = 0, []
+def _time(fn: Callable[[], object], seconds: float, min_calls: int = 3, warmup: bool = True) -> tuple[float, float]:
+    """Median wall-clock and CPU (process) seconds per call of ``fn``, after one warm-up call.
+
+    The CPU time excludes time spent waiting for a core, so it stays meaningful on a loaded
+    shared machine; on an idle machine both agree."""
+    if warmup:
+        fn()
+    calls, wall, cpu = 0, [], []
     start = time.perf_counter()
     while calls < min_calls or time.perf_counter() - start < seconds:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         calls += 1
-    return float(np.median(times))
+    return float(np.median(wall)), float(np.median(cpu))
 
 
-def measure_env(case: Case, seconds: float) -> float:
-    """Seconds per batched step."""
+def measure_env(case: Case, seconds: float) -> tuple[float, float]:
+    """Wall and CPU seconds per batched step."""
     env = registry.make_vec(f"pszoo/{case.task}-v0", num_envs=case.num_envs, seed=0, n_agents=case.n_agents)
     env.reset()
     rng = np.random.default_rng(0)
@@ -116,32 +121,33 @@ def naive_rendezvous_step(state: list[list[float]], actions: np.ndarray, comm: f
     return obs, reward
 
 
-def measure_baseline(n_agents: int, seconds: float) -> float:
+def measure_baseline(n_agents: int, seconds: float, comm: float = 100.0) -> tuple[float, float]:
     rng = np.random.default_rng(0)
     state = [[*rng.uniform(5, 95, 2), rng.uniform(0, 2 * math.pi), 0.0, 0.0] for _ in range(n_agents)]
     actions = rng.uniform(-1, 1, (n_agents, 2))
-    return _time(lambda: naive_rendezvous_step(state, actions, 100.0), seconds)
+    big = n_agents > 200  # one call takes seconds: no warm-up, a single call
+    return _time(lambda: naive_rendezvous_step(state, actions, comm), seconds, 1 if big else 3, warmup=not big)
 
 
 def run(seconds: float = 2.0) -> list[dict]:
     rows = []
-    baselines: dict[int, float] = {}
+    baselines: dict[int, tuple[float, float]] = {}
     for case in CASES:
         n = case.n_agents
-        if n not in baselines and n <= 100:
-            baselines[n] = measure_baseline(n, seconds)
-        per_step = measure_env(case, seconds)
-        env_steps = case.num_envs / per_step
-        base = baselines.get(n)
+        if n not in baselines:
+            baselines[n] = measure_baseline(n, 0.0 if n > 200 else seconds, 40.0 if "Local" in case.task else 100.0)
+        wall, cpu = measure_env(case, seconds)
+        base_wall, base_cpu = baselines[n]
         rows.append(
             dict(
                 case=f"{case.task} N={n} E={case.num_envs}",
-                env_steps=env_steps,
-                agent_steps=env_steps * n,
-                ms_per_step=1000 * per_step,
-                ms_per_env_step=1000 * per_step / case.num_envs,
-                baseline=None if base is None else 1.0 / base,
-                ratio=None if base is None else env_steps * base,
+                env_steps=case.num_envs / wall,
+                env_steps_cpu=case.num_envs / cpu,
+                agent_steps=case.num_envs * n / wall,
+                ms_per_env_step=1000 * wall / case.num_envs,
+                ms_per_env_step_cpu=1000 * cpu / case.num_envs,
+                baseline=1.0 / base_wall,
+                ratio=case.num_envs * base_wall / wall,
                 target=TARGETS.get((case.task, n, case.num_envs), ""),
             )
         )
@@ -149,14 +155,16 @@ def run(seconds: float = 2.0) -> list[dict]:
 
 
 def format_table(rows: list[dict]) -> str:
-    head = "| case | env-steps/s | agent-steps/s | ms per env step | naive baseline env-steps/s | ratio | target |"
-    lines = [head, "|---|---:|---:|---:|---:|---:|---|"]
+    head = (
+        "| case | env-steps/s (wall) | env-steps/s (CPU) | agent-steps/s (wall) | ms/env-step (wall / CPU) "
+        "| naive baseline env-steps/s | ratio (wall) | target |"
+    )
+    lines = [head, "|---|---:|---:|---:|---:|---:|---:|---|"]
     for r in rows:
-        base = "—" if r["baseline"] is None else f"{r['baseline']:.0f}"
-        ratio = "—" if r["ratio"] is None else f"{r['ratio']:.1f}x"
         lines.append(
-            f"| {r['case']} | {r['env_steps']:.0f} | {r['agent_steps']:.0f} | {r['ms_per_env_step']:.3f} "
-            f"| {base} | {ratio} | {r['target']} |"
+            f"| {r['case']} | {r['env_steps']:.0f} | {r['env_steps_cpu']:.0f} | {r['agent_steps']:.0f} "
+            f"| {r['ms_per_env_step']:.3f} / {r['ms_per_env_step_cpu']:.3f} | {r['baseline']:.2f} "
+            f"| {r['ratio']:.1f}x | {r['target']} |"
         )
     return "\n".join(lines)
 
@@ -167,6 +175,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=None)
     args = p.parse_args(argv)
     seconds = args.seconds if args.seconds is not None else (0.5 if args.quick else 2.0)
+    import os
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"# {os.cpu_count()} CPUs, load average {load:.1f} at start")
     print(format_table(run(seconds)))
     return 0
 
