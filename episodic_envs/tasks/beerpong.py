@@ -32,7 +32,7 @@ Q_START = np.array([0.0, -0.4, 0.0, 1.7, 0.0, -0.6, 0.0])
 FRAME_SKIP = 5  # 2 ms physics, 10 ms control (fancy_gym: dt 0.01)
 N_STEPS = 300  # 3 s
 RELEASE_STEP = 62  # the ball is let go before control step 62 (fancy_gym)
-RELEASE_VEL_NOISE = 0.05  # m/s, std of the Gaussian noise added to each release-velocity component
+RELEASE_VEL_NOISE = 0.03  # m/s, std of the Gaussian noise added to each release-velocity component
 N_BASIS = 2
 MP_DURATION = 1.0  # s
 PARAM_BOUND = 1.5  # rad
@@ -179,6 +179,7 @@ class BeerPongTask(MujocoTask):
             "min_cup_distance": dist[:, release:].min(axis=1),
             "final_cup_distance": dist[:, -1],
             "condition": cond.astype(np.int64),
+            "release_noise": np.linalg.norm(eps.ctx["release_noise"], axis=-1),
         }
 
     def trajectories(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> dict[str, np.ndarray]:
