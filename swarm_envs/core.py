@@ -304,7 +304,8 @@ class SwarmTask:
     ) -> None:
         """Overwrite env copy ``env_index`` with ``n = len(pos)`` active agents (scripted scenarios,
         replays). ``vel`` (n, 2) = (v, omega) defaults to zero; ``extra`` are task state (e.g.
-        ``evaders (n_evaders, 2)``). The step counter is kept; neighbours are recomputed."""
+        ``evaders (n_evaders, 2)``). Headings are wrapped into [0, 2 pi). The step counter is kept;
+        neighbours are recomputed. Everything is validated before anything changes."""
         e = int(env_index)
         if not 0 <= e < self.num_envs:
             raise IndexError(f"env_index must lie in [0, {self.num_envs}), got {env_index!r}")
@@ -322,7 +323,7 @@ class SwarmTask:
             raise ValueError(f"pos must lie in [0, {self.geom.size}]^2")
         self._set_extra_state(e, {k: np.asarray(x, dtype=np.float64) for k, x in extra.items()})
         self.pos[e], self.theta[e], self.vel[e], self.alive[e] = 0.0, 0.0, 0.0, False
-        self.pos[e, :n], self.theta[e, :n], self.vel[e, :n], self.alive[e, :n] = p, th, v, True
+        self.pos[e, :n], self.theta[e, :n], self.vel[e, :n], self.alive[e, :n] = p, th % (2 * np.pi), v, True
         self._invalidate()
         self.nb = self.compute_neighborhood()
 
@@ -352,7 +353,9 @@ class SwarmTask:
         False flags. Actions are clipped to [-1, 1]; non-finite actions raise before any change.
         """
         a = self.check_actions(actions)
-        m = np.ones(self.num_envs, dtype=bool) if env_mask is None else np.asarray(env_mask, dtype=bool)
+        m = np.ones(self.num_envs, dtype=bool) if env_mask is None else np.asarray(env_mask)
+        if m.shape != (self.num_envs,) or m.dtype != bool:
+            raise ValueError(f"env_mask must be a bool array of shape ({self.num_envs},), got {m.dtype} {m.shape}")
         self._pre_move(m)
         pos, theta, vel = step_unicycle(self.pos, self.theta, self.vel, a, self.unicycle, self.geom)
         move = (self.alive & m[:, None])[..., None]

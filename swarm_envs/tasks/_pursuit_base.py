@@ -51,6 +51,8 @@ class PursuitBase(SwarmTask):
         ev = np.asarray(state["evaders"], dtype=np.float64)
         if ev.shape != (self.n_evaders, 2) or not np.isfinite(ev).all():
             raise ValueError(f"evaders must be finite with shape ({self.n_evaders}, 2), got {ev.shape}")
+        if (ev < 0).any() or (ev > self.geom.size).any():
+            raise ValueError(f"evaders must lie in [0, {self.geom.size}]^2")
         self.evaders[e] = ev
 
     def _pre_move(self, env_mask: np.ndarray) -> None:
