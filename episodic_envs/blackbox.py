@@ -31,8 +31,9 @@ The base class provides
   ``return_trajectories=True`` was passed to the constructor, ``info["trajectories"]``;
 * ``evaluate(params (K, D), seeds=None, return_trajectories=False)``: K episodes at once, a dict
   of (K,) arrays (the rollout's keys plus ``"episode_seed"``). ``seeds=None`` draws K seeds from
-  ``self.np_random``; an ``int`` spawns K child seeds with ``np.random.SeedSequence(seed)``; a
-  sequence gives one seed per row. Row k equals ``step`` with the same params and seed:
+  ``self.np_random``; an ``int`` derives K seeds from ``np.random.SeedSequence(seed)`` (its first
+  K state words, so row k's seed does not depend on K); a sequence gives one seed per row.
+  Row k equals ``step`` with the same params and seed:
   ``evaluate(p[None], seeds=[info["episode_seed"]])`` reproduces a ``step`` exactly;
 * ``render_frames(params, seed, every=1)`` (validated) and ``render()`` for
   ``render_mode="rgb_array"`` (the final frame of the last episode, or the start pose).
@@ -59,8 +60,8 @@ def episode_seeds(n: int, seeds: int | Sequence[int] | np.ndarray | None, rng: n
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, (bool, np.bool_)):
         if seeds < 0:
             raise ValueError(f"seeds must be a non-negative int, got {seeds!r}")
-        children = np.random.SeedSequence(int(seeds)).spawn(n)
-        return np.array([int(c.generate_state(1, np.uint64)[0]) >> 1 for c in children], dtype=np.int64)
+        # one 63-bit seed per row; generate_state is prefix-consistent, so row k is the same for every K
+        return (np.random.SeedSequence(int(seeds)).generate_state(n, np.uint64) >> np.uint64(1)).astype(np.int64)
     arr = np.asarray(seeds)
     if arr.ndim != 1 or arr.shape[0] != n or not (np.issubdtype(arr.dtype, np.integer)) or arr.dtype == np.bool_:
         raise ValueError(

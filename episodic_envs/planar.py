@@ -24,11 +24,13 @@ import functools
 from collections.abc import Callable
 
 import numpy as np
+from scipy.signal import lfilter
 
 from episodic_envs.controllers import PDController
 
 __all__ = [
     "arm_arm_collision",
+    "fold",
     "forward_kinematics",
     "integrate",
     "joint_limit_violation",
@@ -37,6 +39,15 @@ __all__ = [
     "soil_collision",
     "track",
 ]
+
+
+def fold(ufunc: np.ufunc, a: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``ufunc.reduce(a, axis)`` for a short axis, as a loop of elementwise calls (much faster)."""
+    a = np.moveaxis(np.asarray(a), axis, -1)
+    out = a[..., 0].copy()
+    for i in range(1, a.shape[-1]):
+        ufunc(out, a[..., i], out=out)
+    return out
 
 
 def forward_kinematics(
@@ -90,9 +101,12 @@ def track(
 
     Returns the joint positions and velocities after every step and the commands, each
     ``(K, T, n)``. Velocity control is open-loop (the command ignores the state), so it is one
-    cumulative sum, added in the same order as a step-by-step loop would add it.
+    cumulative sum, added in the same order as a step-by-step loop would add it. PD torque control
+    of the unit-inertia double integrator is linear as long as the torque limit is not hit, so it
+    is solved as a second-order IIR filter along time (``scipy.signal.lfilter``); rows whose
+    torques would exceed the limit are re-run step by step with the clipped controller. Either way
+    a row's result depends only on that row.
     """
-    k, t, n = des_pos.shape
     q0 = np.asarray(q0, dtype=np.float64)
     if control == "velocity":
         u = controller(des_pos, des_vel, des_pos, des_vel)
@@ -100,26 +114,51 @@ def track(
         return q, u.copy(), u
     if control != "torque":
         raise ValueError(f"control must be 'velocity' or 'torque', got {control!r}")
+    if not isinstance(controller, PDController):
+        return _track_loop(q0, des_pos, des_vel, dt, control, controller)
+    q, qd, u = _track_pd_linear(q0, des_pos, des_vel, dt, controller)
+    if controller.limit is not None:
+        clipped = np.flatnonzero(np.any(np.abs(u) > controller.limit, axis=(1, 2)))
+        if clipped.size:
+            q[clipped], qd[clipped], u[clipped] = _track_loop(
+                q0[clipped], des_pos[clipped], des_vel[clipped], dt, control, controller
+            )
+    return q, qd, u
+
+
+def _track_pd_linear(
+    q0: np.ndarray, des_pos: np.ndarray, des_vel: np.ndarray, dt: float, pd: PDController
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unclipped PD + semi-implicit Euler as the recurrence
+    ``q[t+1] = (2 - dt kd - dt^2 kp) q[t] - (1 - dt kd) q[t-1] + dt^2 (kp q_des[t] + kd qd_des[t])``,
+    shifted so the start (at rest in ``q0``) is the filter's zero state."""
+    n = des_pos.shape[-1]
+    kp, kd = np.broadcast_to(pd.kp, (n,)), np.broadcast_to(pd.kd, (n,))
+    drive = kp * (des_pos - q0[:, None, :]) + kd * des_vel
+    shifted = np.empty_like(drive)
+    groups = [np.arange(n)] if np.all(kp == kp[0]) and np.all(kd == kd[0]) else [np.array([d]) for d in range(n)]
+    for cols in groups:
+        p, d = kp[cols[0]], kd[cols[0]]
+        a = np.array([1.0, -(2.0 - dt * d - dt * dt * p), 1.0 - dt * d])
+        shifted[..., cols] = lfilter(np.array([dt * dt]), a, drive[..., cols], axis=1)
+    q = shifted + q0[:, None, :]
+    qd = np.diff(q, axis=1, prepend=q0[:, None, :]) / dt  # semi-implicit Euler: q[t+1] - q[t] = dt qd[t+1]
+    u = np.diff(qd, axis=1, prepend=0.0) / dt  # unit inertia: qd[t+1] - qd[t] = dt u[t]
+    return q, qd, u
+
+
+def _track_loop(
+    q0: np.ndarray,
+    des_pos: np.ndarray,
+    des_vel: np.ndarray,
+    dt: float,
+    control: str,
+    controller: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step-by-step execution (the reference the fast paths reproduce)."""
+    k, t, n = des_pos.shape
     q_out, qd_out, u_out = (np.empty((k, t, n)) for _ in range(3))
     q, qd = q0.copy(), np.zeros_like(q0)
-    if isinstance(controller, PDController):  # same arithmetic as the generic path, fewer temporaries
-        kp, kd = np.broadcast_to(controller.kp, (n,)), np.broadcast_to(controller.kd, (n,))
-        lim = None if controller.limit is None else np.broadcast_to(controller.limit, (n,))
-        e, ed = np.empty((k, n)), np.empty((k, n))
-        for i in range(t):
-            u = u_out[:, i]
-            np.subtract(des_pos[:, i], q, out=e)
-            np.subtract(des_vel[:, i], qd, out=ed)
-            np.multiply(kp, e, out=u)
-            np.multiply(kd, ed, out=ed)
-            u += ed
-            if lim is not None:
-                np.minimum(u, lim, out=u)
-                np.maximum(u, -lim, out=u)
-            qd = qd + dt * u
-            q = q + dt * qd
-            q_out[:, i], qd_out[:, i] = q, qd
-        return q_out, qd_out, u_out
     for i in range(t):
         u = controller(q, qd, des_pos[:, i], des_vel[:, i])
         q, qd = integrate(q, qd, u, dt, control)
@@ -129,7 +168,7 @@ def track(
 
 def joint_limit_violation(q: np.ndarray, j_min: np.ndarray | float, j_max: np.ndarray | float) -> np.ndarray:
     """``(...)`` bool: any joint strictly beyond its limits."""
-    return np.any((q < j_min) | (q > j_max), axis=-1)
+    return fold(np.logical_or, (q < j_min) | (q > j_max))
 
 
 def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -175,13 +214,14 @@ def self_collision(joints: np.ndarray, link_angles: np.ndarray | None = None, to
     if link_angles is None:
         idx = np.arange(flat.shape[0])
     else:
-        spread = np.ptp(link_angles.reshape(-1, n_links), axis=-1)
+        flat_angles = link_angles.reshape(-1, n_links)
+        spread = fold(np.maximum, flat_angles) - fold(np.minimum, flat_angles)
         idx = np.flatnonzero(spread >= np.pi - 1e-6)
     out = np.zeros(flat.shape[0], dtype=bool)
     if idx.size:
         sub = flat[idx]
         hit = segments_intersect(sub[:, i], sub[:, i + 1], sub[:, j], sub[:, j + 1], tol)
-        out[idx] = hit.any(axis=-1)
+        out[idx] = fold(np.logical_or, hit)
     return out.reshape(batch)
 
 
@@ -193,19 +233,20 @@ def arm_arm_collision(joints: np.ndarray, tol: float = 1e-12) -> np.ndarray:
     n_arms, n_joints = joints.shape[-3], joints.shape[-2]
     batch = joints.shape[:-3]
     flat = joints.reshape(-1, n_arms, n_joints, 2)
-    lo, hi = flat.min(axis=2), flat.max(axis=2)  # (B, n_arms, 2)
+    lo, hi = fold(np.minimum, flat, axis=2), fold(np.maximum, flat, axis=2)  # (B, n_arms, 2)
     out = np.zeros(flat.shape[0], dtype=bool)
     la, lb = np.meshgrid(np.arange(n_joints - 1), np.arange(n_joints - 1), indexing="ij")
     la, lb = la.ravel(), lb.ravel()
     for a in range(n_arms):
         for b in range(a + 1, n_arms):
-            overlap = np.all((lo[:, a] <= hi[:, b]) & (lo[:, b] <= hi[:, a]), axis=-1) & ~out
+            sep = (lo[:, a] <= hi[:, b]) & (lo[:, b] <= hi[:, a])
+            overlap = sep[:, 0] & sep[:, 1] & ~out
             idx = np.flatnonzero(overlap)
             if idx.size == 0:
                 continue
             pa, pb = flat[idx, a], flat[idx, b]
             hit = segments_intersect(pa[:, la], pa[:, la + 1], pb[:, lb], pb[:, lb + 1], tol)
-            out[idx] = hit.any(axis=-1)
+            out[idx] = fold(np.logical_or, hit)
     return out.reshape(batch)
 
 
@@ -247,7 +288,7 @@ def soil_collision(
     n_joints = joints.shape[-2]
     flat = joints.reshape(-1, n_joints, 2)
     out = np.zeros(flat.shape[0], dtype=bool)
-    idx = np.flatnonzero(flat[:, :, 1].min(axis=-1) < 0.0)  # only arms reaching below ground can hit
+    idx = np.flatnonzero(fold(np.minimum, flat[:, :, 1]) < 0.0)  # only arms reaching below ground can hit
     if idx.size == 0:
         return out.reshape(batch)
     sub = flat[idx]
@@ -273,5 +314,5 @@ def soil_collision(
     hit_floor = _any_sample_in(
         np.maximum(np.maximum(in_lo, in2_lo), deep_lo), np.minimum(np.minimum(in_hi, in2_hi), deep_hi), n_samples
     )
-    out[idx] = np.any(hit_left | hit_right | hit_floor, axis=-1)
+    out[idx] = fold(np.logical_or, hit_left | hit_right | hit_floor)
     return out.reshape(batch)

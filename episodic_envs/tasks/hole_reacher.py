@@ -21,6 +21,7 @@ Any field of :class:`HoleReacherConfig` can be overridden by keyword.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -211,7 +212,7 @@ class HoleReacherModel:
         c = self.cfg
         width = rng.uniform(0.15, 0.5) if c.hole_width is None else c.hole_width
         if c.hole_x is None:
-            sign = rng.choice([-1, 1])
+            sign = (-1, 1)[rng.integers(0, 2)]  # the same stream as rng.choice([-1, 1]), 5x cheaper
             hole_x = sign * rng.uniform(width / 2, 3.5)
         else:
             hole_x = c.hole_x
@@ -308,7 +309,7 @@ class HoleReacherModel:
         bctx = self.broadcast(ctx, 1)
         joints, angles = self.joints(q, bctx)
         flags = self.collisions(joints, angles, q, bctx)
-        collided = np.logical_or.reduce(list(flags.values()))
+        collided = functools.reduce(np.logical_or, flags.values())
         hit = collided.any(axis=1)
         length = np.where(hit, collided.argmax(axis=1) + 1, t_max)
         steps = np.arange(t_max)
@@ -531,7 +532,7 @@ class HoleReacherEnv(gym.Env):
         self._q, self._qd = planar.integrate(self._q, self._qd, u, c.dt, c.control)
         joints, angles = self.model.joints(self._q, self._ctx)
         flags = self.model.collisions(joints, angles, self._q, self._ctx)
-        collided = np.logical_or.reduce(list(flags.values()))
+        collided = functools.reduce(np.logical_or, flags.values())
         self._t += 1
         last = self._t >= c.n_steps
         terminal = collided | last

@@ -107,10 +107,13 @@ class MultiHoleReacherModel(HoleReacherModel):
         c = self.cfg
         hole = {k: np.asarray(ctx[k])[..., None] for k in ("hole_x", "hole_width", "hole_depth")}
         return {
-            "soil_collision": planar.soil_collision(
-                joints, hole["hole_x"], hole["hole_width"], hole["hole_depth"], c.collision_samples
-            ).any(axis=-1),
-            "self_collision": planar.self_collision(joints, angles).any(axis=-1),
+            "soil_collision": planar.fold(
+                np.logical_or,
+                planar.soil_collision(
+                    joints, hole["hole_x"], hole["hole_width"], hole["hole_depth"], c.collision_samples
+                ),
+            ),
+            "self_collision": planar.fold(np.logical_or, planar.self_collision(joints, angles)),
             "arm_collision": planar.arm_arm_collision(joints),
             "joint_limit": planar.joint_limit_violation(q, -c.joint_limit, c.joint_limit),
         }
@@ -127,16 +130,17 @@ class MultiHoleReacherModel(HoleReacherModel):
         """6.1.3: r_t = -1e-5 tau_t, plus at the final/colliding step R_task = 0.25 exp(-d) after a
         collision, else 0.25 + exp(-d), with d the mean end-effector-to-goal distance."""
         ee = joints[..., -1, :]
-        mean_dist = np.linalg.norm(ee - ctx["goal"], axis=-1).mean(axis=-1)
+        diff = ee - ctx["goal"]
+        mean_dist = planar.fold(np.add, np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2)) / self.n_arms
         near = np.exp(-mean_dist)
         task = np.where(collided, 0.25 * near, 0.25 + near)
         r = np.where(terminal, task, 0.0) - ACTION_COST * _sum_sq(u)
         half = 0.5 * np.asarray(ctx["hole_width"])[..., None]
         inside = (np.abs(ee[..., 0] - np.asarray(ctx["hole_x"])[..., None]) < half) & (ee[..., 1] < 0)
-        return r, terminal & ~collided & inside.all(axis=-1)
+        return r, terminal & ~collided & planar.fold(np.logical_and, inside)
 
     def ee_height(self, joints: np.ndarray) -> np.ndarray:
-        return joints[..., -1, 1].mean(axis=-1)
+        return planar.fold(np.add, joints[..., -1, 1]) / self.n_arms
 
     def final_metrics(self, joints: np.ndarray, ctx: Context) -> dict[str, np.ndarray]:
         ee = joints[..., -1, :]
