@@ -59,3 +59,10 @@ def test_original_more_on_rosenbrock_reaches_what_the_readme_states():
     # README: original MORE gets below 1e-3 on Rosenbrock 10-D within 20 000 evaluations (not 1e-8)
     fm, evals = minimise("more", rosenbrock, 0.5, 0.5, 20000, seed=1)
     assert fm < 1e-3, (fm, evals)
+
+
+@pytest.mark.slow
+def test_rosenbrock_with_the_incremental_surrogate():
+    # the incremental normal equations (default from ~200 model parameters) on the 10-D problem
+    fm, evals = minimise("cas_more", rosenbrock, 0.5, 0.5, ROSEN_BUDGETS["cas_more"], seed=1, incremental_fit=True)
+    assert fm < TARGET, (fm, evals)

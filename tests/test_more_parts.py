@@ -383,3 +383,34 @@ def test_path_length_matches_desired_length_for_orthogonal_steps():
     assert still.factor(still.update(np.zeros(n))) == pytest.approx(math.exp(-0.7 / n))
     with pytest.raises(ValueError, match="c_sigma"):
         EvolutionPath(n, 1.5, eps_mu)
+
+
+@pytest.mark.parametrize("kind,blocks", [("full", None), ("block", [3, 2]), ("diag", None)])
+@pytest.mark.parametrize("normalization", ["standard", "robust"])
+def test_incremental_surrogate_matches_the_direct_fit(kind, blocks, normalization):
+    from algos.more.surrogate import IncrementalSurrogate
+
+    rng = np.random.default_rng(12)
+    n, cap, k = 5, 40, 7
+    A = random_spd(rng, n) - 0.3 * np.eye(n)
+    a = rng.standard_normal(n)
+    cfg = SurrogateConfig(target_normalization=normalization, ridge=1e-9)
+    buf = SampleBuffer(n, cap)
+    inc = IncrementalSurrogate(cap, n, cfg, blocks)
+    mean, chol = np.zeros(n), np.eye(n)
+    for it in range(12):  # several evictions and at least one automatic rebuild
+        X = mean + rng.standard_normal((k, n)) @ chol.T
+        y = quad(X, A, a, 0.0) + 0.01 * rng.standard_normal(k)
+        slots, evicted = buf.add(X, y)
+        assert evicted.sum() == max(0, min(k, (it + 1) * k - cap))
+        Xs, ys = buf.slots()
+        if len(buf) < 25:
+            continue
+        inc.update(Xs, slots, evicted, X, kind, mean, chol)
+        m_inc = inc.fit(ys)
+        m_dir = fit_surrogate(Xs, ys, kind, cfg, blocks)
+        Z = rng.standard_normal((20, n))
+        np.testing.assert_allclose(m_inc(Z), m_dir(Z), rtol=1e-6, atol=1e-6)
+        mean = mean + 0.1
+        chol = chol * 0.97
+    assert inc.rebuilds >= 2

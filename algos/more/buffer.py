@@ -26,8 +26,11 @@ class SampleBuffer:
     def __len__(self) -> int:
         return self._size
 
-    def add(self, X: np.ndarray, y: np.ndarray) -> None:
-        """Append rows of ``X`` (shape ``(k, dim)``) with fitness ``y`` (shape ``(k,)``)."""
+    def add(self, X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Append rows of ``X`` (shape ``(k, dim)``) with fitness ``y`` (shape ``(k,)``).
+
+        Returns the slots written and, per slot, whether it held a sample before (now evicted).
+        """
         X = np.asarray(X, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
         if X.ndim != 2 or X.shape[1] != self.dim or y.shape != (X.shape[0],):
@@ -36,10 +39,12 @@ class SampleBuffer:
         if k >= self.capacity:  # only the newest `capacity` rows survive
             X, y, k = X[-self.capacity :], y[-self.capacity :], self.capacity
         idx = (self._next + np.arange(k)) % self.capacity
+        evicted = np.arange(self.capacity)[idx] < self._size
         self._X[idx] = X
         self._y[idx] = y
         self._next = int((self._next + k) % self.capacity)
         self._size = min(self._size + k, self.capacity)
+        return idx, evicted
 
     def data(self) -> tuple[np.ndarray, np.ndarray]:
         """All stored samples, oldest first, as copies ``(X (Q, dim), y (Q,))``."""
@@ -47,6 +52,10 @@ class SampleBuffer:
             return self._X[: self._size].copy(), self._y[: self._size].copy()
         order = np.r_[self._next : self.capacity, 0 : self._next]
         return self._X[order], self._y[order]
+
+    def slots(self) -> tuple[np.ndarray, np.ndarray]:
+        """Views of the occupied slots in slot order (slots ``0 … len − 1``; not chronological)."""
+        return self._X[: self._size], self._y[: self._size]
 
     def clear(self) -> None:
         self._next = 0

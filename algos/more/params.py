@@ -16,6 +16,7 @@ from typing import Any
 from .surrogate import DATA_FACTOR, n_parameters
 
 PRESETS = ("bbo", "episodic")
+INCREMENTAL_MIN_PARAMETERS = 200
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,7 @@ class SurrogateParams:
     prior_weight: float = 1.0
     kl_tol: float = 0.1  # accept an update iff its KL lies in [(1−tol)ε, (1+tol)ε] (or multiplier ≈ 0)
     flat_iterations: int = 10  # stop() after this many consecutive batches of identical fitness
+    incremental_fit: bool | None = None  # None: incremental normal equations once the model has >= 200 parameters
 
     @classmethod
     def create(cls, dim: int, **overrides: Any):
@@ -63,6 +65,7 @@ class SurrogateParams:
             "popsize": 64 if episodic else 4 + int(math.floor(3 * math.log(dim))),
             "buffer_size": max(math.ceil(1.5 * p_max), 8 * (dim + 1)),
             "target_normalization": "standard" if episodic else "robust",
+            "incremental_fit": p_max >= INCREMENTAL_MIN_PARAMETERS,
         }
 
     def validate(self, dim: int) -> None:

@@ -193,6 +193,13 @@ def normalize_targets(y: np.ndarray, cfg: SurrogateConfig) -> np.ndarray:
     return np.asarray(y, dtype=np.float64).copy()
 
 
+def _whitening_for(X: np.ndarray, kind: str, cfg: SurrogateConfig, blocks: Sequence[int] | None) -> Whitening:
+    if not cfg.whiten:
+        return Whitening.identity(X.shape[1])
+    structure = {"linear": "diag", "diag": "diag", "full": "full", "block": "block"}[kind]
+    return Whitening.fit(X, structure, blocks)
+
+
 def fit_surrogate(
     X: np.ndarray,
     y: np.ndarray,
@@ -202,35 +209,48 @@ def fit_surrogate(
 ) -> QuadraticModel:
     """Fit a quadratic model of ``kind`` to the data ``(X, y)`` (5.4.1–5.4.3)."""
     X = np.asarray(X, dtype=np.float64)
-    n = X.shape[1]
     if kind not in MODEL_KINDS:
         raise ValueError(f"model kind must be one of {MODEL_KINDS}, got {kind!r}")
     yn = normalize_targets(y, cfg)
-    if cfg.whiten:
-        structure = {"linear": "diag", "diag": "diag", "full": "full", "block": "block"}[kind]
-        wh = Whitening.fit(X, structure, blocks)
-    else:
-        wh = Whitening.identity(n)
+    wh = _whitening_for(X, kind, cfg, blocks)
     Phi = quadratic_features(wh.transform(X), kind, blocks)
-    # feature standardisation: centred, unit-variance columns (the intercept absorbs the centring)
+    Q = X.shape[0]
     mu = Phi.mean(axis=0)
     Phi -= mu
-    sd = np.sqrt(np.mean(Phi * Phi, axis=0))
-    live = sd > 1e-14 * max(1.0, float(np.max(np.abs(mu))) if mu.size else 1.0)
-    scale = np.where(live, sd, 1.0)
-    Phi /= scale
-    Phi[:, ~live] = 0.0
-    Q = X.shape[0]
+    cov = dsyrk(1.0 / Q, Phi.T, trans=0)  # upper triangle of the centred ΦᵀΦ/Q
     ym = float(yn.mean())
-    # prior weights in the standardised feature space (sphere prior on the squared terms)
-    w_prior = np.zeros(Phi.shape[1])
+    rhs = Phi.T @ (yn - ym) / Q
+    return solve_normal_equations(cov, mu, rhs, ym, kind, cfg, wh, blocks)
+
+
+def solve_normal_equations(
+    cov: np.ndarray,
+    mu: np.ndarray,
+    rhs: np.ndarray,
+    ym: float,
+    kind: str,
+    cfg: SurrogateConfig,
+    wh: Whitening,
+    blocks: Sequence[int] | None = None,
+    live_tol: float = 1e-12,
+) -> QuadraticModel:
+    """Ridge solution from the feature covariance (upper triangle suffices), means and ``cov(Φ, y)``.
+
+    The features are standardised (unit variance; the intercept absorbs the centring); the ridge pulls
+    the standardised weights towards the sphere prior of the module docstring.
+    """
+    n = wh.shift.size
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    live = sd > live_tol * np.maximum(1.0, np.abs(mu))  # constant (or numerically constant) columns
+    scale = np.where(live, sd, 1.0)
+    R = cov / scale[:, None]
+    R /= scale[None, :]
+    w_prior = np.zeros(mu.size)
     if cfg.prior_weight and kind != "linear":
         I, J = _pairs(n, kind, None if blocks is None else tuple(int(b) for b in blocks))
         sq = n + np.flatnonzero(I == J)
         w_prior[sq] = -cfg.prior_weight / math.sqrt(2.0 * n) * scale[sq]
-    G = dsyrk(1.0 / Q, Phi.T, trans=0)  # upper triangle of ΦᵀΦ/Q (all that the Cholesky solve reads)
-    rhs = Phi.T @ (yn - ym) / Q + cfg.ridge * w_prior
-    ws = _solve_ridge(G, rhs, cfg.ridge, live)
+    ws = _solve_ridge(R, rhs / scale + cfg.ridge * w_prior, cfg.ridge, live)
     w = np.where(live, ws / scale, 0.0)
     c_w = ym - float(mu @ w)
     A_w, a_w = weights_to_model(w, n, kind, blocks)
@@ -259,3 +279,133 @@ def _solve_ridge(G: np.ndarray, rhs: np.ndarray, ridge: float, live: np.ndarray)
             pass
         lam = max(10.0 * lam, 1e-10)
     return np.zeros(p)
+
+
+class IncrementalSurrogate:
+    """The ridge regression of :func:`fit_surrogate`, updated as samples enter and leave the buffer.
+
+    For large models (``p = 1 + n(n+3)/2`` in the hundreds) forming ``ΦᵀΦ`` (``O(Q p²)``) and factorising
+    it (``O(p³)``) dominate an iteration. Here the features ``φ̃ = [1, φ]`` are computed in a *reference*
+    whitening frame (the data whitening of 5.4.3.1, taken when the frame is rebuilt) and the inverse of
+    ``M = Φ̃ᵀΦ̃ + Λ`` is updated with the ``K`` rows that enter and the ``K`` that leave (Woodbury
+    identity, ``O(K p²)``); targets are normalised afresh every iteration and one step of
+    iterative refinement polishes each solve. ``Λ`` is the ridge of the standardised features,
+    ``λ·Q·diag(sd²)`` with the feature standard deviations of the rebuild (no ridge on the intercept).
+    Least squares is invariant to the affine change of frame, so this changes only the tiny ridge term
+    and rounding. The frame is rebuilt when the model kind changes, when the whole buffer has been
+    replaced since the last rebuild (bounding accumulated rounding), or when the search distribution
+    has left the reference frame (mean beyond ``drift`` reference standard deviations, or spread above
+    ``scale_drift`` of them).
+    """
+
+    drift = 3.0
+    scale_drift = 4.0
+
+    def __init__(self, capacity: int, dim: int, cfg: SurrogateConfig, blocks: Sequence[int] | None = None) -> None:
+        self.capacity, self.dim, self.cfg = int(capacity), int(dim), cfg
+        self.blocks = None if blocks is None else tuple(int(b) for b in blocks)
+        self.kind: str | None = None
+        self.wh: Whitening | None = None
+        self.Phi: np.ndarray | None = None  # [1, φ] per buffer slot, in the reference frame
+        self.Minv: np.ndarray | None = None
+        self.ridge_diag: np.ndarray | None = None
+        self.w_prior: np.ndarray | None = None
+        self.rows_since_rebuild = 0
+        self.rebuilds = 0
+
+    def _stale(self, kind: str, mean: np.ndarray, chol: np.ndarray) -> bool:
+        if self.kind != kind or self.wh is None or self.rows_since_rebuild >= self.capacity:
+            return True
+        t = self.wh.transform(mean[None])[0]
+        if not float(np.max(np.abs(t))) <= self.drift:
+            return True
+        M = sla.solve_triangular(self.wh.C, chol, lower=True, check_finite=False)
+        return not bool(np.linalg.norm(M, 2) <= self.scale_drift)
+
+    def _features(self, X: np.ndarray) -> np.ndarray:
+        assert self.wh is not None and self.kind is not None
+        f = quadratic_features(self.wh.transform(X), self.kind, self.blocks)
+        return np.concatenate([np.ones((X.shape[0], 1)), f], axis=1)
+
+    def _rebuild(self, X: np.ndarray, kind: str) -> None:
+        n = self.dim
+        self.kind = kind
+        self.wh = _whitening_for(X, kind, self.cfg, self.blocks)
+        feats = self._features(X)
+        Q, p = feats.shape
+        self.Phi = np.zeros((self.capacity, p))
+        self.Phi[:Q] = feats
+        sd = feats.std(axis=0)
+        live = sd > 1e-12 * np.maximum(1.0, np.abs(feats.mean(axis=0)))
+        ridge = np.where(live, self.cfg.ridge * Q * sd * sd, float(Q))  # dead columns: weight pinned near 0
+        ridge[0] = 0.0  # intercept
+        self.ridge_diag = ridge
+        self.w_prior = np.zeros(p)
+        if self.cfg.prior_weight and kind != "linear":
+            I, J = _pairs(n, kind, self.blocks)
+            self.w_prior[1 + n + np.flatnonzero(I == J)] = -self.cfg.prior_weight / math.sqrt(2.0 * n)
+        M = feats.T @ feats
+        M[np.diag_indices(p)] += ridge
+        self.Minv = _spd_inverse(M)
+        self.rows_since_rebuild = 0
+        self.rebuilds += 1
+
+    def update(
+        self,
+        X_slots: np.ndarray,
+        slots: np.ndarray,
+        evicted: np.ndarray,
+        X_new: np.ndarray,
+        kind: str,
+        mean: np.ndarray,
+        chol: np.ndarray,
+    ) -> None:
+        """Account for the rows ``X_new`` just written to ``slots`` (``X_slots``: all occupied slots)."""
+        if self._stale(kind, mean, chol):
+            self._rebuild(X_slots, kind)
+            return
+        assert self.Phi is not None and self.Minv is not None
+        new = self._features(X_new)
+        old = self.Phi[slots[evicted]]
+        Z = np.concatenate([new, old], axis=0)
+        signs = np.r_[np.ones(new.shape[0]), -np.ones(old.shape[0])]
+        Y = self.Minv @ Z.T  # p × 2k
+        cap = np.diag(1.0 / signs) + Z @ Y
+        try:
+            self.Minv -= Y @ np.linalg.solve(cap, Y.T)
+        except np.linalg.LinAlgError:
+            self.Phi[slots] = new
+            self._rebuild(X_slots, kind)
+            return
+        self.Phi[slots] = new
+        self.rows_since_rebuild += X_new.shape[0]
+        if not np.all(np.isfinite(self.Minv)):
+            self._rebuild(X_slots, kind)
+
+    def fit(self, y_slots: np.ndarray) -> QuadraticModel:
+        """The surrogate for the targets of the occupied slots (in slot order)."""
+        assert self.Phi is not None and self.Minv is not None and self.kind is not None
+        assert self.ridge_diag is not None and self.w_prior is not None and self.wh is not None
+        Q = y_slots.size
+        Phi = self.Phi[:Q]
+        yn = normalize_targets(y_slots, self.cfg)
+        rhs = Phi.T @ yn + self.ridge_diag * self.w_prior
+        w = self.Minv @ rhs
+        residual = rhs - Phi.T @ (Phi @ w) - self.ridge_diag * w  # rhs − M w without forming M
+        w += self.Minv @ residual  # one step of iterative refinement
+        A_w, a_w = weights_to_model(w[1:], self.dim, self.kind, self.blocks)
+        return QuadraticModel(A_w, a_w, float(w[0]), self.kind, self.wh)
+
+
+def _spd_inverse(M: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric positive (semi-)definite matrix via Cholesky, with jitter if needed."""
+    p = M.shape[0]
+    jitter = 0.0
+    scale = float(np.mean(np.diag(M))) or 1.0
+    for _ in range(20):
+        try:
+            c = sla.cho_factor(M + jitter * np.eye(p), lower=False, check_finite=False)
+            return sla.cho_solve(c, np.eye(p), check_finite=False)
+        except np.linalg.LinAlgError:
+            jitter = max(10.0 * jitter, 1e-12 * scale)
+    return np.linalg.pinv(M)

@@ -36,7 +36,7 @@ from .duals import DualSolution, Spectrum, solve_cov, solve_joint, solve_mean
 from .gaussian import Gaussian, chol_from_sqrt, kl_cov_part, kl_mean_part
 from .params import CAMOREParams, CASMOREParams, FactorizedMOREParams, MORELSParams, MOREParams, SurrogateParams
 from .stepsize import EvolutionPath
-from .surrogate import SurrogateConfig, fit_surrogate, select_model_kind
+from .surrogate import IncrementalSurrogate, SurrogateConfig, fit_surrogate, select_model_kind
 
 ZERO_MULTIPLIER = 1e-12  # a multiplier at or below this counts as "≈ 0" (bound inactive)
 MAX_CHOL_RATIO = 1e7  # stop() once the Cholesky diagonal spans more than this (cond(Σ) ≥ ratio²)
@@ -60,6 +60,11 @@ class _MOREFamily(BlackBoxOptimizer):
             kurtosis_threshold=self.hp.kurtosis_threshold,
             ridge=self.hp.ridge,
             prior_weight=self.hp.prior_weight,
+        )
+        self.fitter = (
+            IncrementalSurrogate(self.hp.buffer_size, self.dim, self.surrogate_cfg, self.hp.model_blocks())
+            if self.hp.incremental_fit
+            else None
         )
         min_std = getattr(self.hp, "min_entropy_std", 1e-12)
         self.min_entropy = Gaussian.isotropic(self.x0, min_std * self.sigma0).entropy
@@ -92,7 +97,7 @@ class _MOREFamily(BlackBoxOptimizer):
 
     def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
         self._flat_count = self._flat_count + 1 if float(np.ptp(f)) == 0.0 else 0
-        self.buffer.add(X, f)
+        slots, evicted = self.buffer.add(X, f)
         blocks = self.hp.model_blocks()
         kind = select_model_kind(len(self.buffer), self.dim, self.hp.model_structure(), blocks)
         old = self.dist
@@ -105,8 +110,12 @@ class _MOREFamily(BlackBoxOptimizer):
             "step_size_factor": 1.0,
         }
         if kind is not None:
-            Xb, yb = self.buffer.data()
-            model = fit_surrogate(Xb, yb, kind, self.surrogate_cfg, blocks)
+            Xs, ys = self.buffer.slots()  # slot order: the regression does not depend on the order
+            if self.fitter is not None:
+                self.fitter.update(Xs, slots, evicted, X[-slots.size :], kind, old.mean, old.chol)
+                model = self.fitter.fit(ys)
+            else:
+                model = fit_surrogate(Xs, ys, kind, self.surrogate_cfg, blocks)
             A_z, a_z, _ = model.in_frame(old.chol, old.mean)
             if np.all(np.isfinite(A_z)) and np.all(np.isfinite(a_z)):
                 spec = Spectrum.from_model(A_z, a_z, blocks)
