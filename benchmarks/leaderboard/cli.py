@@ -25,7 +25,7 @@ def leaderboard_main(argv: Sequence[str]) -> int:
     p.add_argument("--bbob-summary", default=DEFAULT_BBOB_SUMMARY, help="BBOB track summary CSV (used if present)")
     p.add_argument("--experiments", nargs="+", default=None, help="only these experiment names")
     p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the tables")
-    p.add_argument("--curve-reps", type=int, default=500, help="bootstrap resamples per curve point")
+    p.add_argument("--curve-reps", type=int, default=300, help="bootstrap resamples per curve point")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
     args = p.parse_args(argv)
     groups, prov = [], {"git_sha": {}, "versions": {}, "status": {}}

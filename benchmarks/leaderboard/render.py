@@ -106,7 +106,7 @@ def build(
     provenance: dict[str, Any],
     bbob: pd.DataFrame | None = None,
     reps: int = 2000,
-    curve_reps: int = 500,
+    curve_reps: int = 300,
     seed: int = 0,
     source: str = "",
 ) -> list[Section]:

@@ -31,7 +31,7 @@ class Estimate:
 
     def negated(self) -> Estimate:
         """The estimate of ``-x`` (IQM and percentile CIs are equivariant under negation)."""
-        return Estimate(-self.value, -self.high, -self.low, self.n)
+        return Estimate(0.0 - self.value, 0.0 - self.high, 0.0 - self.low, self.n)  # 0.0 - x: no "-0"
 
 
 def _iqm_scalar(scores: np.ndarray) -> np.ndarray:

@@ -50,7 +50,7 @@ def _extras(out: Mapping[str, np.ndarray], prefix: str) -> dict[str, float]:
     """Means of the task's additional numeric metrics (distances, precision, ...)."""
     extra = {}
     for k, v in out.items():
-        if k in _RESERVED:
+        if k in _RESERVED or "seed" in k:  # per-episode seeds are bookkeeping, not metrics
             continue
         arr = np.asarray(v)
         if arr.ndim == 1 and arr.dtype.kind in "biuf" and arr.size:
