@@ -104,18 +104,24 @@ class SwarmParallelEnv(ParallelEnv):
         if missing:
             raise ValueError(f"missing actions for live agent(s) {missing[:5]}")
         arr = np.zeros(self.task.action_shape)
-        for a, act in actions.items():
-            try:
-                v = np.asarray(act, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise ValueError(f"action for agent {a!r} is not numeric: {act!r}") from None
-            if v.shape != self.task.action_space.shape:
-                raise ValueError(
-                    f"action for agent {a!r} must have shape {self.task.action_space.shape}, got {v.shape}"
-                )
-            if not np.isfinite(v).all():
-                raise ValueError(f"action for agent {a!r} is not finite: {v}; expected values in [-1, 1]")
-            arr[0, self._index[a]] = v
+        idx = [self._index[a] for a in self.agents]
+        try:
+            vals = np.asarray([actions[a] for a in self.agents], dtype=np.float64)
+        except (TypeError, ValueError):
+            vals = None
+        shape = self.task.action_space.shape
+        if vals is None or vals.shape != (len(idx), *shape) or not np.isfinite(vals).all():
+            for a in self.agents:  # find and name the offending agent
+                act = actions[a]
+                try:
+                    v = np.asarray(act, dtype=np.float64)
+                except (TypeError, ValueError):
+                    raise ValueError(f"action for agent {a!r} is not numeric: {act!r}") from None
+                if v.shape != shape:
+                    raise ValueError(f"action for agent {a!r} must have shape {shape}, got {v.shape}")
+                if not np.isfinite(v).all():
+                    raise ValueError(f"action for agent {a!r} is not finite: {v}; expected values in [-1, 1]")
+        arr[0, idx] = vals
         return arr
 
     def step(self, actions: dict[str, Any]):

@@ -39,7 +39,7 @@ class Geometry:
         """Clip to the walls, or wrap once into ``[0, size)`` on the torus (moves are < size)."""
         L = self.size
         if not self.torus:
-            return np.clip(pos, 0.0, L)
+            return np.minimum(np.maximum(pos, 0.0), L)  # np.clip is slower on small arrays
         pos = np.where(pos < 0.0, pos + L, pos)
         return np.where(pos >= L, pos - L, pos)
 
@@ -96,24 +96,26 @@ def step_unicycle(
     Each sub-step then moves along the old heading, turns, wraps the heading into [0, 2 pi) and
     applies the walls / torus.
     """
-    scale = np.array([params.v_max, params.omega_max])
-    cmd = action * scale
-    vmax = scale
-    two_pi = 2.0 * np.pi
-    pos = pos.copy()
-    theta = theta.copy()
+    cmd_v = action[..., 0] * params.v_max
+    cmd_w = action[..., 1] * params.omega_max
+    x, y = pos[..., 0].copy(), pos[..., 1].copy()
+    th = theta.copy()
     if params.dynamics == "single":
-        vel = cmd
+        v, w = cmd_v, cmd_w
     else:
-        vel = vel.copy()
+        v, w = vel[..., 0].copy(), vel[..., 1].copy()
+        keep = 1.0 - params.damping
+        acc_v, acc_w = params.dt * cmd_v, params.dt * cmd_w
+    two_pi = 2.0 * np.pi
     for _ in range(params.substeps):
         if params.dynamics == "double":
-            vel = np.clip(vel * (1.0 - params.damping) + params.dt * cmd, -vmax, vmax)
-        v = vel[..., 0]
+            v = np.minimum(np.maximum(v * keep + acc_v, -params.v_max), params.v_max)
+            w = np.minimum(np.maximum(w * keep + acc_w, -params.omega_max), params.omega_max)
         step = params.dt * v
-        pos = geom.bound(pos + np.stack([step * np.cos(theta), step * np.sin(theta)], axis=-1))
-        theta = (theta + params.dt * vel[..., 1]) % two_pi
-    return pos, theta, vel
+        x = geom.bound(x + step * np.cos(th))
+        y = geom.bound(y + step * np.sin(th))
+        th = (th + params.dt * w) % two_pi
+    return np.stack([x, y], axis=-1), th, np.stack([v, w], axis=-1)
 
 
 def step_points(pos: np.ndarray, direction: np.ndarray, distance: float, geom: Geometry) -> np.ndarray:
