@@ -1,0 +1,60 @@
+"""Sanity: documented parameter vectors that solve each MuJoCo task, proving it is solvable as modelled.
+
+The vectors were found with short pycma CMA-ES runs (first noise-free, then refined on the noisy
+task) and are listed in ``episodic_envs/README_mujoco.md``.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import registry  # noqa: F401
+
+pytestmark = pytest.mark.mujoco
+
+TABLE_TENNIS = np.array(
+    [-0.349, 0.388, 0.454, -0.775, -0.507, 1.479, 0.726, -1.494, -0.169, -0.517, 0.337, -1.098, 0.413, 0.848]
+)
+BEERPONG = np.array([-0.06, 0.191, -0.373, 1.5, 0.089, -0.217, -0.021, -0.167, -0.095, 0.695, 0.254, -0.782])
+SOLUTIONS = {
+    "pszoo/TableTennisProMP-v0": (TABLE_TENNIS, 0.4),
+    "pszoo/BeerPongProMP-v0": (BEERPONG, 0.1),
+}
+
+
+@pytest.mark.parametrize("task_id", sorted(SOLUTIONS))
+def test_solution_succeeds_without_noise(task_id: str) -> None:
+    params, _ = SOLUTIONS[task_id]
+    env = gym.make(task_id, noisy=False, n_threads=1).unwrapped
+    out = env.evaluate(params[None], seeds=0)
+    assert out["is_success"][0], {k: v[0] for k, v in out.items()}
+    zero = env.evaluate(np.zeros((1, env.param_dim)), seeds=0)
+    assert out["return"][0] > zero["return"][0] + 1.0  # the solution is much better than doing nothing
+    env.close()
+
+
+@pytest.mark.parametrize("task_id", sorted(SOLUTIONS))
+def test_solution_success_rate_under_noise(task_id: str) -> None:
+    params, min_rate = SOLUTIONS[task_id]
+    env = gym.make(task_id, n_threads=2).unwrapped
+    out = env.evaluate(np.repeat(params[None], 32, axis=0), seeds=7)
+    assert out["is_success"].mean() >= min_rate
+    assert not out["is_success"].all()  # the noise matters: some episodes miss
+    env.close()
+
+
+def test_table_tennis_solution_metrics() -> None:
+    env = gym.make("pszoo/TableTennisProMP-v0", noisy=False, n_threads=1).unwrapped
+    out = env.evaluate(TABLE_TENNIS[None], seeds=0)
+    assert out["hit"][0] and out["landed_on_table"][0] and out["condition"][0] == 4
+    assert -1.37 - 0.021 <= out["landing_x"][0] <= -1.27
+    env.close()
+
+
+def test_beerpong_solution_bounces_then_cup() -> None:
+    env = gym.make("pszoo/BeerPongProMP-v0", noisy=False, n_threads=1).unwrapped
+    out = env.evaluate(BEERPONG[None], seeds=0)
+    assert out["first_contact_table"][0] and out["in_cup"][0] and out["condition"][0] == 4
+    env.close()
