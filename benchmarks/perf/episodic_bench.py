@@ -68,15 +68,18 @@ def _batch_run(env: HoleReacherProMPEnv, params: np.ndarray) -> int:
     return len(params)
 
 
-def _rate(fn: Callable[[], int], min_time: float) -> float:
-    """Episodes per second of ``fn`` (returns the episodes it ran), repeated for ``min_time`` s."""
+def _rate(fn: Callable[[], int], min_time: float) -> tuple[float, float]:
+    """Episodes per wall-clock second and per CPU second of ``fn`` (returns the episodes it ran).
+
+    The machine is shared; the CPU-time rate is what one uncontended core would do.
+    """
     fn()  # warm-up
-    n, start = 0, time.perf_counter()
+    n, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
     while True:
         n += fn()
-        elapsed = time.perf_counter() - start
-        if elapsed >= min_time:
-            return n / elapsed
+        wall = time.perf_counter() - wall0
+        if wall >= min_time:
+            return n / wall, n / max(time.process_time() - cpu0, 1e-9)
 
 
 def bench(min_time: float = 1.0, k: int = 64, scale: float = 0.3) -> list[dict[str, float | str]]:
@@ -87,25 +90,25 @@ def bench(min_time: float = 1.0, k: int = 64, scale: float = 0.3) -> list[dict[s
         rng = np.random.default_rng(0)
         batch = rng.normal(scale=scale, size=(k, env.param_dim))
         one = batch[:1]
-        ref = _rate(functools.partial(_reference_run, env, twin, one[0]), min_time)
-        k1 = _rate(functools.partial(_batch_run, env, one), min_time)
-        kb = _rate(functools.partial(_batch_run, env, batch), min_time)
+        ref, ref_cpu = _rate(functools.partial(_reference_run, env, twin, one[0]), min_time)
+        k1, k1_cpu = _rate(functools.partial(_batch_run, env, one), min_time)
+        kb, kb_cpu = _rate(functools.partial(_batch_run, env, batch), min_time)
         collided = float(env.evaluate(batch, seeds=0)["collision"].mean())
         rows.append(
-            dict(task=name, D=env.param_dim, reference=ref, k1=k1, kbatch=kb, ratio1=k1 / ref, ratio=kb / ref,
-                 collided=collided)
+            dict(task=name, D=env.param_dim, reference=ref, k1=k1, kbatch=kb, kbatch_cpu=kb_cpu,
+                 ratio1=k1_cpu / ref_cpu, ratio=kb_cpu / ref_cpu, collided=collided)
         )  # fmt: skip
     return rows
 
 
 def table(rows: list[dict[str, float | str]], k: int) -> str:
     head = (
-        f"| task | D | reference loop (eps/s) | K=1 (eps/s) | K={k} (eps/s) | K=1 / ref | K={k} / ref |"
-        f" collided |\n|---|---|---|---|---|---|---|---|"
+        f"| task | D | reference loop (eps/s) | K=1 (eps/s) | K={k} (eps/s) | K={k} (eps/CPU-s) | K=1 / ref |"
+        f" K={k} / ref | collided |\n|---|---|---|---|---|---|---|---|---|"
     )
     lines = [
         f"| {r['task']} | {r['D']} | {r['reference']:.1f} | {r['k1']:.0f} | {r['kbatch']:.0f} | "
-        f"{r['ratio1']:.1f}x | {r['ratio']:.0f}x | {r['collided']:.0%} |"
+        f"{r['kbatch_cpu']:.0f} | {r['ratio1']:.1f}x | {r['ratio']:.0f}x | {r['collided']:.0%} |"
         for r in rows
     ]
     return "\n".join([head, *lines])
@@ -121,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     hr = rows[0]
     verdict = "meets" if hr["kbatch"] >= 5000 else "misses"
     print(
-        f"\nHoleReacherProMP K={args.k}: {hr['kbatch']:.0f} episodes/s ({verdict} the 5,000/s target; fancy_gym ~5.4/s)"
+        f"\nHoleReacherProMP K={args.k}: {hr['kbatch']:.0f} episodes/s wall-clock, {hr['kbatch_cpu']:.0f} per "
+        f"CPU-second ({verdict} the 5,000/s target on wall-clock; fancy_gym ~5.4/s). Ratios use CPU time."
     )
     return 0
 

@@ -296,19 +296,50 @@ class HoleReacherModel:
         }
 
     # ------------------------------------------------------------------ episodes
+    #: time steps per kinematics/collision chunk of :meth:`rollout`
+    chunk = 40
+
+    def _checked_kinematics(self, q: np.ndarray, bctx: Context) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Joints ``(K, T, ...)`` and collision flags ``(K, T)``, skipping rows after their first collision."""
+        k, t_max = q.shape[:2]
+        joints: np.ndarray | None = None
+        flags: dict[str, np.ndarray] = {}
+        active = np.arange(k)
+        for t0 in range(0, t_max, self.chunk):
+            sl = slice(t0, min(t0 + self.chunk, t_max))
+            sub_ctx = {key: v[active] for key, v in bctx.items()} if active.size < k else bctx
+            j, angles = self.joints(q[active, sl], sub_ctx)
+            f = self.collisions(j, angles, q[active, sl], sub_ctx)
+            if joints is None:
+                joints = np.zeros((k, t_max) + j.shape[2:])
+                flags = {name: np.zeros((k, t_max), dtype=bool) for name in f}
+            joints[active, sl] = j
+            for name, v in f.items():
+                flags[name][active, sl] = v
+            done = functools.reduce(np.logical_or, f.values()).any(axis=1)
+            active = active[~done]
+            if active.size == 0:
+                break
+        assert joints is not None
+        return joints, flags
+
     def rollout(
         self, params: np.ndarray, rngs: list[np.random.Generator], return_trajectories: bool = False
     ) -> dict[str, np.ndarray]:
-        """K ProMP episodes at once (all T steps vectorised; the arm does not react to collisions,
-        so executing every step and masking after the first collision equals stopping there)."""
+        """K ProMP episodes at once, vectorised over K and time.
+
+        The arm does not react to collisions, so the whole joint trajectory is computed first;
+        kinematics and collision checks then run in time chunks over the rows that have not
+        collided yet, and everything after a row's first collision is masked. Joint positions
+        after the end of an episode are left at zero.
+        """
         c = self.cfg
         k, t_max = params.shape[0], c.n_steps
         ctx = self.contexts(rngs)
         des_pos, des_vel = self.promp.trajectory(params, ctx["q0"])
         q, qd, u = planar.track(ctx["q0"], des_pos, des_vel, c.dt, c.control, self.controller)
         bctx = self.broadcast(ctx, 1)
-        joints, angles = self.joints(q, bctx)
-        flags = self.collisions(joints, angles, q, bctx)
+        joints, flags = self._checked_kinematics(q, bctx)
         collided = functools.reduce(np.logical_or, flags.values())
         hit = collided.any(axis=1)
         length = np.where(hit, collided.argmax(axis=1) + 1, t_max)
