@@ -1,0 +1,112 @@
+"""Stable-Baselines3 ``VecEnv`` over (env copy, agent) pairs: train one shared policy with SB3.
+
+SB3 uses its own vector-env protocol (autoreset in the *same* step, the last observation in
+``infos[k]["terminal_observation"]``), not Gymnasium's ``VectorEnv``; this adapter serves it
+straight from the batched core. Sub-env ``k`` is agent ``k % N`` of env copy ``k // N``.
+Inactive agent slots (variable agent counts) would feed zero samples to the learner, so use the
+full capacity with SB3. Requires ``stable-baselines3`` (extra ``[sb3]``)::
+
+    from stable_baselines3 import PPO
+    from swarm_envs.sb3 import make_sb3_vec_env
+    venv = make_sb3_vec_env("pszoo/RendezvousGlobal-v0", num_envs=4, seed=0, obs_model="concat")
+    PPO("MlpPolicy", venv).learn(10_000)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from swarm_envs.core import SwarmTask, make_task
+from swarm_envs.rendering import draw_frame
+
+
+class SB3AgentVecEnv(VecEnv):
+    """``E * N`` single-agent sub-envs for SB3, backed by one batched swarm core."""
+
+    def __init__(
+        self,
+        task_cls: type[SwarmTask],
+        num_envs: int = 1,
+        seed: int | None = None,
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.task = make_task(task_cls, num_envs, **kwargs)
+        self.render_mode = render_mode
+        self._first_seed = seed
+        self._actions: np.ndarray | None = None
+        super().__init__(self.task.num_envs * self.task.n_agents, self.task.observation_space, self.task.action_space)
+
+    def _flat(self, obs: Any) -> Any:
+        if isinstance(obs, dict):
+            return {k: v.reshape(self.num_envs, *v.shape[2:]) for k, v in obs.items()}
+        return obs.reshape(self.num_envs, *obs.shape[2:])
+
+    def reset(self) -> Any:
+        seed = self._seeds[0] if self._seeds[0] is not None else self._first_seed
+        self._first_seed = None
+        obs, _ = self.task.reset(seed=seed)
+        self._reset_seeds()
+        self._reset_options()
+        return self._flat(obs)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.num_envs, *self.action_space.shape):
+            raise ValueError(f"actions must have shape ({self.num_envs}, {self.action_space.shape[0]}), got {a.shape}")
+        self._actions = a.reshape(self.task.action_shape)
+
+    def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_wait() called without step_async()")
+        obs, rew, term, trunc, _ = self.task.step(self._actions)
+        self._actions = None
+        dones = (term | trunc).reshape(-1)
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        ended = term[:, 0] | trunc[:, 0]
+        flat = self._flat(obs)
+        if ended.any():
+            time_limit = (trunc & ~term).reshape(-1)
+            for k in np.flatnonzero(dones):
+                last = {n: v[k] for n, v in flat.items()} if isinstance(flat, dict) else flat[k]
+                infos[k] = {"terminal_observation": last, "TimeLimit.truncated": bool(time_limit[k])}
+            obs, _ = self.task.reset(options={"reset_mask": ended})
+            flat = self._flat(obs)
+        return flat, rew.reshape(-1).astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        value = self.render_mode if attr_name == "render_mode" else getattr(self.task, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        setattr(self.task, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
+        result = getattr(self.task, method_name)(*method_args, **method_kwargs)
+        return [result for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [draw_frame(self.task, e) for e in range(self.task.num_envs)]
+
+
+def make_sb3_vec_env(task_id: str, num_envs: int = 1, seed: int | None = None, **kwargs: Any) -> SB3AgentVecEnv:
+    """:class:`SB3AgentVecEnv` of a registered swarm task (preset kwargs merged with ``kwargs``)."""
+    import registry
+
+    spec = registry.task_spec(task_id)
+    if spec.kind != "swarm":
+        raise ValueError(f"make_sb3_vec_env needs a swarm task, {task_id!r} is {spec.kind}")
+    task_cls = registry.load_entry_point(spec.entry_point)
+    return SB3AgentVecEnv(task_cls, num_envs=num_envs, seed=seed, **{**spec.kwargs, **kwargs})
