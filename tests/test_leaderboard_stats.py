@@ -9,7 +9,7 @@ import pytest
 from rliable import library as rly
 from rliable import metrics
 
-from benchmarks.leaderboard.data import curve_matrix
+from benchmarks.leaderboard.data import curve_matrix, row_value
 from benchmarks.leaderboard.ecdf import ecdfs, read_summary
 from benchmarks.leaderboard.stats import Estimate, iqm_ci, iqm_curve, iqm_per_frame
 
@@ -60,6 +60,11 @@ def test_curve_matrix_step_semantics() -> None:
     np.testing.assert_allclose(grid, [10, 15, 20, 25, 30])
     np.testing.assert_allclose(values, [[1, 1, 1, 1, 3], [0, 2, 2, 2, 2]])  # b holds its final value
     assert curve_matrix([], "m")[1].size == 0
+    # task metrics logged in "extra" are addressed as "extra.<name>"
+    run_c = [{"evaluations": 4, "extra": {"depth": 0.5}}, {"evaluations": 8, "extra": {}}]
+    assert row_value(run_c[0], "extra.depth") == 0.5 and row_value(run_c[1], "extra.depth") is None
+    grid, values = curve_matrix([run_c], "extra.depth", n_points=3)
+    np.testing.assert_allclose(grid, [4.0]) and np.testing.assert_allclose(values, [[0.5]])
 
 
 def test_ecdf_from_summary(tmp_path: Path) -> None:

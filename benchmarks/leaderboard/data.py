@@ -25,6 +25,18 @@ CURVE_METRICS = (
     ("success_rate", "success rate of the samples"),
     ("collision_rate", "collision rate of the samples"),
 )
+#: task-specific extra curves, ``extra.<name>`` = a task metric the runner logged in ``extra``
+EXTRA_CURVES: dict[str, tuple[tuple[str, str], ...]] = {
+    # thesis Fig. 5.7, right column: how deep the end-effector ends up (the hole's bottom is at -1 m)
+    "pszoo/HoleReacherProMP-v0": (("extra.mean_final_ee_y", "final end-effector height of the mean [m]"),),
+}
+
+
+def row_value(row: dict[str, Any], column: str) -> Any:
+    """``row[column]``, or ``row["extra"][name]`` for ``column = "extra.<name>"``."""
+    if column.startswith("extra."):
+        return row.get("extra", {}).get(column[6:])
+    return row.get(column)
 
 
 @dataclass
@@ -117,7 +129,7 @@ def curve_matrix(
     """
     series = []
     for rows in rows_per_run:
-        pts = [(r["evaluations"], r[column]) for r in rows if r.get(column) is not None]
+        pts = [(r["evaluations"], row_value(r, column)) for r in rows if row_value(r, column) is not None]
         if pts:
             e, v = np.array(pts, dtype=np.float64).T
             series.append((e, v))

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from benchmarks.leaderboard.data import CURVE_METRICS, Group, curve_matrix  # noqa: E402
+from benchmarks.leaderboard.data import CURVE_METRICS, EXTRA_CURVES, Group, curve_matrix  # noqa: E402
 from benchmarks.leaderboard.ecdf import ECDF  # noqa: E402
 from benchmarks.leaderboard.stats import iqm_curve  # noqa: E402
 
@@ -30,6 +30,7 @@ def learning_curves(group: Group, path: Path, reps: int = 500, seed: int = 0, n_
         for col, title in CURVE_METRICS
         if not (col == "collision_rate" and not group.has_collision) and not (group.is_bbob and col == "success_rate")
     ]
+    metrics += list(EXTRA_CURVES.get(group.task_id, ()))
     fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.4), squeeze=False)
     colors = _colors(list(group.runs))
     for ax, (col, title) in zip(axes[0], metrics):
