@@ -208,3 +208,14 @@ def test_step_before_reset_and_after_end():
     p.step({a: np.zeros(2) for a in p.agents})
     with pytest.raises(RuntimeError, match="reset"):
         p.step({})
+
+
+def test_agent_vector_env_works_with_gymnasium_vector_wrappers():
+    from gymnasium.wrappers.vector import ClipAction, NormalizeObservation, RecordEpisodeStatistics
+
+    base = registry.make_agent_vec("pszoo/PursuitGlobal-v0", num_envs=2, seed=0, obs_model="rbf", max_steps=10)
+    env = ClipAction(NormalizeObservation(RecordEpisodeStatistics(base)))
+    env.reset(seed=0)
+    for _ in range(10):
+        _, rew, _, _, info = env.step(env.action_space.sample())
+    assert info["_episode"].all() and info["episode"]["l"].tolist() == [10] * 20
