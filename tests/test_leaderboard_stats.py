@@ -64,7 +64,8 @@ def test_curve_matrix_step_semantics() -> None:
     run_c = [{"evaluations": 4, "extra": {"depth": 0.5}}, {"evaluations": 8, "extra": {}}]
     assert row_value(run_c[0], "extra.depth") == 0.5 and row_value(run_c[1], "extra.depth") is None
     grid, values = curve_matrix([run_c], "extra.depth", n_points=3)
-    np.testing.assert_allclose(grid, [4.0]) and np.testing.assert_allclose(values, [[0.5]])
+    np.testing.assert_allclose(grid, [4.0])
+    np.testing.assert_allclose(values, [[0.5]])
 
 
 def test_ecdf_from_summary(tmp_path: Path) -> None:
