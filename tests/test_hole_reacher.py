@@ -130,6 +130,21 @@ def test_noisy_depth_and_fixed_geometry() -> None:
     np.testing.assert_allclose(ctx["q0"], [np.pi / 2, 0, 0, 0, 0])
 
 
+def test_control_modes_resolve_their_limits() -> None:
+    assert THESIS.control == "velocity" and THESIS.max_action == pytest.approx(2 * np.pi)
+    torque = make_config(control="torque")
+    assert torque.max_action == 100.0 and HoleReacherEnv(control="torque").action_space.high[0] == 100.0
+    assert make_config(control="torque", max_action=5.0).max_action == 5.0
+
+
+def test_torque_mode_tracks_with_pd() -> None:
+    env = HoleReacherProMPEnv(control="torque")
+    params = np.tile([0.0, 0.0, -0.6], 5)[None]
+    out = env.evaluate(params, seeds=0, return_trajectories=True)
+    err = np.abs(out["pos"][0, -1] - out["des_pos"][0, -1]).max()
+    assert err < 0.05 and np.abs(out["action"]).max() <= 100.0
+
+
 def test_param_dims_and_bounds() -> None:
     env = gym.make("pszoo/HoleReacherProMP-v0")
     assert env.unwrapped.param_dim == 15 and np.all(np.isfinite(env.action_space.high))
@@ -165,7 +180,9 @@ def test_folding_params_end_with_penalty_not_nan() -> None:
     assert np.all(out["collision"]) and np.all(out["length"] < 200) and np.all(np.isfinite(out["return"]))
 
 
-@pytest.mark.parametrize("kwargs", [dict(), dict(reward="sparse", noisy=True), dict(config="fancy")])
+@pytest.mark.parametrize(
+    "kwargs", [dict(), dict(reward="sparse", noisy=True), dict(config="fancy"), dict(control="torque")]
+)
 def test_evaluate_rows_equal_steps(kwargs: dict) -> None:
     env = gym.make("pszoo/HoleReacherProMP-v0", **kwargs)
     base = env.unwrapped
@@ -181,7 +198,7 @@ def test_evaluate_rows_equal_steps(kwargs: dict) -> None:
 
 def test_step_twin_reproduces_promp_episode() -> None:
     """Feeding the ProMP env's executed commands to the step twin gives the same rewards."""
-    for kwargs in (dict(), dict(config="fancy"), dict(reward="sparse", noisy=True)):
+    for kwargs in (dict(), dict(config="fancy"), dict(reward="sparse", noisy=True), dict(control="torque")):
         promp = HoleReacherProMPEnv(**kwargs)
         params = np.random.default_rng(3).normal(scale=0.5, size=(4, promp.param_dim))
         out = promp.evaluate(params, seeds=[0, 1, 2, 3], return_trajectories=True)

@@ -4,10 +4,16 @@ Two configurations share one vectorised model:
 
 * ``config="thesis"`` (default): links of 1 m, the arm starts upright (q0 = [pi/2, 0, 0, 0, 0]),
   the hole (width 0.2 m, depth 1 m, ``noisy=True``: depth ~ U(0.98, 1.02)) is centred 2 m from the
-  base, goal point (2, -0.1). Joints are torque driven (unit-inertia double integrators, dt =
-  0.01 s, 200 steps), a PD controller (kp = 100, kd = 20, |u| <= 100) tracks a ProMP with 3 basis
-  functions per joint (15 parameters, exact zero start). Reward App. B.5.1, ``dense`` or ``sparse``.
-  Collisions are checked on the continuous links.
+  base, goal point (2, -0.1). Joints are velocity commanded (``q += dt * a``, |a| <= 2 pi, dt =
+  0.01 s, 200 steps) and follow a ProMP with 3 basis functions per joint (15 parameters, exact
+  zero start, analytic velocities). Reward App. B.5.1, ``dense`` or ``sparse``. Collisions are
+  checked on the continuous links.
+  ``control="torque"`` swaps in unit-inertia double integrators driven by a PD controller
+  (kp = 100, kd = 20, |u| <= 100). It is not the default because with the literal App. B.5.1
+  costs (0.01 / 0.001 * sum u^2) any torque-driven reach costs more than the task reward can pay
+  in the sparse setting (even a minimum-energy reach has sum u^2 > 1000), so "stay still" would be
+  optimal; with velocity commands (the thesis author's alr_envs hole reacher, fancy_gym's
+  ancestor) both settings are solvable.
 * ``config="fancy"``: fancy_gym 0.3.0's ``HoleReacher-v0`` and its ProMP (velocity-commanded
   joints ``q += dt * a`` with |a| <= 2 pi, random hole width U(0.15, 0.5) and position
   ``s * U(w/2, 3.5)`` unless ``hole_x``/``hole_width`` are given, depth 1, random first joint
@@ -46,6 +52,8 @@ __all__ = [
 
 #: fancy_gym's action bound: 2*pi rounded to float32.
 FANCY_MAX_VELOCITY = float(np.float32(2 * np.pi))
+#: default command limits: joint velocity (rad/s) or unit-inertia torque (rad/s^2)
+CONTROL_LIMITS = {"velocity": 2 * math.pi, "torque": 100.0}
 
 
 @dataclass(frozen=True)
@@ -56,10 +64,10 @@ class HoleReacherConfig:
     link_length: float = 1.0
     dt: float = 0.01
     n_steps: int = 200
-    control: Literal["torque", "velocity"] = "torque"
+    control: Literal["torque", "velocity"] = "velocity"
     kp: float = 100.0
     kd: float = 20.0
-    max_action: float = 100.0
+    max_action: float | None = None  # None: 2 pi (velocity) or 100 (torque)
     hole_x: float | None = 2.0
     hole_width: float | None = 0.2
     hole_depth: float = 1.0
@@ -77,6 +85,8 @@ class HoleReacherConfig:
     param_bound: float = 2 * math.pi
 
     def __post_init__(self) -> None:
+        if self.max_action is None and self.control in CONTROL_LIMITS:
+            object.__setattr__(self, "max_action", CONTROL_LIMITS[self.control])
         _check_config(self)
 
 
@@ -164,6 +174,8 @@ def make_config(
         if not isinstance(noisy, bool):
             raise ValueError(f"noisy must be a bool, got {noisy!r}")
         overrides.setdefault("depth_noise", NOISY_DEPTH if noisy else None)
+    if "control" in overrides and "max_action" not in overrides and base.max_action == CONTROL_LIMITS.get(base.control):
+        overrides["max_action"] = None  # re-resolve the default limit for the new control mode
     if "depth_noise" in overrides and overrides["depth_noise"] is not None:
         overrides["depth_noise"] = tuple(float(v) for v in overrides["depth_noise"])
     return dataclasses.replace(base, **overrides)
@@ -483,8 +495,8 @@ class HoleReacherEnv(gym.Env):
     joint command directly (thesis 5.5.2: step-based RL with proprioceptive observations).
 
     ## Action Space
-    ``Box(-max_action, max_action, (n_links,), float32)``: joint torques (thesis, |u| <= 100) or
-    joint velocity commands (fancy, |a| <= 2 pi). Actions are clipped to the bounds.
+    ``Box(-max_action, max_action, (n_links,), float32)``: joint velocity commands (|a| <= 2 pi;
+    with ``control="torque"`` joint torques, |u| <= 100). Actions are clipped to the bounds.
 
     ## Observation Space
     ``Box((2 n_links + 1,), float32)``: joint angles, joint velocities, normalised time t / n_steps.

@@ -6,8 +6,8 @@ U(0.98, 1.02)). Goal i lies in the centre of slot i, 0.1 m below the entrance (a
 goal (2, -0.1)). ``ceil(n/2)`` arms stand left of the hole, the rest right of it; the arm nearest
 to the hole on each side gets the outermost slot of its side, the next one the slot beside it, and
 so on (farther arms reach over nearer ones). Arm bases are ``base_gap`` (1.5 m) from the hole
-edge and ``base_spacing`` (0.75 m) apart. Every arm is the thesis single arm (torque-driven, PD
-tracking of a ProMP with 3 basis per joint, exact zero start, upright start).
+edge and ``base_spacing`` (0.75 m) apart. Every arm is the thesis single arm (velocity-commanded
+joints following a ProMP with 3 basis per joint, exact zero start, upright start).
 
 Arms may not collide with each other, with the ground/hole or with themselves; joints beyond
 ±pi count as a collision. Any collision ends the episode for all arms.
@@ -166,7 +166,7 @@ class MultiHoleReacherProMPEnv(HoleReacherProMPEnv):
     ``Box(-1, 1, (1,))``, always 0 (non-contextual).
 
     ## Rewards
-    Sparse in time (6.1.3): r_t = -1e-5 tau_t (tau_t = sum of squared torques of all arms); at the
+    Sparse in time (6.1.3): r_t = -1e-5 tau_t (tau_t = sum of squared commands of all arms); at the
     final step R_task = 0.25 + exp(-d), at a colliding step R_task = 0.25 exp(-d), d = the mean
     distance of the end-effectors to their goals. (The thesis writes exp(-n_g d / n) without
     defining n_g; we take n_g = n, one goal per arm.)
@@ -214,10 +214,10 @@ class MultiHoleReacherEnv(HoleReacherEnv):
     """Step-based twin of :class:`MultiHoleReacherProMPEnv`: one control step per ``step``.
 
     ## Description
-    The same arms, hole, physics, collisions and reward; the agent outputs the torques directly.
+    The same arms, hole, physics, collisions and reward; the agent outputs the joint commands.
 
     ## Action Space
-    ``Box(-100, 100, (5 n_arms,), float32)`` joint torques, arm-major; clipped to the bounds.
+    ``Box(-2 pi, 2 pi, (5 n_arms,), float32)`` joint velocity commands, arm-major; clipped.
 
     ## Observation Space
     ``Box((10 n_arms + 1,), float32)``: joint angles (arm-major), joint velocities, t / n_steps.
