@@ -49,6 +49,17 @@ def test_process_pool_matches_in_process(tmp_path: Path) -> None:
     assert _run(tmp_path, "pool", LocalExecutor(2)) == _run(tmp_path, "inline", LocalExecutor(1))
 
 
+def test_dying_worker_is_recorded_as_failed(tmp_path: Path) -> None:
+    cfg = fake_config(tmp_path, seeds=2, budget=32)
+    cfg["tasks"]["quad"]["kwargs"] = {"crash": True}
+    specs = expand(parse_config(cfg, "t"))
+    with Store(tmp_path / "crash.sqlite") as store:
+        report = run_grid(specs, store, LocalExecutor(2), progress=False)
+        failed = store.runs(status="failed")
+    assert report.done == 0 and len(report.failed) == 2 and len(failed) == 2
+    assert all("worker failed" in r["error"] for r in failed)
+
+
 def test_make_executor_rejects_bad_input() -> None:
     with pytest.raises(ValueError, match="allowed: 'local', 'ray'"):
         make_executor("dask")

@@ -7,6 +7,7 @@ every worker through ``imports: [<path of this file>]``.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -26,10 +27,12 @@ TARGET = np.array([1.0, -0.5, 0.25])
 class FakeQuadratic(gym.Env):
     """Episodic task: return = -||x - target||^2 (+ noise), success within 0.3, collision if x0 > 2."""
 
-    def __init__(self, noise: float = 0.0, delay: float = 0.0) -> None:
+    def __init__(self, noise: float = 0.0, delay: float = 0.0, crash: bool = False) -> None:
         self.param_dim = 3
         self.noise = noise
         self.delay = delay
+        self.crash = crash  # kill the whole process on the second evaluate call (a dying worker)
+        self._calls = 0
         self.action_space = gym.spaces.Box(-10.0, 10.0, (3,), np.float64)
         self.observation_space = gym.spaces.Box(0.0, 0.0, (1,), np.float64)
 
@@ -43,6 +46,9 @@ class FakeQuadratic(gym.Env):
         eps = np.array([np.random.default_rng(c).normal() for c in children])
         if self.delay:
             time.sleep(self.delay)
+        self._calls += 1
+        if self.crash and self._calls > 1:
+            os._exit(3)
         dist = np.sqrt(np.sum((params - TARGET) ** 2, axis=1))
         return {
             "return": -(dist**2) + self.noise * eps,

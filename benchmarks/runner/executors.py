@@ -17,6 +17,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from typing import Any
 
+from benchmarks.runner.trial import failure
+
 Result = dict[str, Any]
 TrialFn = Callable[[dict[str, Any]], Result]
 
@@ -66,7 +68,12 @@ class LocalExecutor:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:
-                    yield pending.pop(fut), fut.result()
+                    i = pending.pop(fut)
+                    try:
+                        result = fut.result()
+                    except Exception as exc:  # the worker died (segfault, OOM kill) or the pool broke
+                        result = failure(f"worker failed: {exc!r}")
+                    yield i, result
 
 
 class RayExecutor:
@@ -97,7 +104,12 @@ class RayExecutor:
             while refs:
                 ready, _ = ray.wait(list(refs), num_returns=1)
                 for ref in ready:
-                    yield refs.pop(ref), ray.get(ref)
+                    i = refs.pop(ref)
+                    try:
+                        result = ray.get(ref)
+                    except Exception as exc:  # the worker died or the task could not run
+                        result = failure(f"ray task failed: {exc!r}")
+                    yield i, result
         finally:
             if started:
                 ray.shutdown()

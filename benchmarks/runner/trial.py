@@ -23,13 +23,11 @@ def execute_trial(spec: dict[str, Any]) -> dict[str, Any]:
     rows: list[dict[str, Any]] = []
     try:
         reason, has_collision = _run(spec, rows)
-        status, error = "done", None
     except Exception:
-        reason, has_collision = "error", False
-        status, error = "failed", traceback.format_exc()
+        return failure(traceback.format_exc(), started)
     return {
-        "status": status,
-        "error": error,
+        "status": "done",
+        "error": None,
         "stop_reason": reason,
         "iterations": rows,
         "has_collision": has_collision,
@@ -37,6 +35,22 @@ def execute_trial(spec: dict[str, Any]) -> dict[str, Any]:
         "finished_at": time.time(),
         "host": socket.gethostname(),
         "pid": os.getpid(),
+    }
+
+
+def failure(error: str, started: float | None = None) -> dict[str, Any]:
+    """The result of a trial that could not report itself (e.g. its worker process died)."""
+    now = time.time()
+    return {
+        "status": "failed",
+        "error": error,
+        "stop_reason": "error",
+        "iterations": [],
+        "has_collision": False,
+        "started_at": started or now,
+        "finished_at": now,
+        "host": socket.gethostname(),
+        "pid": None,
     }
 
 
