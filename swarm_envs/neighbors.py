@@ -52,7 +52,8 @@ class Neighborhood:
     env: np.ndarray
     src: np.ndarray
     dst: np.ndarray
-    disp: np.ndarray  # (M, 2) p_dst - p_src (minimal image)
+    dx: np.ndarray  # (M,) x of p_dst - p_src (minimal image)
+    dy: np.ndarray
     dist: np.ndarray
     cos_bearing: np.ndarray
     sin_bearing: np.ndarray
@@ -70,6 +71,11 @@ class Neighborhood:
     def group(self) -> np.ndarray:
         """Flat (env, i) id ``env * N + src`` of every edge."""
         return self.env * self.n_agents + self.src
+
+    @property
+    def disp(self) -> np.ndarray:
+        """Displacement ``p_dst - p_src`` per edge, ``(M, 2)``."""
+        return np.stack([self.dx, self.dy], axis=-1)
 
     @property
     def bearing(self) -> np.ndarray:
@@ -104,14 +110,15 @@ class Neighborhood:
 
     def padded_columns(self, cols: list[np.ndarray], dtype: type = np.float32) -> np.ndarray:
         """Stack per-edge columns into a zero-padded ``(E, N, K, len(cols))`` block of ``dtype``."""
-        n = self.num_envs * self.n_agents * self.k
-        out = np.zeros((n, len(cols)), dtype=dtype)
+        shape = (self.num_envs, self.n_agents, self.k, len(cols))
+        if self.slot is None:
+            return np.stack(cols, axis=-1).astype(dtype, copy=False).reshape(shape)
+        rows = np.empty((self.slot.size, len(cols)), dtype=dtype)
         for c, col in enumerate(cols):
-            if self.slot is None:
-                out[:, c] = col
-            else:
-                out[self.slot, c] = col if self.keep is None else col[self.keep]
-        return out.reshape(self.num_envs, self.n_agents, self.k, len(cols))
+            rows[:, c] = col if self.keep is None else col[self.keep]
+        out = np.zeros((shape[0] * shape[1] * shape[2], len(cols)), dtype=dtype)
+        out[self.slot] = rows
+        return out.reshape(shape)
 
 
 def _resolve_backend(backend: str, num_envs: int, n_agents: int, radius: float | None) -> str:
@@ -181,9 +188,9 @@ def compute_neighborhood(
             ok = alive[:, :, None] & alive[:, None, :] & ~np.eye(N, dtype=bool)[None]
             if radius is not None:
                 ok &= d2_d <= radius * radius
-            flat = np.flatnonzero(ok)
-            env, rem = np.divmod(flat, N * N)
-            src, dst = np.divmod(rem, N)
+            group, dst = np.nonzero(ok.reshape(E * N, N))
+            env, src = np.divmod(group, N)
+            flat = group * N + dst
             dx, dy, d2 = (a.reshape(-1).take(flat) for a in (dx_d, dy_d, d2_d))
             dist = np.sqrt(d2)
     else:
@@ -194,14 +201,15 @@ def compute_neighborhood(
         ok = d2 <= radius * radius  # exact radius test with the shared expression
         env, src, dst, dx, dy = env[ok], src[ok], dst[ok], dx[ok], dy[ok]
         dist = np.sqrt(d2[ok])
-    if not complete:
-        gi, gj = env * N + src, env * N + dst
-        cf, sf = c.reshape(-1), s.reshape(-1)
-        cb, sb, cr, sr = _direction_terms(dx, dy, dist, cf.take(gi), sf.take(gi), cf.take(gj), sf.take(gj))
     if complete:
         count_flat = np.full(E * N, N - 1, dtype=np.intp)
     else:
         count_flat = np.bincount(env * N + src, minlength=E * N)
+        cf, sf = c.reshape(-1), s.reshape(-1)
+        gj = env * N + dst
+        # edges are grouped by (env, src): repeat the source's heading, gather the destination's
+        ci, si = np.repeat(cf, count_flat), np.repeat(sf, count_flat)
+        cb, sb, cr, sr = _direction_terms(dx, dy, dist, ci, si, cf.take(gj), sf.take(gj))
     k = max(N - 1, 1) if max_neighbors is None else max(min(max_neighbors, N - 1), 1)
     keep: np.ndarray | None = None
     if count_flat.max(initial=0) > k:
@@ -221,10 +229,10 @@ def compute_neighborhood(
         mask = np.ones((E, N, k), dtype=bool)
         idx = kept_dst.reshape(E, N, k)
     else:
-        kept_group = env * N + src if kept_group is None else kept_group
-        kept_counts = np.bincount(kept_group, minlength=E * N)
-        kept_starts = np.concatenate([[0], np.cumsum(kept_counts)[:-1]])
-        slot = kept_group * k + (np.arange(kept_group.size) - kept_starts[kept_group])
+        kept_counts = count_flat if kept_group is None else np.bincount(kept_group, minlength=E * N)
+        kept_starts = np.cumsum(kept_counts) - kept_counts
+        row0 = np.repeat(np.arange(E * N) * k - kept_starts, kept_counts)  # slot of each group's first row
+        slot = row0 + np.arange(kept_dst.size)
         mask = np.zeros(E * N * k, dtype=bool)
         mask[slot] = True
         idx = np.zeros(E * N * k, dtype=np.intp)
@@ -236,7 +244,8 @@ def compute_neighborhood(
         env=env,
         src=src,
         dst=dst,
-        disp=np.stack([dx, dy], axis=-1),
+        dx=dx,
+        dy=dy,
         dist=dist,
         cos_bearing=cb,
         sin_bearing=sb,

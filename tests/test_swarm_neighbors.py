@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from swarm_envs.neighbors import compute_neighborhood, target_geometry
 from swarm_envs.world import Geometry
 
-FIELDS = ("env", "src", "dst", "disp", "dist", "cos_bearing", "sin_bearing", "cos_rel", "sin_rel", "count")
+FIELDS = ("env", "src", "dst", "dx", "dy", "dist", "cos_bearing", "sin_bearing", "cos_rel", "sin_rel", "count")
 
 
 def _layout(seed, E, N, torus, dead_frac=0.2):

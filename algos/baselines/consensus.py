@@ -39,8 +39,8 @@ class ConsensusController:
         nb = task.nb if task.nb is not None else task.compute_neighborhood()
         E, N = task.num_envs, task.n_agents
         g = nb.group
-        vx = np.bincount(g, weights=nb.disp[:, 0], minlength=E * N)
-        vy = np.bincount(g, weights=nb.disp[:, 1], minlength=E * N)
+        vx = np.bincount(g, weights=nb.dx, minlength=E * N)
+        vy = np.bincount(g, weights=nb.dy, minlength=E * N)
         return self.gain * np.stack([vx, vy], axis=-1).reshape(E, N, 2)
 
     def act(self, task: SwarmTask) -> np.ndarray:
