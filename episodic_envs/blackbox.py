@@ -7,8 +7,9 @@ A subclass of :class:`BlackBoxEnv`
 * calls ``super().__init__(param_dim=D, param_bound=B, render_mode=render_mode)`` (``B`` finite,
   scalar or ``(D,)``), which builds ``action_space = Box(-B, B, (D,), float64)``;
 * implements ``_rollout(params, rngs, return_trajectories) -> dict[str, np.ndarray]`` where
-  ``params`` is ``(K, D)`` float64, finite and already clipped to ``±B``, and ``rngs`` is a list of
-  K ``np.random.Generator`` (row ``k`` must draw all of its randomness — context, noise — from
+  ``params`` is ``(K, D)`` float64, finite and already clipped to ``±B``, and ``rngs`` is a sequence
+  of K ``np.random.Generator`` (``rngs[k]`` is ``np.random.default_rng(episode_seed[k])``, built
+  lazily on first access; row ``k`` must draw all of its randomness — context, noise — from
   ``rngs[k]`` only, so rows are independent of K and of each other). It returns at least
   ``"return"`` (K,) float (finite!), ``"is_success"`` (K,) bool and ``"length"`` (K,) int, plus
   task metrics as (K,) arrays (e.g. ``"collision"``). When ``return_trajectories`` is true it may
@@ -72,6 +73,31 @@ def episode_seeds(n: int, seeds: int | Sequence[int] | np.ndarray | None, rng: n
     return arr.astype(np.int64)
 
 
+class _LazyGenerators(Sequence[np.random.Generator]):
+    """``[np.random.default_rng(s) for s in seeds]``, each generator built on first access.
+
+    Building a generator costs ~20 us; tasks whose episodes draw nothing never pay it.
+    """
+
+    def __init__(self, seeds: np.ndarray) -> None:
+        self._seeds = [int(s) for s in seeds]
+        self._gens: list[np.random.Generator | None] = [None] * len(self._seeds)
+
+    def __len__(self) -> int:
+        return len(self._seeds)
+
+    def _get(self, i: int) -> np.random.Generator:
+        gen = self._gens[i]
+        if gen is None:
+            gen = self._gens[i] = np.random.default_rng(self._seeds[i])
+        return gen
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self._get(j) for j in range(*i.indices(len(self)))]
+        return self._get(range(len(self))[i])
+
+
 class BlackBoxEnv(gym.Env):
     """Gymnasium env whose action is a movement-primitive parameter vector (see module docstring)."""
 
@@ -102,7 +128,7 @@ class BlackBoxEnv(gym.Env):
 
     # ------------------------------------------------------------------ subclass hooks
     def _rollout(
-        self, params: np.ndarray, rngs: list[np.random.Generator], return_trajectories: bool
+        self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool
     ) -> dict[str, np.ndarray]:
         raise NotImplementedError(f"{type(self).__name__} must implement _rollout")
 
@@ -126,7 +152,7 @@ class BlackBoxEnv(gym.Env):
 
     def _run(self, params: np.ndarray, seeds: np.ndarray, return_trajectories: bool) -> dict[str, np.ndarray]:
         k = params.shape[0]
-        rngs = [np.random.default_rng(int(s)) for s in seeds]
+        rngs = _LazyGenerators(seeds)
         out = dict(self._rollout(params, rngs, return_trajectories))
         for key, kind in _REQUIRED.items():
             if key not in out:

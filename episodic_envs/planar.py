@@ -43,7 +43,9 @@ __all__ = [
 
 def fold(ufunc: np.ufunc, a: np.ndarray, axis: int = -1) -> np.ndarray:
     """``ufunc.reduce(a, axis)`` for a short axis, as a loop of elementwise calls (much faster)."""
-    a = np.moveaxis(np.asarray(a), axis, -1)
+    a = np.asarray(a)
+    if axis not in (-1, a.ndim - 1):
+        a = np.moveaxis(a, axis, -1)
     out = a[..., 0].copy()
     for i in range(1, a.shape[-1]):
         ufunc(out, a[..., i], out=out)
@@ -252,8 +254,7 @@ def arm_arm_collision(joints: np.ndarray, tol: float = 1e-12) -> np.ndarray:
 
 def _constraint(g0: np.ndarray, g1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Open interval ``(lo, hi)`` of ``s`` with ``g0 + s * g1 < 0`` (``±inf`` ends; empty: lo=+inf)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = -g0 / g1
+    r = np.divide(-g0, g1, out=np.zeros(np.broadcast_shapes(np.shape(g0), np.shape(g1))), where=g1 != 0)
     lo = np.where(g1 < 0, r, -np.inf)
     hi = np.where(g1 > 0, r, np.inf)
     flat_empty = (g1 == 0) & (g0 >= 0)
@@ -265,9 +266,8 @@ def _any_sample_in(lo: np.ndarray, hi: np.ndarray, n_samples: int | None) -> np.
     if n_samples is None:
         return (lo < hi) & (lo < 1.0) & (hi > 0.0)
     m = n_samples - 1
-    with np.errstate(invalid="ignore"):
-        j_lo = np.maximum(np.floor(np.clip(lo, -1.0, 2.0) * m) + 1.0, 0.0)  # smallest grid j with j/m > lo
-        j_hi = np.minimum(np.ceil(np.clip(hi, -1.0, 2.0) * m) - 1.0, m)  # largest grid j with j/m < hi
+    j_lo = np.maximum(np.floor(np.clip(lo, -1.0, 2.0) * m) + 1.0, 0.0)  # smallest grid j with j/m > lo
+    j_hi = np.minimum(np.ceil(np.clip(hi, -1.0, 2.0) * m) - 1.0, m)  # largest grid j with j/m < hi
     return (j_lo <= j_hi) & (lo < hi)
 
 

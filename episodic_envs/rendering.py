@@ -96,7 +96,7 @@ def render_episode_gif(
     params: str | Path | Sequence[float] | np.ndarray | None = None,
     seed: int = 0,
     fps: int = 20,
-    max_frames: int = 100,
+    max_frames: int = 50,
     **make_kwargs: Any,
 ) -> Path:
     """Render one episode of an episodic task with ``params`` (default zeros) to a GIF at ``out``."""

@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -240,7 +241,17 @@ class HoleReacherModel:
             "q0": q0,
         }
 
-    def contexts(self, rngs: list[np.random.Generator]) -> Context:
+    @property
+    def deterministic(self) -> bool:
+        """Whether :meth:`sample_context` draws nothing (fixed hole and start, no depth noise)."""
+        c = self.cfg
+        return c.hole_x is not None and c.hole_width is not None and c.depth_noise is None and not c.random_start
+
+    def contexts(self, rngs: Sequence[np.random.Generator]) -> Context:
+        """Contexts of K episodes, stacked ``(K, ...)``; row k drawn from ``rngs[k]`` only."""
+        if self.deterministic:
+            one = self.sample_context(None)  # type: ignore[arg-type]
+            return {k: np.repeat(np.asarray(v, dtype=np.float64)[None], len(rngs), axis=0) for k, v in one.items()}
         ctxs = [self.sample_context(r) for r in rngs]
         return {k: np.stack([np.asarray(c[k], dtype=np.float64) for c in ctxs]) for k in ctxs[0]}
 
@@ -336,7 +347,7 @@ class HoleReacherModel:
         return joints, flags
 
     def rollout(
-        self, params: np.ndarray, rngs: list[np.random.Generator], return_trajectories: bool = False
+        self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool = False
     ) -> dict[str, np.ndarray]:
         """K ProMP episodes at once, vectorised over K and time.
 
@@ -459,7 +470,7 @@ class HoleReacherProMPEnv(BlackBoxEnv):
         )
 
     def _rollout(
-        self, params: np.ndarray, rngs: list[np.random.Generator], return_trajectories: bool
+        self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool
     ) -> dict[str, np.ndarray]:
         return self.model.rollout(params, rngs, return_trajectories)
 

@@ -84,6 +84,10 @@ class MultiHoleReacherModel(HoleReacherModel):
         config = make_config(THESIS, noisy=noisy, hole_x=0.0, hole_width=width, **overrides)
         super().__init__(config, n_arms=int(n_arms))
 
+    @property
+    def deterministic(self) -> bool:
+        return self.cfg.depth_noise is None
+
     def sample_context(self, rng: np.random.Generator) -> dict[str, Any]:
         c = self.cfg
         depth = c.hole_depth if c.depth_noise is None else rng.uniform(*c.depth_noise)
