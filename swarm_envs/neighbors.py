@@ -7,9 +7,11 @@ either densely (broadcasting over ``(E, N, N)``) or with one :class:`scipy.spati
 all env copies (env copies are stacked along a third, periodic coordinate spaced ``3 r`` apart,
 ``boxsize`` handles the torus). Both paths evaluate every pair quantity with the same elementwise
 expressions on the same inputs, so their results are identical, bit for bit. ``backend="auto"``
-uses the kd-tree only when the dense ``(E, N, N)`` arrays would exceed ``DENSE_MAX_PAIRS``
-entries (at the thesis's densities the graph has a large share of all pairs, where broadcasting
-is faster than any tree).
+uses the kd-tree for a finite radius when the dense ``(E, N, N)`` arrays would exceed
+``DENSE_MAX_PAIRS`` entries, or when ``N >= KDTREE_MIN_AGENTS`` and the disk covers less than
+``SPARSE_FRACTION`` of the world (a sparse graph). At the thesis's density (``d_c = 40`` in a
+100 x 100 world, half of all pairs are neighbours) broadcasting is faster than any tree, also for
+N = 1000.
 
 Result layout (:class:`Neighborhood`):
 
@@ -38,8 +40,11 @@ from swarm_envs.world import Geometry
 
 Backend = Literal["auto", "dense", "kdtree"]
 BACKENDS: tuple[str, ...] = ("auto", "dense", "kdtree")
-#: ``backend="auto"`` switches to the kd-tree above this many dense pair entries ``E * N * N``.
+#: ``backend="auto"`` uses the kd-tree above this many dense pair entries ``E * N * N`` ...
 DENSE_MAX_PAIRS = 4_000_000
+#: ... or from this many agents when the disk covers less than this share of the world.
+KDTREE_MIN_AGENTS = 256
+SPARSE_FRACTION = 0.15
 
 
 @dataclass
@@ -121,12 +126,15 @@ class Neighborhood:
         return out.reshape(shape)
 
 
-def _resolve_backend(backend: str, num_envs: int, n_agents: int, radius: float | None) -> str:
+def _resolve_backend(backend: str, num_envs: int, n_agents: int, radius: float | None, size: float) -> str:
     if backend not in BACKENDS:
         raise ValueError(f"neighbor_backend must be one of {BACKENDS}, got {backend!r}")
     if backend == "auto":
+        if radius is None:
+            return "dense"
         big = num_envs * n_agents * n_agents > DENSE_MAX_PAIRS
-        return "kdtree" if radius is not None and big else "dense"
+        sparse = n_agents >= KDTREE_MIN_AGENTS and np.pi * radius**2 < SPARSE_FRACTION * size**2
+        return "kdtree" if big or sparse else "dense"
     if backend == "kdtree" and radius is None:
         raise ValueError("neighbor_backend='kdtree' needs a finite comm_radius")
     return backend
@@ -170,7 +178,7 @@ def compute_neighborhood(
 ) -> Neighborhood:
     """Neighbourhoods of all active agents; ``radius=None`` is the global graph."""
     E, N = alive.shape
-    backend = _resolve_backend(backend, E, N, radius)
+    backend = _resolve_backend(backend, E, N, radius, geom.size)
     c, s = np.cos(theta), np.sin(theta)
     complete = False
     if backend == "dense":
