@@ -124,3 +124,29 @@ def test_bad_backend_names_the_options():
         compute_neighborhood(
             Geometry(), np.zeros((1, 2, 2)), np.zeros((1, 2)), np.ones((1, 2), bool), None, backend="kdtree"
         )
+
+
+def test_auto_backend_choice():
+    from swarm_envs.neighbors import _resolve_backend
+
+    assert _resolve_backend("auto", 1, 1000, 40.0, 100.0) == "dense"  # thesis density: half of all pairs
+    assert _resolve_backend("auto", 1, 1000, 10.0, 100.0) == "kdtree"  # sparse graph
+    assert _resolve_backend("auto", 32, 1000, 40.0, 100.0) == "kdtree"  # dense arrays too large
+    assert _resolve_backend("auto", 32, 1000, None, 100.0) == "dense"  # global graph
+    assert _resolve_backend("auto", 1, 100, 5.0, 100.0) == "dense"  # small N
+
+
+def test_task_observations_identical_for_both_backends():
+    from swarm_envs.tasks.pursuit import Pursuit
+
+    kw = dict(n_agents=40, comm_radius=15.0, obs_radius=10.0, feature_set="comm")
+    a, b = Pursuit(2, neighbor_backend="dense", **kw), Pursuit(2, neighbor_backend="kdtree", **kw)
+    oa, _ = a.reset(seed=9)
+    ob, _ = b.reset(seed=9)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        act = rng.uniform(-1, 1, a.action_shape)
+        oa, ra, *_ = a.step(act)
+        ob, rb, *_ = b.step(act)
+        assert np.array_equal(ra, rb)
+        assert all(np.array_equal(oa[k], ob[k]) for k in oa)
