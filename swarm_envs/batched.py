@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from swarm_envs.core import SwarmTask, make_task
@@ -31,7 +32,7 @@ class BatchedSwarmEnv:
     that gets none.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "autoreset_mode": "next_step"}
+    metadata = {"render_modes": ["human", "rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
