@@ -1,0 +1,155 @@
+"""Convergence within stated budgets (10-D sphere and Rosenbrock), and the formulas behind the updates.
+
+Stated budgets (seeded, so each number is reproducible; the bounds leave about 2x headroom; Rosenbrock
+from ``x0 = 0.5``: from the origin, single CMA-ES runs sometimes end in the local minimum near
+``x_1 = −1``, which is what the restart wrapper is for):
+
+| optimizer | sphere 10-D to 1e-8 | Rosenbrock 10-D to 1e-8 |
+|-----------|---------------------|--------------------------|
+| cma_es    | 3 000 evaluations   | 15 000 evaluations       |
+| xnes      | 12 000              | 25 000                   |
+
+BBRL-PPO/TRPL are not built for 1e-8 (fixed lr Adam steps, small trust regions; Table B.2 settings):
+after 40 iterations of 64 samples (2 560 evaluations) from ``x0 = 1``, ``σ0 = 1`` the mean reaches
+f < 0.1 (PPO) / f < 0.25 (TRPL) on the 10-D sphere (f(x0) = 10), and from ``x0 = 0``, ``σ0 = 0.1``
+it improves the 10-D Rosenbrock (f(x0) = 9) to f < 8.85 (PPO) / f < 8.7 (TRPL).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import registry
+from algos.bbrl import _cov_projection_eta
+from algos.xnes import decoupled_kl, gaussian_entropy, sym_expm
+
+
+def sphere(X):
+    return np.sum(X**2, axis=1)
+
+
+def rosenbrock(X):
+    return np.sum(100 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1 - X[:, :-1]) ** 2, axis=1)
+
+
+def minimise(name, f, x0, sigma0, budget, seed=1, target=1e-8, **hyper):
+    opt = registry.make_optimizer(name, len(x0), x0=x0, sigma0=sigma0, seed=seed, **hyper)
+    best = np.inf
+    while opt.evaluations < budget and not opt.stop():
+        X = opt.ask()
+        fx = f(X)
+        best = min(best, fx.min())
+        opt.tell(X, -fx)
+        if best <= target:
+            break
+    return best, opt
+
+
+@pytest.mark.parametrize(
+    "name,fname,x0,sigma0,budget",
+    [
+        ("cma_es", "sphere", 1.0, 0.5, 3_000),
+        ("cma_es", "rosenbrock", 0.5, 0.5, 15_000),
+        ("xnes", "sphere", 1.0, 0.5, 12_000),
+        ("xnes", "rosenbrock", 0.5, 0.5, 25_000),
+    ],
+)
+def test_reaches_1e8_within_budget(name, fname, x0, sigma0, budget):
+    f = {"sphere": sphere, "rosenbrock": rosenbrock}[fname]
+    best, opt = minimise(name, f, np.full(10, x0), sigma0, budget)
+    assert best <= 1e-8, f"{name} on {fname}: {best:.3g} after {opt.evaluations} evaluations"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name,fname,x0,sigma0,bound",
+    [
+        ("bbrl_ppo", "sphere", 1.0, 1.0, 0.1),
+        ("bbrl_trpl", "sphere", 1.0, 1.0, 0.25),
+        ("bbrl_ppo", "rosenbrock", 0.0, 0.1, 8.85),
+        ("bbrl_trpl", "rosenbrock", 0.0, 0.1, 8.7),
+    ],
+)
+def test_bbrl_progress_in_40_iterations(name, fname, x0, sigma0, bound):
+    f = {"sphere": sphere, "rosenbrock": rosenbrock}[fname]
+    opt = registry.make_optimizer(name, 10, x0=np.full(10, x0), sigma0=sigma0, seed=0)
+    f0 = float(f(opt.mean[None])[0])
+    for _ in range(40):
+        X = opt.ask()
+        opt.tell(X, -f(X))
+    fm = float(f(opt.mean[None])[0])
+    assert fm < bound < f0, f"{name} on {fname}: f(mean) {f0:.3g} -> {fm:.3g}"
+
+
+def test_trpl_iterations_satisfy_both_trust_regions():
+    # a larger learning rate than Table B.2 so that both bounds become active within a few iterations
+    opt = registry.make_optimizer("bbrl_trpl", 6, x0=np.full(6, 2.0), sigma0=1.0, seed=3, epochs=30, lr=1e-2)
+    hit_mean = hit_cov = False
+    for _ in range(6):
+        X = opt.ask()
+        d = opt.tell(X, -sphere(X))
+        assert d["kl_mean"] <= opt.hp.eps_mean * (1 + 1e-6)
+        assert d["kl_cov"] <= opt.hp.eps_cov * (1 + 1e-6)
+        hit_mean |= d["kl_mean"] > 0.9 * opt.hp.eps_mean
+        hit_cov |= d["kl_cov"] > 0.9 * opt.hp.eps_cov
+    assert hit_mean and hit_cov  # the bounds are active, not trivially satisfied
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(1e-3, 1e3), min_size=1, max_size=8), st.floats(1e-4, 1.0))
+def test_cov_projection_eta_meets_the_bound(s, eps):
+    s = np.array(s)
+    eta = _cov_projection_eta(s, eps)
+
+    def kl(e):
+        st_ = (e + 1) * s / (e * s + 1)
+        return 0.5 * np.sum(st_ - 1 - np.log(st_))
+
+    if kl(0.0) <= eps:
+        assert eta == 0.0
+    else:
+        assert eta > 0 and kl(eta) == pytest.approx(eps, rel=1e-6, abs=1e-12)
+
+
+def test_ppo_gradient_step_moves_mean_towards_better_samples():
+    opt = registry.make_optimizer("bbrl_ppo", 2, x0=np.zeros(2), sigma0=1.0, seed=0, epochs=10)
+    X = opt.ask()
+    opt.tell(X, X[:, 0])  # fitness increases along the first axis
+    # Adam moves each coordinate by about lr per step: 10 steps of 1e-3 in the improving direction
+    assert opt.mean[0] == pytest.approx(10 * opt.hp.lr, rel=0.2)
+
+
+def test_bbrl_torch_threads_restored():
+    n = torch.get_num_threads()
+    opt = registry.make_optimizer("bbrl_ppo", 3, seed=0, epochs=1, popsize=8)
+    X = opt.ask()
+    opt.tell(X, -sphere(X))
+    assert torch.get_num_threads() == n
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 6))
+def test_sym_expm_equals_scipy_expm(seed, n):
+    A = np.random.default_rng(seed).standard_normal((n, n))
+    S = A + A.T
+    np.testing.assert_allclose(sym_expm(S), scipy.linalg.expm(S), rtol=1e-9, atol=1e-12)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 5))
+def test_decoupled_kl_sums_to_the_full_kl(seed, n):
+    rng = np.random.default_rng(seed)
+    A, B = rng.standard_normal((n, n)), rng.standard_normal((n, n))
+    C0, C1 = A @ A.T + 0.5 * np.eye(n), B @ B.T + 0.5 * np.eye(n)
+    m0, m1 = rng.standard_normal(n), rng.standard_normal(n)
+    km, kc = decoupled_kl(m1, C1, m0, C0)
+    P0 = np.linalg.inv(C0)
+    full = 0.5 * (np.trace(P0 @ C1) + (m1 - m0) @ P0 @ (m1 - m0) - n + np.log(np.linalg.det(C0) / np.linalg.det(C1)))
+    assert km + kc == pytest.approx(full, rel=1e-8, abs=1e-10)
+    assert decoupled_kl(m0, C0, m0, C0) == pytest.approx((0.0, 0.0), abs=1e-10)
+    assert gaussian_entropy(C0) == pytest.approx(0.5 * np.log(np.linalg.det(2 * np.pi * np.e * C0)))
