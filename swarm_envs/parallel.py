@@ -47,6 +47,7 @@ class SwarmParallelEnv(ParallelEnv):
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.observation_spaces = {a: _copy_space(self.task.observation_space) for a in self.possible_agents}
         self.action_spaces = {a: _copy_space(self.task.action_space) for a in self.possible_agents}
+        self.state_space = self.task.state_space
         self.agents: list[str] = []
         self._pending_seed = seed
         self._window: HumanWindow | None = None
@@ -60,10 +61,6 @@ class SwarmParallelEnv(ParallelEnv):
         self._agent_index_checked(agent)
         return self.action_spaces[agent]
 
-    @property
-    def state_space(self) -> spaces.Box:
-        return self.task.state_space
-
     def state(self) -> np.ndarray:
         return self.task.global_state()[0]
 
@@ -71,7 +68,8 @@ class SwarmParallelEnv(ParallelEnv):
         try:
             return self._index[agent]
         except (KeyError, TypeError):
-            raise KeyError(f"unknown agent {agent!r}; agents are {self.possible_agents[0]!r}...") from None
+            known = f"{self.possible_agents[0]!r} ... {self.possible_agents[-1]!r}"
+            raise KeyError(f"unknown agent {agent!r}; agents are {known}") from None
 
     # ------------------------------------------------------------ episode
     def _split(self, obs: Any) -> dict[str, Any]:
