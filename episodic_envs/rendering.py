@@ -44,13 +44,21 @@ class PlanarArmRenderer:
         x_lo = min(bases[:, 0].min() - reach, hole_x - hole_width) - 0.2
         x_hi = max(bases[:, 0].max() + reach, hole_x + hole_width) + 0.2
         y_lo, y_hi = -hole_depth - 0.4, reach + 0.2
+        # widen the shorter range so that one metre has the same pixel length on both axes
+        aspect = size[0] / size[1]
+        if (x_hi - x_lo) / (y_hi - y_lo) < aspect:
+            pad = 0.5 * ((y_hi - y_lo) * aspect - (x_hi - x_lo))
+            x_lo, x_hi = x_lo - pad, x_hi + pad
+        else:
+            pad = (x_hi - x_lo) / aspect - (y_hi - y_lo)
+            y_lo -= 0.5 * pad
+            y_hi += 0.5 * pad
         dpi = 80
         self._fig = Figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
         self._canvas = FigureCanvasAgg(self._fig)
         ax = self._fig.add_axes((0, 0, 1, 1))
         ax.set_xlim(x_lo, x_hi)
         ax.set_ylim(y_lo, y_hi)
-        ax.set_aspect("equal", adjustable="datalim")
         ax.axis("off")
         soil = "#8d6e4f"
         left, right = hole_x - hole_width / 2, hole_x + hole_width / 2

@@ -196,6 +196,22 @@ def test_evaluate_rows_equal_steps(kwargs: dict) -> None:
             assert batch[key][k] == info[key]
 
 
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12), st.sampled_from(["thesis", "fancy"]))
+def test_rows_do_not_depend_on_the_batch(seed: int, k: int, config: str) -> None:
+    """Permuting/sub-setting the rows of evaluate permutes/sub-sets the results bit for bit."""
+    env = HoleReacherProMPEnv(config=config)
+    rng = np.random.default_rng(seed)
+    params = rng.normal(scale=0.5, size=(k, env.param_dim))
+    seeds = rng.integers(0, 2**62, size=k)
+    full = env.evaluate(params, seeds=seeds)
+    perm = rng.permutation(k)[: max(1, k // 2)]
+    part = env.evaluate(params[perm], seeds=seeds[perm])
+    for key, value in part.items():
+        np.testing.assert_array_equal(value, full[key][perm], err_msg=key)
+    assert np.all(np.isfinite(full["return"])) and np.all((full["length"] >= 1) & (full["length"] <= 200))
+
+
 def test_step_twin_reproduces_promp_episode() -> None:
     """Feeding the ProMP env's executed commands to the step twin gives the same rewards."""
     for kwargs in (dict(), dict(config="fancy"), dict(reward="sparse", noisy=True), dict(control="torque")):
@@ -223,12 +239,20 @@ def test_step_env_bad_actions_and_order() -> None:
         env.step(np.zeros(5))
     obs, _ = env.reset(seed=0)
     assert obs.shape == (11,) and obs[-1] == 0.0
+    state = env.np_random.bit_generator.state
     with pytest.raises(ValueError, match=r"\(5,\)"):
         env.step(np.zeros(4))
     with pytest.raises(ValueError, match="finite"):
         env.step(np.full(5, np.nan))
+    assert env.np_random.bit_generator.state == state
     obs2 = env.step(np.zeros(5, np.float32))[0]
+    np.testing.assert_array_equal(obs2[:10], obs[:10])  # the bad actions did not move the arm
     assert obs2[-1] == pytest.approx(1 / 200)
+    for _ in range(199):
+        *_, term, trunc, _ = env.step(np.zeros(5, np.float32))
+    assert trunc and not term
+    with pytest.raises(RuntimeError, match="ended"):
+        env.step(np.zeros(5, np.float32))
 
 
 # ----------------------------------------------------------------------------- golden

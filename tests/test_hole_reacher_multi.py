@@ -125,7 +125,7 @@ def test_bad_kwargs() -> None:
         MultiHoleReacherProMPEnv(n_arms=0)
     with pytest.raises(ValueError, match="base_spacing"):
         MultiHoleReacherEnv(base_spacing=-1.0)
-    with pytest.raises(TypeError, match="bogus"):
+    with pytest.raises(TypeError, match="bogus.*n_arms"):
         MultiHoleReacherProMPEnv(bogus=1)
 
 

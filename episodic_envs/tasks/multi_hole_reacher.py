@@ -19,6 +19,7 @@ block the single-arm ProMP layout (DoF-major: ``[a*15 + j*3 : a*15 + (j+1)*3]`` 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -28,6 +29,7 @@ from episodic_envs import planar
 from episodic_envs.tasks.hole_reacher import (
     THESIS,
     Context,
+    HoleReacherConfig,
     HoleReacherEnv,
     HoleReacherModel,
     HoleReacherProMPEnv,
@@ -80,6 +82,13 @@ class MultiHoleReacherModel(HoleReacherModel):
         fixed = sorted(set(overrides) & set(_FIXED_FIELDS))
         if fixed:
             raise TypeError(f"multi-arm hole reacher: {fixed} are set by the layout and cannot be overridden")
+        arm_fields = {f.name for f in dataclasses.fields(HoleReacherConfig)} - set(_FIXED_FIELDS)
+        unknown = sorted(set(overrides) - arm_fields)
+        if unknown:
+            own = {"n_arms", "noisy", "slot_width", "base_gap", "base_spacing", "render_mode", "return_trajectories"}
+            raise TypeError(
+                f"unknown multi-arm hole-reacher argument(s) {unknown}; allowed: {sorted(own | arm_fields)}"
+            )
         self.bases, self.goals, width = multi_arm_layout(n_arms, slot_width, base_gap, base_spacing)
         config = make_config(THESIS, noisy=noisy, hole_x=0.0, hole_width=width, **overrides)
         super().__init__(config, n_arms=int(n_arms))
