@@ -17,9 +17,30 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg import lapack, solve_triangular
 
 LOG_2PI_E = float(np.log(2.0 * np.pi * np.e))
+
+
+def solve_lower(L: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``L⁻¹ B`` for lower-triangular ``L`` (vector or matrix ``B``), via LAPACK directly.
+
+    On a busy machine, multi-threaded OpenBLAS ``dtrsm`` (behind ``scipy.linalg.solve_triangular``
+    with a matrix right-hand side) was seen to stall for milliseconds even on 10×10 inputs, so small
+    matrix right-hand sides use the unblocked triangular inverse ``dtrtri`` and a small product.
+    """
+    B = np.asarray(B, dtype=np.float64)
+    if B.ndim == 2 and B.size <= _SMALL_RHS:
+        Linv, info = lapack.dtrtri(L, lower=1)
+        if info == 0:
+            return Linv @ B
+    X, info = lapack.dtrtrs(L, B, lower=1)
+    if info != 0:  # singular factor: let scipy raise/handle it
+        return solve_triangular(L, B, lower=True, check_finite=False)
+    return X
+
+
+_SMALL_RHS = 4096
 
 
 def log_det_chol(chol: np.ndarray) -> float:
@@ -35,14 +56,14 @@ def entropy_from_chol(chol: np.ndarray) -> float:
 
 def kl_mean_part(mean_p: np.ndarray, mean_q: np.ndarray, chol_q: np.ndarray) -> float:
     """Mean part of ``KL(p ‖ q)``: ``½ (μ_q − μ_p)ᵀ Σ_q⁻¹ (μ_q − μ_p)``."""
-    z = solve_triangular(chol_q, np.asarray(mean_q) - np.asarray(mean_p), lower=True, check_finite=False)
+    z = solve_lower(chol_q, np.asarray(mean_q) - np.asarray(mean_p))
     return 0.5 * float(z @ z)
 
 
 def kl_cov_part(chol_p: np.ndarray, chol_q: np.ndarray) -> float:
     """Covariance part of ``KL(p ‖ q)``: ``½ (tr(Σ_q⁻¹Σ_p) − n + log|Σ_q| − log|Σ_p|)``."""
     n = chol_p.shape[0]
-    M = solve_triangular(chol_q, chol_p, lower=True, check_finite=False)  # L_q⁻¹ L_p
+    M = solve_lower(chol_q, chol_p)  # L_q⁻¹ L_p
     return 0.5 * (float(np.sum(M * M)) - n + log_det_chol(chol_q) - log_det_chol(chol_p))
 
 
@@ -92,7 +113,7 @@ class Gaussian:
 
     def to_frame(self, X: np.ndarray) -> np.ndarray:
         """Coordinates ``z = L⁻¹(x − μ)`` of rows of ``X`` in this distribution's standard frame."""
-        return solve_triangular(self.chol, (np.asarray(X) - self.mean).T, lower=True, check_finite=False).T
+        return solve_lower(self.chol, (np.asarray(X) - self.mean).T).T
 
     def is_valid(self) -> bool:
         """Finite mean and Cholesky factor with a strictly positive diagonal."""

@@ -16,7 +16,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_triangular
+
+from .gaussian import solve_lower
 
 STD_CLOSE_TO_ONE = 1e-3  # Algorithm 1, line 8: "σ ≠ 1" is tested as |σ − 1| > this tolerance
 
@@ -52,7 +53,7 @@ class Whitening:
 
     def transform(self, X: np.ndarray) -> np.ndarray:
         """Whitened rows ``C⁻¹ (x − shift)``."""
-        return solve_triangular(self.C, (np.asarray(X) - self.shift).T, lower=True, check_finite=False).T
+        return solve_lower(self.C, (np.asarray(X) - self.shift).T).T
 
     def inverse(self, Xw: np.ndarray) -> np.ndarray:
         """Original rows ``C x_w + shift``."""
@@ -66,8 +67,8 @@ class Whitening:
         Returns ``(A_z, a_z, c_z)`` with ``q_w(C⁻¹(T z + t − shift)) = −½ zᵀA_z z + a_zᵀz + c_z``. With
         ``T = I, t = 0`` this is the exact back-transformation of 5.4.3.1 (``A = C⁻ᵀA_w C⁻¹`` …).
         """
-        M = solve_triangular(self.C, T, lower=True, check_finite=False)  # C⁻¹ T
-        m = solve_triangular(self.C, np.asarray(t) - self.shift, lower=True, check_finite=False)  # C⁻¹(t − shift)
+        M = solve_lower(self.C, T)  # C⁻¹ T
+        m = solve_lower(self.C, np.asarray(t) - self.shift)  # C⁻¹(t − shift)
         A_z = M.T @ A_w @ M
         A_z = 0.5 * (A_z + A_z.T)
         a_z = M.T @ (a_w - A_w @ m)

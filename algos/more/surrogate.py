@@ -29,6 +29,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg.blas import dsyrk
 
+from .gaussian import solve_lower
 from .normalization import Whitening, robust_normalize, standardize_targets
 
 MODEL_KINDS = ("linear", "diag", "full", "block")
@@ -319,7 +320,7 @@ class IncrementalSurrogate:
         t = self.wh.transform(mean[None])[0]
         if not float(np.max(np.abs(t))) <= self.drift:
             return True
-        M = sla.solve_triangular(self.wh.C, chol, lower=True, check_finite=False)
+        M = solve_lower(self.wh.C, chol)
         return not bool(np.linalg.norm(M, 2) <= self.scale_drift)
 
     def _features(self, X: np.ndarray) -> np.ndarray:

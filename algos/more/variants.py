@@ -28,7 +28,6 @@ import math
 from typing import Any, ClassVar
 
 import numpy as np
-from scipy.linalg import solve_triangular
 
 from ..base import BlackBoxOptimizer, StopStatus
 from .buffer import SampleBuffer
@@ -299,4 +298,3 @@ class FactorizedMORE(_PathStepSize):
 
 
 __all__ = ["CAMORE", "CASMORE", "MORE", "MORELS", "FactorizedMORE"]
-_ = solve_triangular  # re-exported for subclasses that need frame changes
