@@ -115,6 +115,73 @@ def test_hopper_high_jump_falling_and_box_velocity_cap() -> None:
     assert not r["is_success"][0]
 
 
-def test_hopper_on_box_but_low_is_not_success() -> None:
-    r = _hopper(h_max=1.9, h_final=1.55, on_box=True)
-    assert r["r_box"][0] == 0.0 and not r["is_success"][0]
+def test_hopper_success_needs_box_and_health_but_not_the_bonus_height() -> None:
+    low = _hopper(h_max=1.9, h_final=1.5, on_box=True)
+    assert low["r_box"][0] == 0.0 and low["is_success"][0]  # standing on the box, below the bonus height
+    fallen = _hopper(h_max=1.9, h_final=0.6, on_box=True, healthy=False)
+    assert not fallen["is_success"][0]
+    missed = _hopper(h_max=1.9, h_final=1.2, on_box=False)
+    assert not missed["is_success"][0]
+
+
+# ----------------------------------------------------------------------------- constructed physics
+def test_hopper_standing_on_the_box_is_detected() -> None:
+    from episodic_envs import mujoco_core as mc
+    from episodic_envs.mujoco_envs import Episodes
+    from episodic_envs.tasks import hopper_jump as hj
+
+    task = hj.HopperJumpTask(noisy=False)
+    sim = mc.BatchedSim(task.build_model("pd"), n_threads=1)
+    eps = task.setup(sim, [np.random.default_rng(0)] * 2)
+    init = eps.init_state.copy()
+    qs = sim.slices["qpos"]
+    init[0, qs.start] = hj.BOX_X_NOMINAL - 0.05  # row 0 starts standing on the box, row 1 on the floor
+    init[0, qs.start + 1] = 1.25 + hj.BOX_HEIGHT_NOMINAL + 0.01
+    rec = sim.run(init, np.zeros((2, task.n_steps * task.frame_skip, 3)), eps.models)  # hold the pose
+    out = task.task_reward(sim, rec, Episodes(init, eps.models, eps.ctx))
+    sim.close()
+    assert out["on_box"].tolist() == [True, False] and out["healthy"].all()
+    assert out["is_success"].tolist() == [True, False]
+    assert out["min_box_distance"][0] < 0.05 < out["min_box_distance"][1]
+    assert out["r_box"][0] == 0.0  # standing on a 0.275 m box: h_T = 1.48 < 1.6, no bonus
+    assert out["r_height"][0] == pytest.approx(5 * out["max_height"][0])
+
+
+def test_beerpong_contacts_classified() -> None:
+    from episodic_envs import mujoco_core as mc
+    from episodic_envs.tasks import beerpong as bp
+
+    task = bp.BeerPongTask(noisy=False)
+    sim = mc.BatchedSim(task.build_model("torque"), n_threads=1)
+    eps = task.setup(sim, [np.random.default_rng(0)] * 3)
+    init = eps.init_state.copy()
+    adr = sim.slices["qpos"].start + sim.model.jnt_qposadr[sim.model.joint("ball_free").id]
+    # row 0: dropped into the cup just above its rim (settles before the release step: no table contact)
+    # row 1: dropped from high onto the table (first contact after the release is the table)
+    # row 2: dropped from high onto the floor beside the table
+    for k, pos in enumerate([(*bp.CUP_POS, bp.TABLE_HEIGHT + 0.15), (-1.0, 0.1, 3.0), (-1.0, 1.0, 3.0)]):
+        init[k, adr : adr + 3] = pos
+    control = np.zeros((3, task.n_steps * task.frame_skip, sim.model.nu + 1))  # grip off (eq_active = 0)
+    rec = sim.run(init, control, None, task.control_spec)
+    out = task.task_reward(sim, rec, eps)
+    sim.close()
+    assert out["condition"].tolist() == [3, 2, 1]
+    assert out["in_cup"].tolist() == [True, False, False]
+    assert out["first_contact_table"].tolist() == [False, True, False]
+    assert out["final_cup_distance"][0] < 0.01
+    assert not out["is_success"].any()
+
+
+def test_table_tennis_resting_racket_returns_ball_short() -> None:
+    import gymnasium as gym
+
+    import registry  # noqa: F401
+
+    env = gym.make("pszoo/TableTennisProMP-v0", noisy=False, n_threads=1).unwrapped
+    out = env.evaluate(np.zeros((1, env.param_dim)), seeds=0)
+    env.close()
+    assert out["hit"][0] and out["landed_on_table"][0]
+    assert out["condition"][0] == 3 and out["landing_x"][0] > 0  # bounced back onto the robot's half
+    assert out["min_ball_racket_distance"][0] < 0.1
+    expected = 2 * rho(out["min_ball_racket_distance"]) + 3 * rho(np.abs(out["landing_x"] + 1.3))
+    assert out["return"][0] == pytest.approx(expected[0] - out["action_cost"][0])

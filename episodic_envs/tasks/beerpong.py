@@ -22,6 +22,7 @@ CUP_POS = (-1.85, 0.0)  # on the table
 CUP_RADIUS = 0.045  # inner radius (m)
 CUP_HEIGHT = 0.12
 CUP_WALL = 0.004
+CUP_BOTTOM = 0.025  # thick enough that a soft ball impact never reaches the table through it
 CUP_SEGMENTS = 12
 BALL_RADIUS = 0.02
 HOLDER_OFFSET = 0.08  # ball centre from the flange along its z axis (m)
@@ -86,7 +87,7 @@ class BeerPongTask(MujocoTask):
         model = self.build_model("pd")
         self._ball_dof = model.jnt_dofadr[model.joint("ball_free").id]
         self._wrist_qadr = model.jnt_qposadr[model.joint(wam.JOINTS[-1]).id]
-        self.cup_center = np.array([CUP_POS[0], CUP_POS[1], TABLE_HEIGHT + CUP_WALL + BALL_RADIUS])
+        self.cup_center = np.array([CUP_POS[0], CUP_POS[1], TABLE_HEIGHT + CUP_BOTTOM + BALL_RADIUS])
 
     def build_model(self, control: Control) -> mujoco.MjModel:
         spec = wam.new_scene("beerpong")
@@ -99,8 +100,8 @@ class BeerPongTask(MujocoTask):
         )  # fmt: skip
         cup = world.add_body(name="cup", pos=[CUP_POS[0], CUP_POS[1], top])
         cup.add_geom(
-            name="cup_bottom", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[CUP_RADIUS + CUP_WALL, CUP_WALL / 2, 0],
-            pos=[0, 0, CUP_WALL / 2], rgba=[0.8, 0.1, 0.1, 1], contype=1, conaffinity=1,
+            name="cup_bottom", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[CUP_RADIUS + CUP_WALL, CUP_BOTTOM / 2, 0],
+            pos=[0, 0, CUP_BOTTOM / 2], rgba=[0.8, 0.1, 0.1, 1], contype=1, conaffinity=1,
         )  # fmt: skip
         seg_half = (CUP_RADIUS + CUP_WALL) * np.tan(np.pi / CUP_SEGMENTS) + CUP_WALL / 2
         for i in range(CUP_SEGMENTS):

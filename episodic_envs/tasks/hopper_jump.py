@@ -21,22 +21,22 @@ KD = np.array([0.1, 0.1, 0.1])  # normalised torque per rad/s
 FRAME_SKIP = 4  # 4 x 2 ms = 8 ms control step (fancy_gym, Gymnasium)
 N_STEPS = 250  # 2 s episodes (fancy_gym)
 N_BASIS = 3
-MP_DURATION = 0.6  # s: the ProMP spans the take-off; afterwards its last target is held
-MP_BASIS_WIDTH = 0.02  # narrow normalised RBFs: fast crouch-then-extend transitions
-PARAM_BOUND = 3.0  # rad: weights are offsets from the standing pose
+MP_DURATION = 1.0  # s: crouch (t=0), push-off (t=0.5 s), landing posture (t=1 s, then held)
+MP_BASIS_WIDTH = 0.02  # narrow normalised RBFs: fast transitions between the three postures
+PARAM_BOUND = 3.0  # rad: postures as offsets from the standing pose
 
-BOX_HALF_LENGTH = 0.25  # m, along x (box top is 0.5 m x 0.5 m)
+BOX_HALF_LENGTH = 0.4  # m (box top is 0.8 m x 0.8 m)
 BOX_HALF_DEPTH = 2.0  # m, the box reaches below the floor; its top height is set by moving it
-BOX_X_RANGE = (0.6, 0.7)  # box centre x (m)
-BOX_HEIGHT_RANGE = (0.38, 0.42)  # box top height (m)
-BOX_X_NOMINAL = 0.65
-BOX_HEIGHT_NOMINAL = 0.4
+BOX_X_RANGE = (0.7, 0.8)  # box centre x (m); its near edge is 0.3-0.4 m ahead
+BOX_HEIGHT_RANGE = (0.25, 0.3)  # box top height (m)
+BOX_X_NOMINAL = 0.75
+BOX_HEIGHT_NOMINAL = 0.275
 
 HEIGHT_THRESHOLD = 2.0  # h_max threshold of R_height / R_dist
 BOX_HEIGHT_BONUS_THRESHOLD = 1.6  # h_T threshold of R_box
 HEALTHY_Z = 0.7
 HEALTHY_STATE = 100.0
-ON_BOX_TOLERANCE = 0.05  # m: sole within this of the box top (and touching it)
+ON_BOX_TOLERANCE = 0.05  # m: sole within this of the box top, above its footprint, foot touching it
 
 
 def hopper_reward_terms(
@@ -54,19 +54,19 @@ def hopper_reward_terms(
     T, cond. 1) and ``2 h_max`` if it is falling over (cond. 2). ``R_dist = -5`` if ``h_max < 2``
     else ``-5 d_{f,c,T}``; ``R_min_dist = -2 d_{f,c}``; ``R_healthy`` in {0, 1};
     ``R_box = 5`` on the box with ``h_T > 1.6``; ``R_box_vel = -min(10 v_x^2, 1)`` on the box.
+    ``is_success``: standing on the box at T without having fallen (on the box and healthy).
     """
     high = h_max >= HEIGHT_THRESHOLD
     r_height = np.where(high, np.where(healthy, 10.0 + h_final, 2.0 * h_max), 5.0 * h_max)
     r_dist = np.where(high, -5.0 * d_final, -5.0)
     r_min_dist = -2.0 * d_min
     r_healthy = healthy.astype(np.float64)
-    success = on_box & (h_final > BOX_HEIGHT_BONUS_THRESHOLD)
-    r_box = np.where(success, 5.0, 0.0)
+    r_box = np.where(on_box & (h_final > BOX_HEIGHT_BONUS_THRESHOLD), 5.0, 0.0)
     r_box_vel = np.where(on_box, -np.minimum(10.0 * vx_final**2, 1.0), 0.0)
     total = r_height + r_dist + r_min_dist + r_healthy + r_box + r_box_vel
     return {
         "task_reward": total,
-        "is_success": success,
+        "is_success": on_box & healthy,
         "r_height": r_height,
         "r_dist": r_dist,
         "r_min_dist": r_min_dist,
@@ -82,7 +82,7 @@ class HopperJumpTask(MujocoTask):
     n_steps = N_STEPS
     frame_skip = FRAME_SKIP
     n_basis = N_BASIS
-    promp_kwargs = {"zero_start": True, "duration": MP_DURATION, "basis_width": MP_BASIS_WIDTH}
+    promp_kwargs = {"duration": MP_DURATION, "basis_width": MP_BASIS_WIDTH}
     action_cost_weight = 1e-4
     invalid_penalty = 10.0
     check_joint_limits = False  # targets beyond a limit just press the joint against it
@@ -146,7 +146,8 @@ class HopperJumpTask(MujocoTask):
             & (np.abs(qvel[:, -1]) <= HEALTHY_STATE).all(axis=-1)
         )
         touching = sim.sensor(rec.sensordata, "foot_box")[:, -1, 0] > 0
-        on_box = touching & (np.abs(sole[:, -1, 2] - eps.ctx["box_height"]) <= ON_BOX_TOLERANCE)
+        over = np.abs(sole[:, -1, 0] - eps.ctx["box_x"]) <= BOX_HALF_LENGTH  # the sole itself is above the top
+        on_box = touching & over & (np.abs(sole[:, -1, 2] - eps.ctx["box_height"]) <= ON_BOX_TOLERANCE)
         out = hopper_reward_terms(
             torso_z.max(axis=1), h_final, dist.min(axis=1), dist[:, -1], healthy, on_box, qvel[:, -1, 0]
         )
@@ -181,7 +182,7 @@ _DOC = """
     ``h_T``, the minimum and final distance of the sole to the box's top centre, healthiness at T
     (torso z >= 0.7, |joint angles|, |velocities| <= 100) and whether the foot stands on the box at T.
     Per control step ``-1e-4 * tau_t`` (``tau_t``: sum of squared normalised torques), plus
-    ``R_task`` at the last step. Success: on the box with ``h_T > 1.6``.
+    ``R_task`` at the last step. Success: the foot stands on the box at T and the hopper is healthy.
 
     ## Starting State
     Gymnasium's standing pose, no reset noise; noise (``noisy=True``) on the box distance and height.
@@ -197,8 +198,9 @@ class HopperJumpProMPEnv(MujocoProMPEnv):
         + _DOC.format(box_x=BOX_X_RANGE, box_h=BOX_HEIGHT_RANGE)
         + """
     ## Action Space
-    ``Box(-3, 3, (9,))``: ProMP weights (rad), 3 normalised RBF basis functions x 3 joints (thigh,
-    leg, foot), DoF-major, with ``zero_start`` (the trajectory starts at the standing pose).
+    ``Box(-3, 3, (9,))``: ProMP weights (rad, offsets from the standing pose), 3 narrow normalised
+    RBF basis functions x 3 joints (thigh, leg, foot), DoF-major, over a 1 s phase (postures at
+    0, 0.5 and 1 s; the last is held). Targets beyond a joint limit just press the joint against it.
     Desired positions/velocities are tracked by PD control ``a = clip(kp (q_d - q) + kd (qd_d - qd),
     -1, 1)`` (kp = 1, kd = 0.1 per rad, rad/s; torque = 200 a N m) inside MuJoCo.
 
