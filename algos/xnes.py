@@ -23,34 +23,27 @@ from typing import Any
 import numpy as np
 
 from algos.base import BlackBoxOptimizer, StopStatus
-
-_LOG_2PI_E = math.log(2.0 * math.pi * math.e)
+from algos.more.gaussian import entropy_from_chol, kl_cov_part, kl_mean_part
 
 
 def gaussian_entropy(cov: np.ndarray) -> float:
     """Differential entropy of ``N(·, cov)`` in nats."""
-    L = np.linalg.cholesky(cov)
-    return 0.5 * cov.shape[0] * _LOG_2PI_E + float(np.sum(np.log(np.diag(L))))
+    return entropy_from_chol(np.linalg.cholesky(cov))
 
 
 def decoupled_kl(mean_new: np.ndarray, cov_new: np.ndarray, mean_old: np.ndarray, cov_old: np.ndarray) -> tuple:
     """The mean and covariance parts of ``KL(new ‖ old)`` (thesis 5.3.1, decoupled trust regions).
 
-    Mean part ``½ Δmᵀ Σ_old⁻¹ Δm``; covariance part ``½ (tr(Σ_old⁻¹ Σ_new) − n + ln|Σ_old| − ln|Σ_new|)``.
-    Returns ``(kl_mean, kl_cov)``; ``nan`` for both when a covariance is not positive definite.
+    Mean part ``½ Δmᵀ Σ_old⁻¹ Δm``; covariance part ``½ (tr(Σ_old⁻¹ Σ_new) − n + ln|Σ_old| − ln|Σ_new|)``,
+    computed by the shared parts of :mod:`algos.more.gaussian`. Returns ``(kl_mean, kl_cov)``; ``nan``
+    for both when a covariance is not positive definite.
     """
     try:
         L_old = np.linalg.cholesky(cov_old)
         L_new = np.linalg.cholesky(cov_new)
     except np.linalg.LinAlgError:
         return float("nan"), float("nan")
-    # numpy's solve, not scipy's triangular solver: scipy's bundled OpenBLAS threads make tiny solves take ms
-    dm = np.linalg.solve(L_old, mean_new - mean_old)
-    M = np.linalg.solve(L_old, L_new)
-    n = cov_old.shape[0]
-    logdet_ratio = 2.0 * float(np.sum(np.log(np.diag(L_old))) - np.sum(np.log(np.diag(L_new))))
-    kl_cov = 0.5 * (float(np.sum(M * M)) - n + logdet_ratio)
-    return 0.5 * float(dm @ dm), max(kl_cov, 0.0)
+    return kl_mean_part(mean_new, mean_old, L_old), max(kl_cov_part(L_new, L_old), 0.0)
 
 
 def sym_expm(S: np.ndarray) -> np.ndarray:
