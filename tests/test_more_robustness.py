@@ -148,3 +148,55 @@ def test_property_accepted_steps_within_tolerance(seed, definite):
             assert d["kl_mean"] <= opt.hp.eps_mu * (1 + opt.hp.kl_tol)
         if d["accepted_cov"]:
             assert d["kl_cov"] <= opt.hp.eps_sigma * (1 + opt.hp.kl_tol)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    y=st.lists(st.floats(-1e12, 1e12, allow_nan=False), min_size=2, max_size=60),
+    v_clip=st.floats(1.5, 5.0),
+)
+def test_property_robust_normalize_preserves_order(y, v_clip):
+    from algos.more.normalization import robust_normalize
+
+    y = np.asarray(y)
+    out = robust_normalize(y, v_clip=v_clip)
+    assert np.all(np.isfinite(out))
+    order = np.argsort(y, kind="stable")
+    assert np.all(np.diff(out[order]) >= -1e-9)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), log_scale=st.floats(-8, 8), structure=st.sampled_from(["full", "diag"]))
+def test_property_whitening_round_trip(seed, log_scale, structure):
+    from algos.more.normalization import Whitening
+
+    rng = np.random.default_rng(seed)
+    X = rng.standard_normal((30, 4)) @ rng.standard_normal((4, 4)) * 10**log_scale + rng.standard_normal(4)
+    wh = Whitening.fit(X, structure)
+    np.testing.assert_allclose(wh.inverse(wh.transform(X)), X, rtol=1e-7, atol=1e-9 * (1 + np.abs(X).max()))
+
+
+def test_incremental_fit_state_dict_round_trip():
+    import pickle
+
+    opt = CASMORE(dim=4, seed=8, incremental_fit=True)
+    drive(opt, sphere, 12)
+    state = pickle.loads(pickle.dumps(opt.state_dict()))
+    drive(opt, sphere, 8)
+    other = CASMORE(dim=4, seed=0, incremental_fit=True)
+    other.load_state_dict(state)
+    drive(other, sphere, 8)
+    np.testing.assert_array_equal(opt.mean, other.mean)
+    np.testing.assert_array_equal(opt.dist.chol, other.dist.chol)
+
+
+def test_episodic_preset_on_a_noisy_objective():
+    rng = np.random.default_rng(9)
+    opt = CASMORE(dim=15, seed=9, preset="episodic", x0=np.zeros(15))
+
+    def noisy(X):
+        return sphere(X) + 0.05 * rng.standard_normal(X.shape[0])
+
+    start = -sphere(opt.mean[None])[0]
+    drive(opt, noisy, 30)
+    assert -sphere(opt.mean[None])[0] < 0.5 * start
