@@ -30,6 +30,7 @@ from episodic_envs.controllers import PDController
 
 __all__ = [
     "arm_arm_collision",
+    "cumsum_last",
     "fold",
     "forward_kinematics",
     "integrate",
@@ -52,6 +53,16 @@ def fold(ufunc: np.ufunc, a: np.ndarray, axis: int = -1) -> np.ndarray:
     return out
 
 
+def cumsum_last(a: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``np.cumsum(a, axis=-1)`` for a short last axis, as elementwise adds (same order, faster)."""
+    a = np.asarray(a, dtype=np.float64)
+    out = np.empty_like(a) if out is None else out
+    out[..., 0] = a[..., 0]
+    for i in range(1, a.shape[-1]):
+        np.add(out[..., i - 1], a[..., i], out=out[..., i])
+    return out
+
+
 def forward_kinematics(
     q: np.ndarray, link_lengths: np.ndarray, base: np.ndarray | None = None, return_angles: bool = False
 ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
@@ -61,7 +72,7 @@ def forward_kinematics(
     base (default the origin; ``base`` broadcasts against ``(..., 2)``), row -1 the end-effector.
     With ``return_angles`` the absolute link angles ``(..., n_links)`` are returned as well.
     """
-    phi = np.cumsum(q, axis=-1)
+    phi = cumsum_last(q)
     lengths = np.asarray(link_lengths, dtype=np.float64)
     x, y = np.cos(phi), np.sin(phi)
     if not np.all(lengths == 1.0):
@@ -69,8 +80,8 @@ def forward_kinematics(
         y *= lengths
     joints = np.empty(phi.shape[:-1] + (phi.shape[-1] + 1, 2))
     joints[..., 0, :] = 0.0
-    joints[..., 1:, 0] = np.cumsum(x, axis=-1, out=x)
-    joints[..., 1:, 1] = np.cumsum(y, axis=-1, out=y)
+    cumsum_last(x, out=joints[..., 1:, 0])
+    cumsum_last(y, out=joints[..., 1:, 1])
     if base is not None:
         joints += np.asarray(base, dtype=np.float64)[..., None, :]
     return (joints, phi) if return_angles else joints

@@ -330,15 +330,17 @@ class HoleReacherModel:
         active = np.arange(k)
         for t0 in range(0, t_max, self.chunk):
             sl = slice(t0, min(t0 + self.chunk, t_max))
-            sub_ctx = {key: v[active] for key, v in bctx.items()} if active.size < k else bctx
-            j, angles = self.joints(q[active, sl], sub_ctx)
-            f = self.collisions(j, angles, q[active, sl], sub_ctx)
+            rows: slice | np.ndarray = slice(None) if active.size == k else active  # views while all are active
+            sub_ctx = bctx if active.size == k else {key: v[active] for key, v in bctx.items()}
+            q_chunk = q[rows, sl]
+            j, angles = self.joints(q_chunk, sub_ctx)
+            f = self.collisions(j, angles, q_chunk, sub_ctx)
             if joints is None:
                 joints = np.zeros((k, t_max) + j.shape[2:])
                 flags = {name: np.zeros((k, t_max), dtype=bool) for name in f}
-            joints[active, sl] = j
+            joints[rows, sl] = j
             for name, v in f.items():
-                flags[name][active, sl] = v
+                flags[name][rows, sl] = v
             done = functools.reduce(np.logical_or, f.values()).any(axis=1)
             active = active[~done]
             if active.size == 0:
