@@ -213,7 +213,14 @@ class SwarmTask:
 
     def compute_neighborhood(self) -> Neighborhood:
         return compute_neighborhood(
-            self.geom, self.pos, self.theta, self.alive, self.comm_radius, self.max_neighbors, self.neighbor_backend
+            self.geom,
+            self.pos,
+            self.theta,
+            self.alive,
+            self.comm_radius,
+            self.max_neighbors,
+            self.neighbor_backend,
+            with_rel_orient=self.feature_set != "basic",
         )
 
     def observe(self, nb: Neighborhood | None = None) -> np.ndarray | dict[str, np.ndarray]:

@@ -62,8 +62,8 @@ class Neighborhood:
     dist: np.ndarray
     cos_bearing: np.ndarray
     sin_bearing: np.ndarray
-    cos_rel: np.ndarray
-    sin_rel: np.ndarray
+    cos_rel: np.ndarray | None  # None when computed with ``with_rel_orient=False``
+    sin_rel: np.ndarray | None
     count: np.ndarray  # (E, N) neighbourhood size |N(i)| (before any cap)
     # padded (E, N, K) block
     k: int
@@ -160,10 +160,13 @@ def _off_diagonal(a: np.ndarray) -> np.ndarray:
     return flat.reshape(E, N - 1, N + 1, *tail)[:, :, :N].reshape(E * N * (N - 1), *tail)
 
 
-def _direction_terms(dx, dy, dist, ci, si, cj, sj):
-    """cos/sin of the bearing (seen from i) and of the relative orientation (i seen from j)."""
+def _direction_terms(dx, dy, dist, ci, si, cj=None, sj=None):
+    """cos/sin of the bearing (seen from i) and of the relative orientation (i seen from j;
+    ``None`` when ``cj`` is not given)."""
     inv = 1.0 / np.maximum(dist, 1e-300)
     ux, uy = dx * inv, dy * inv
+    if cj is None:
+        return ux * ci + uy * si, uy * ci - ux * si, None, None
     return ux * ci + uy * si, uy * ci - ux * si, -(ux * cj + uy * sj), ux * sj - uy * cj
 
 
@@ -175,32 +178,39 @@ def compute_neighborhood(
     radius: float | None,
     max_neighbors: int | None = None,
     backend: Backend = "auto",
+    with_rel_orient: bool = True,
 ) -> Neighborhood:
-    """Neighbourhoods of all active agents; ``radius=None`` is the global graph."""
+    """Neighbourhoods of all active agents; ``radius=None`` is the global graph.
+
+    ``with_rel_orient=False`` skips the relative orientation (``cos_rel``/``sin_rel`` are None).
+    """
     E, N = alive.shape
     backend = _resolve_backend(backend, E, N, radius, geom.size)
     c, s = np.cos(theta), np.sin(theta)
-    complete = False
     if backend == "dense":
         px, py = pos[..., 0], pos[..., 1]
         dx_d = geom.displacement(px[:, None, :] - px[:, :, None])
         dy_d = geom.displacement(py[:, None, :] - py[:, :, None])
-        d2_d = dx_d * dx_d + dy_d * dy_d
-        complete = radius is None and bool(alive.all())
-        if complete:
-            dist_d = np.sqrt(d2_d)
+        if radius is None and bool(alive.all()):  # complete graph: a fixed edge pattern
             env, src, dst = _complete_edges(E, N)
-            terms = _direction_terms(dx_d, dy_d, dist_d, c[:, :, None], s[:, :, None], c[:, None, :], s[:, None, :])
-            dx, dy, dist, cb, sb, cr, sr = (_off_diagonal(a) for a in (dx_d, dy_d, dist_d, *terms))
+            dx, dy = _off_diagonal(dx_d), _off_diagonal(dy_d)
+            dist = np.sqrt(dx * dx + dy * dy)
+            count_flat = np.full(E * N, N - 1, dtype=np.intp)
         else:
-            ok = alive[:, :, None] & alive[:, None, :] & ~np.eye(N, dtype=bool)[None]
-            if radius is not None:
-                ok &= d2_d <= radius * radius
+            d2_d = dx_d * dx_d + dy_d * dy_d
+            if radius is None:
+                ok = np.ones((E, N, N), dtype=bool)
+            else:
+                ok = d2_d <= radius * radius
+            if not alive.all():
+                ok &= alive[:, :, None] & alive[:, None, :]
+            ok.reshape(E, N * N)[:, :: N + 1] = False  # no self-edges
             group, dst = np.nonzero(ok.reshape(E * N, N))
             env, src = np.divmod(group, N)
             flat = group * N + dst
             dx, dy, d2 = (a.reshape(-1).take(flat) for a in (dx_d, dy_d, d2_d))
             dist = np.sqrt(d2)
+            count_flat = np.bincount(group, minlength=E * N)
     else:
         env, src, dst = _kdtree_edges(geom, pos, alive, radius)
         disp = geom.displacement(pos[env, dst] - pos[env, src])
@@ -209,15 +219,16 @@ def compute_neighborhood(
         ok = d2 <= radius * radius  # exact radius test with the shared expression
         env, src, dst, dx, dy = env[ok], src[ok], dst[ok], dx[ok], dy[ok]
         dist = np.sqrt(d2[ok])
-    if complete:
-        count_flat = np.full(E * N, N - 1, dtype=np.intp)
-    else:
         count_flat = np.bincount(env * N + src, minlength=E * N)
-        cf, sf = c.reshape(-1), s.reshape(-1)
+    # edges are grouped by (env, src): repeat the source's heading, gather the destination's
+    c, s = np.cos(theta).reshape(-1), np.sin(theta).reshape(-1)
+    ci, si = np.repeat(c, count_flat), np.repeat(s, count_flat)
+    if with_rel_orient:
         gj = env * N + dst
-        # edges are grouped by (env, src): repeat the source's heading, gather the destination's
-        ci, si = np.repeat(cf, count_flat), np.repeat(sf, count_flat)
-        cb, sb, cr, sr = _direction_terms(dx, dy, dist, ci, si, cf.take(gj), sf.take(gj))
+        cj, sj = c.take(gj), s.take(gj)
+    else:
+        cj = sj = None
+    cb, sb, cr, sr = _direction_terms(dx, dy, dist, ci, si, cj, sj)
     k = max(N - 1, 1) if max_neighbors is None else max(min(max_neighbors, N - 1), 1)
     keep: np.ndarray | None = None
     if count_flat.max(initial=0) > k:
