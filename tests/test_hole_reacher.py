@@ -91,6 +91,15 @@ def test_self_collision_and_prefilter() -> None:
     np.testing.assert_array_equal(planar.self_collision(joints, angles), full)
 
 
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(-10, 10), min_size=4, max_size=4), st.lists(st.floats(0.1, 3), min_size=4, max_size=4))
+def test_forward_kinematics_keeps_link_lengths(q: list[float], lengths: list[float]) -> None:
+    joints, angles = planar.forward_kinematics(np.array([q]), np.array(lengths), return_angles=True)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(joints[0], axis=0), axis=1), lengths, rtol=1e-9)
+    np.testing.assert_allclose(angles[0], np.cumsum(q), rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(joints[0, 0], [0.0, 0.0])
+
+
 def test_forward_kinematics_upright_and_base() -> None:
     joints = planar.forward_kinematics(np.array([[np.pi / 2, 0, 0, 0, 0]]), np.ones(5), base=np.array([3.0, 0.0]))
     np.testing.assert_allclose(joints[0, :, 0], 3.0, atol=1e-12)
