@@ -25,7 +25,8 @@ import cma
 import numpy as np
 
 from algos.base import BlackBoxOptimizer, StopStatus
-from algos.xnes import check_hyper, decoupled_kl, gaussian_entropy
+from algos.more.gaussian import entropy_from_chol, kl_cov_part, kl_mean_part
+from algos.xnes import check_hyper
 
 #: options the adapter owns; ``extra_options`` may not set them
 _RESERVED = ("popsize", "seed", "randn", "verbose", "verb_log", "verb_disp", "verb_plot", "verb_filenameprefix")
@@ -108,6 +109,7 @@ class CMAES(BlackBoxOptimizer):
         opts = self.hp.pycma_options()
         opts["randn"] = _GeneratorRandn(self.rng)
         self.es = cma.CMAEvolutionStrategy(self.x0, self.sigma0, opts)
+        self._chol_cache: np.ndarray | None = None  # Cholesky factor of ``cov`` after the last tell
 
     @property
     def mean(self) -> np.ndarray:
@@ -128,15 +130,24 @@ class CMAES(BlackBoxOptimizer):
     def _ask(self) -> np.ndarray:
         return np.array(self.es.ask(), dtype=np.float64)
 
-    def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
-        old_mean, old_cov, old_sigma = self.mean, self.cov, self.sigma
-        self.es.tell(list(X), list(-f))
-        new_cov = self.cov
-        kl_mean, kl_cov = decoupled_kl(self.mean, new_cov, old_mean, old_cov)
+    def _chol(self) -> np.ndarray | None:
         try:
-            entropy = gaussian_entropy(new_cov)
+            return np.linalg.cholesky(self.cov)
         except np.linalg.LinAlgError:
-            entropy = float("nan")
+            return None
+
+    def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
+        old_mean, old_sigma = self.mean, self.sigma
+        old_L = self._chol_cache if self._chol_cache is not None else self._chol()
+        self.es.tell(list(X), list(-f))
+        new_mean, new_L = self.mean, self._chol()
+        self._chol_cache = new_L
+        if old_L is None or new_L is None:
+            kl_mean = kl_cov = entropy = float("nan")
+        else:
+            kl_mean = kl_mean_part(new_mean, old_mean, old_L)
+            kl_cov = max(kl_cov_part(new_L, old_L), 0.0)
+            entropy = entropy_from_chol(new_L)
         return {
             "model": "cma",
             "sigma": self.sigma,

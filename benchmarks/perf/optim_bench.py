@@ -2,9 +2,10 @@
 
 Not a timed test. Each optimizer runs on the sphere (negated: the zoo maximises) at n = 10 and
 n = 40; the baseline, measured in the same process, is pycma's ``CMAEvolutionStrategy`` driven
-directly (ask, evaluate, tell, with its logging off). Warm-up iterations (up to ``--warmup`` or
-1/3 of the time budget) fill the sample buffers of the model-based optimizers first; then at least
-``--min-iters`` iterations or ``--seconds`` of wall-clock time are timed. Prints a Markdown table::
+directly (ask, evaluate, tell, with its logging off), re-measured right before each optimizer so
+that each ratio compares timings taken under the same machine load. Warm-up iterations (up to
+``--warmup`` or 1/3 of the time budget) fill the sample buffers of the model-based optimizers
+first; then at least ``--min-iters`` iterations or ``--seconds`` of wall-clock time are timed. Prints a Markdown table::
 
     python -m benchmarks.perf.optim_bench                 # every registered optimizer, n = 10, 40
     python -m benchmarks.perf.optim_bench --algos cas_more,cma_es --dims 10 --seconds 2
@@ -100,6 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"| pycma (baseline) | {dim} | {4 + int(3 * np.log(dim))} | {1e3 * base:.3f} | 1.00 | {nb} |", flush=True)
         for name in names:
             try:
+                base, _ = time_pycma(dim, args.seconds / 2, args.min_iters, args.warmup)
                 sec, n = time_zoo(name, dim, args.seconds, args.min_iters, args.warmup)
                 pop = registry.make_optimizer(
                     name, dim, **({"blocks": [dim // 2, dim - dim // 2]} if name == "factorized_more" else {})
