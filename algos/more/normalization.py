@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -122,10 +123,11 @@ def standardize_targets(y: np.ndarray) -> np.ndarray:
 def excess_kurtosis(v: np.ndarray) -> float:
     """Population excess kurtosis ``m₄/m₂² − 3`` (``-inf`` for fewer than two distinct values)."""
     c = v - v.mean()
-    m2 = float(np.mean(c * c))
+    c2 = c * c
+    m2 = float(c2.sum()) / v.size
     if not m2 > 0:
         return -np.inf
-    return float(np.mean(c**4)) / (m2 * m2) - 3.0
+    return float(c2 @ c2) / v.size / (m2 * m2) - 3.0
 
 
 def robust_normalize(
@@ -143,16 +145,17 @@ def robust_normalize(
 
 
 def _normalize_level(y: np.ndarray, v_clip: float, threshold: float, depth: int) -> np.ndarray:
-    mu = float(y.mean())
-    sigma = float(np.sqrt(np.mean((y - mu) ** 2)))
-    if not sigma > 0:
+    c = y - float(y.sum()) / y.size
+    var = float(c @ c) / y.size
+    if not var > 0:
         return np.zeros_like(y)
-    y = (y - mu) / sigma
-    inside = (y > -v_clip) & (y < v_clip)
+    sigma = math.sqrt(var)
+    y = c / sigma
+    inside = np.abs(y) < v_clip
     S = y[inside]
     if S.size < 2:  # nothing meaningful inside the interval: plain standardisation
         return y
-    if depth > 0 and excess_kurtosis(S) > threshold and abs(sigma - 1.0) > STD_CLOSE_TO_ONE:
-        y[inside] = _normalize_level(S, v_clip, threshold, depth - 1)
-    kept = y[inside]
-    return np.clip(y, kept.min(), kept.max())
+    if depth > 0 and abs(sigma - 1.0) > STD_CLOSE_TO_ONE and excess_kurtosis(S) > threshold:
+        S = _normalize_level(S, v_clip, threshold, depth - 1)
+        y[inside] = S
+    return np.clip(y, S.min(), S.max(), out=y)
