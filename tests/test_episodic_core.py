@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +39,9 @@ class Broken(NoisyQuadratic):
 
 
 def test_passes_gymnasium_checker() -> None:
-    check_env(NoisyQuadratic(), skip_render_check=True)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*symmetric and normalized space.*")  # a style hint
+        check_env(NoisyQuadratic(), skip_render_check=True)
 
 
 def test_step_equals_evaluate_row() -> None:

@@ -10,10 +10,10 @@ Two configurations share one vectorised model:
   checked on the continuous links.
   ``control="torque"`` swaps in unit-inertia double integrators driven by a PD controller
   (kp = 100, kd = 20, |u| <= 100). It is not the default because with the literal App. B.5.1
-  costs (0.01 / 0.001 * sum u^2) any torque-driven reach costs more than the task reward can pay
-  in the sparse setting (even a minimum-energy reach has sum u^2 > 1000), so "stay still" would be
-  optimal; with velocity commands (the thesis author's alr_envs hole reacher, fancy_gym's
-  ancestor) both settings are solvable.
+  costs (0.01 / 0.001 * sum u^2) a torque-driven reach costs about as much as the largest sparse
+  task reward (a minimum-energy reach of ~1.5 rad on three joints in 2 s already has sum u^2 ~
+  1000, PD transients add more), so CMA-ES converges to standing still; with velocity commands
+  (the thesis author's alr_envs hole reacher, fancy_gym's ancestor) both settings are solvable.
 * ``config="fancy"``: fancy_gym 0.3.0's ``HoleReacher-v0`` and its ProMP (velocity-commanded
   joints ``q += dt * a`` with |a| <= 2 pi, random hole width U(0.15, 0.5) and position
   ``s * U(w/2, 3.5)`` unless ``hole_x``/``hole_width`` are given, depth 1, random first joint
