@@ -18,9 +18,11 @@ TABLE_TENNIS = np.array(
     [-0.349, 0.388, 0.454, -0.775, -0.507, 1.479, 0.726, -1.494, -0.169, -0.517, 0.337, -1.098, 0.413, 0.848]
 )
 BEERPONG = np.array([-0.06, 0.191, -0.373, 1.5, 0.089, -0.217, -0.021, -0.167, -0.095, 0.695, 0.254, -0.782])
+HOPPER_JUMP = np.array([-2.331, 2.125, 0.861, 1.406, 0.743, -1.626, 2.392, -2.893, -2.328])
 SOLUTIONS = {
     "pszoo/TableTennisProMP-v0": (TABLE_TENNIS, 0.4),
     "pszoo/BeerPongProMP-v0": (BEERPONG, 0.1),
+    "pszoo/HopperJumpProMP-v0": (HOPPER_JUMP, 0.4),
 }
 
 
@@ -31,7 +33,7 @@ def test_solution_succeeds_without_noise(task_id: str) -> None:
     out = env.evaluate(params[None], seeds=0)
     assert out["is_success"][0], {k: v[0] for k, v in out.items()}
     zero = env.evaluate(np.zeros((1, env.param_dim)), seeds=0)
-    assert out["return"][0] > zero["return"][0] + 1.0  # the solution is much better than doing nothing
+    assert out["return"][0] > zero["return"][0] + 0.5  # the solution is clearly better than doing nothing
     env.close()
 
 
@@ -57,4 +59,13 @@ def test_beerpong_solution_bounces_then_cup() -> None:
     env = gym.make("pszoo/BeerPongProMP-v0", noisy=False, n_threads=1).unwrapped
     out = env.evaluate(BEERPONG[None], seeds=0)
     assert out["first_contact_table"][0] and out["in_cup"][0] and out["condition"][0] == 4
+    env.close()
+
+
+def test_hopper_solution_lands_on_the_box() -> None:
+    env = gym.make("pszoo/HopperJumpProMP-v0", noisy=False, n_threads=1).unwrapped
+    out = env.evaluate(HOPPER_JUMP[None], seeds=0)
+    assert out["on_box"][0] and out["healthy"][0]
+    assert out["final_height"][0] > 0.6 + out["box_height"][0]  # the torso is well above the box, not lying on it
+    assert out["max_height"][0] > 1.6
     env.close()

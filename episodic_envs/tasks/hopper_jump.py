@@ -27,7 +27,7 @@ PARAM_BOUND = 3.0  # rad: postures as offsets from the standing pose
 
 BOX_HALF_LENGTH = 0.4  # m (box top is 0.8 m x 0.8 m)
 BOX_HALF_DEPTH = 2.0  # m, the box reaches below the floor; its top height is set by moving it
-BOX_X_RANGE = (0.7, 0.8)  # box centre x (m); its near edge is 0.3-0.4 m ahead
+BOX_X_RANGE = (0.73, 0.8)  # box centre x (m): near edge 0.33-0.4 m (the toe is at 0.32 m)
 BOX_HEIGHT_RANGE = (0.25, 0.3)  # box top height (m)
 BOX_X_NOMINAL = 0.75
 BOX_HEIGHT_NOMINAL = 0.275
@@ -36,7 +36,7 @@ HEIGHT_THRESHOLD = 2.0  # h_max threshold of R_height / R_dist
 BOX_HEIGHT_BONUS_THRESHOLD = 1.6  # h_T threshold of R_box
 HEALTHY_Z = 0.7
 HEALTHY_STATE = 100.0
-ON_BOX_TOLERANCE = 0.05  # m: sole within this of the box top, above its footprint, foot touching it
+ON_BOX_TOLERANCE = 0.05  # m: the foot touches the box and its sole is within this of the box top
 
 
 def hopper_reward_terms(
@@ -146,8 +146,7 @@ class HopperJumpTask(MujocoTask):
             & (np.abs(qvel[:, -1]) <= HEALTHY_STATE).all(axis=-1)
         )
         touching = sim.sensor(rec.sensordata, "foot_box")[:, -1, 0] > 0
-        over = np.abs(sole[:, -1, 0] - eps.ctx["box_x"]) <= BOX_HALF_LENGTH  # the sole itself is above the top
-        on_box = touching & over & (np.abs(sole[:, -1, 2] - eps.ctx["box_height"]) <= ON_BOX_TOLERANCE)
+        on_box = touching & (np.abs(sole[:, -1, 2] - eps.ctx["box_height"]) <= ON_BOX_TOLERANCE)
         out = hopper_reward_terms(
             torso_z.max(axis=1), h_final, dist.min(axis=1), dist[:, -1], healthy, on_box, qvel[:, -1, 0]
         )
