@@ -56,9 +56,9 @@ def test_rosenbrock(name, seed):
 
 @pytest.mark.slow
 def test_original_more_on_rosenbrock_reaches_what_the_readme_states():
-    # README: original MORE gets below 1e-3 on Rosenbrock 10-D within 20 000 evaluations (not 1e-8)
-    fm, evals = minimise("more", rosenbrock, 0.5, 0.5, 20000, seed=1)
-    assert fm < 1e-3, (fm, evals)
+    # README: original MORE gets below 1e-3 on Rosenbrock 10-D within 10 000 evaluations (≈1e-4; not 1e-8)
+    fm, evals = minimise("more", rosenbrock, 0.5, 0.5, 10000, seed=1)
+    assert TARGET < fm < 1e-3, (fm, evals)
 
 
 @pytest.mark.slow

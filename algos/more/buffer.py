@@ -39,7 +39,7 @@ class SampleBuffer:
         if k >= self.capacity:  # only the newest `capacity` rows survive
             X, y, k = X[-self.capacity :], y[-self.capacity :], self.capacity
         idx = (self._next + np.arange(k)) % self.capacity
-        evicted = np.arange(self.capacity)[idx] < self._size
+        evicted = idx < self._size  # the ring fills slots 0, 1, … so occupied slots are those below size
         self._X[idx] = X
         self._y[idx] = y
         self._next = int((self._next + k) % self.capacity)
