@@ -7,7 +7,9 @@ wrapper. fancy_gym itself does ~5.4 HoleReacher ProMP episodes/s on this machine
 the target for ``pszoo/HoleReacherProMP-v0`` at K=64 is >= 5,000 episodes/s.
 
 Run ``python -m benchmarks.perf.episodic_bench`` (or ``python benchmarks/perf/episodic_bench.py``);
-``--quick`` shortens every measurement. Not a timed test.
+``--quick`` shortens every measurement. Not a timed test. Rates use the median time per call,
+which is robust to bursts of other load on the shared machine; the mean wall-clock and the
+CPU-time rate are printed as well.
 """
 
 from __future__ import annotations
@@ -68,18 +70,23 @@ def _batch_run(env: HoleReacherProMPEnv, params: np.ndarray) -> int:
     return len(params)
 
 
-def _rate(fn: Callable[[], int], min_time: float) -> tuple[float, float]:
-    """Episodes per wall-clock second and per CPU second of ``fn`` (returns the episodes it ran).
+def _rate(fn: Callable[[], int], min_time: float) -> tuple[float, float, float]:
+    """Episodes/s of ``fn`` (returns the episodes it ran), called repeatedly for ``min_time`` s.
 
-    The machine is shared; the CPU-time rate is what one uncontended core would do.
+    Returns (mean wall-clock rate, median-call wall-clock rate, CPU-time rate). The machine is
+    shared: the median call is robust to bursts of other load, the CPU-time rate is what one
+    uncontended core would do.
     """
     fn()  # warm-up
-    n, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
+    n, calls, wall0, cpu0 = 0, [], time.perf_counter(), time.process_time()
     while True:
-        n += fn()
+        t = time.perf_counter()
+        n_call = fn()
+        calls.append((time.perf_counter() - t) / n_call)
+        n += n_call
         wall = time.perf_counter() - wall0
         if wall >= min_time:
-            return n / wall, n / max(time.process_time() - cpu0, 1e-9)
+            return n / wall, 1.0 / float(np.median(calls)), n / max(time.process_time() - cpu0, 1e-9)
 
 
 def bench(min_time: float = 1.0, k: int = 64, scale: float = 0.3) -> list[dict[str, float | str]]:
@@ -90,25 +97,26 @@ def bench(min_time: float = 1.0, k: int = 64, scale: float = 0.3) -> list[dict[s
         rng = np.random.default_rng(0)
         batch = rng.normal(scale=scale, size=(k, env.param_dim))
         one = batch[:1]
-        ref, ref_cpu = _rate(functools.partial(_reference_run, env, twin, one[0]), min_time)
-        k1, k1_cpu = _rate(functools.partial(_batch_run, env, one), min_time)
-        kb, kb_cpu = _rate(functools.partial(_batch_run, env, batch), min_time)
+        ref, ref_med, ref_cpu = _rate(functools.partial(_reference_run, env, twin, one[0]), min_time)
+        k1, k1_med, k1_cpu = _rate(functools.partial(_batch_run, env, one), min_time)
+        kb, kb_med, kb_cpu = _rate(functools.partial(_batch_run, env, batch), min_time)
         collided = float(env.evaluate(batch, seeds=0)["collision"].mean())
         rows.append(
-            dict(task=name, D=env.param_dim, reference=ref, k1=k1, kbatch=kb, kbatch_cpu=kb_cpu,
-                 ratio1=k1_cpu / ref_cpu, ratio=kb_cpu / ref_cpu, collided=collided)
+            dict(task=name, D=env.param_dim, reference=ref_med, k1=k1_med, kbatch=kb_med, kbatch_mean=kb,
+                 kbatch_cpu=kb_cpu, ratio1=k1_med / ref_med, ratio=kb_med / ref_med, collided=collided)
         )  # fmt: skip
     return rows
 
 
 def table(rows: list[dict[str, float | str]], k: int) -> str:
     head = (
-        f"| task | D | reference loop (eps/s) | K=1 (eps/s) | K={k} (eps/s) | K={k} (eps/CPU-s) | K=1 / ref |"
-        f" K={k} / ref | collided |\n|---|---|---|---|---|---|---|---|---|"
+        f"| task | D | reference loop (eps/s) | K=1 (eps/s) | K={k} (eps/s) | K={k} mean wall (eps/s) |"
+        f" K={k} (eps/CPU-s) | K=1 / ref | K={k} / ref | collided |\n|---|---|---|---|---|---|---|---|---|---|"
     )
     lines = [
         f"| {r['task']} | {r['D']} | {r['reference']:.1f} | {r['k1']:.0f} | {r['kbatch']:.0f} | "
-        f"{r['kbatch_cpu']:.0f} | {r['ratio1']:.1f}x | {r['ratio']:.0f}x | {r['collided']:.0%} |"
+        f"{r['kbatch_mean']:.0f} | {r['kbatch_cpu']:.0f} | {r['ratio1']:.1f}x | {r['ratio']:.0f}x | "
+        f"{r['collided']:.0%} |"
         for r in rows
     ]
     return "\n".join([head, *lines])
@@ -124,8 +132,9 @@ def main(argv: list[str] | None = None) -> int:
     hr = rows[0]
     verdict = "meets" if hr["kbatch"] >= 5000 else "misses"
     print(
-        f"\nHoleReacherProMP K={args.k}: {hr['kbatch']:.0f} episodes/s wall-clock, {hr['kbatch_cpu']:.0f} per "
-        f"CPU-second ({verdict} the 5,000/s target on wall-clock; fancy_gym ~5.4/s). Ratios use CPU time."
+        f"\nHoleReacherProMP K={args.k}: {hr['kbatch']:.0f} episodes/s (median call; {verdict} the 5,000/s target), "
+        f"{hr['kbatch_mean']:.0f}/s mean wall-clock, {hr['kbatch_cpu']:.0f} per CPU-second; fancy_gym ~5.4/s.\n"
+        "Rates and ratios use the median call time (robust to other load on the shared machine)."
     )
     return 0
 
