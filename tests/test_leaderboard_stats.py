@@ -6,12 +6,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from rliable import library as rly
 from rliable import metrics
 
 from benchmarks.leaderboard.data import curve_matrix, row_value
 from benchmarks.leaderboard.ecdf import ecdfs, read_summary
-from benchmarks.leaderboard.stats import Estimate, iqm_ci, iqm_curve, iqm_per_frame
+from benchmarks.leaderboard.stats import Estimate, iqm_ci, iqm_curve, iqm_per_frame, trimmed_iqm
 
 FIXED = np.array([3.0, -1.0, 7.5, 0.25, 2.0, 10.0, -4.0, 1.5, 6.0, 0.0, 8.0, 2.5])
 
@@ -34,6 +36,13 @@ def test_iqm_matches_hand_computation_and_rliable() -> None:
     assert (est.low, est.high) == pytest.approx((interval["a"][0, 0], interval["a"][1, 0]))
     assert est.low < est.value < est.high
     assert iqm_ci({"a": FIXED}, reps=1000, seed=4)["a"].low != est.low  # the seed matters
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=40))
+def test_trimmed_iqm_equals_rliable_aggregate_iqm(values: list[float]) -> None:
+    arr = np.array(values)
+    assert trimmed_iqm(arr[:, None])[0] == pytest.approx(metrics.aggregate_iqm(arr), rel=1e-12, abs=1e-9)
 
 
 def test_iqm_drops_nan_and_empty_and_negates() -> None:

@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 from rliable import library as rly
 from rliable import metrics
-from scipy import stats as sps
 
 CONFIDENCE = 0.95
 
@@ -34,8 +33,21 @@ class Estimate:
         return Estimate(0.0 - self.value, 0.0 - self.high, 0.0 - self.low, self.n)  # 0.0 - x: no "-0"
 
 
+def trimmed_iqm(scores: np.ndarray) -> np.ndarray:
+    """IQM over all but the last axis, for each index of the last axis (shape ``(..., F)`` → ``(F,)``).
+
+    The 25 % trimmed mean exactly as ``scipy.stats.trim_mean(·, 0.25)`` — and hence rliable's
+    ``metrics.aggregate_iqm`` — defines it (drop ``int(0.25 n)`` values at each end), written out
+    because scipy's argument-handling wrapper costs ~20× the arithmetic inside a bootstrap loop.
+    """
+    flat = np.sort(scores.reshape(-1, scores.shape[-1]), axis=0)
+    n = flat.shape[0]
+    cut = int(0.25 * n)
+    return flat[cut : n - cut].mean(axis=0)
+
+
 def _iqm_scalar(scores: np.ndarray) -> np.ndarray:
-    return np.array([metrics.aggregate_iqm(scores)])
+    return trimmed_iqm(scores.reshape(-1, 1))
 
 
 def iqm_per_frame(scores: np.ndarray) -> np.ndarray:
@@ -43,7 +55,7 @@ def iqm_per_frame(scores: np.ndarray) -> np.ndarray:
 
     Equal to ``metrics.aggregate_iqm(scores[..., f])`` for every frame ``f``, vectorised.
     """
-    return sps.trim_mean(scores.reshape(-1, scores.shape[-1]), proportiontocut=0.25, axis=0)
+    return trimmed_iqm(scores)
 
 
 class SeededStratifiedBootstrap(rly.StratifiedBootstrap):
@@ -87,9 +99,11 @@ def iqm_ci(scores: Mapping[str, np.ndarray], reps: int = 2000, seed: int = 0) ->
             data[algo] = arr
     if not data:
         return {}
-    point, interval = _estimates(data, _iqm_scalar, reps, seed)
+    _, interval = _estimates(data, _iqm_scalar, reps, seed)
     return {
-        a: Estimate(float(point[a][0]), float(interval[a][0, 0]), float(interval[a][1, 0]), data[a].shape[0])
+        a: Estimate(
+            float(metrics.aggregate_iqm(data[a])), float(interval[a][0, 0]), float(interval[a][1, 0]), data[a].shape[0]
+        )
         for a in data
     }
 
