@@ -69,3 +69,23 @@ def test_hopper_solution_lands_on_the_box() -> None:
     assert out["final_height"][0] > 0.6 + out["box_height"][0]  # the torso is well above the box, not lying on it
     assert out["max_height"][0] > 1.6
     env.close()
+
+
+@pytest.mark.slow
+def test_short_cma_es_run_finds_a_table_tennis_success() -> None:
+    """From the zero (resting) ProMP, pycma finds a successful return within 80 iterations of 16."""
+    cma = pytest.importorskip("cma")
+    env = gym.make("pszoo/TableTennisProMP-v0", noisy=False, n_threads=2).unwrapped
+    bound = float(env.param_bound[0])
+    es = cma.CMAEvolutionStrategy(np.zeros(env.param_dim), 0.4, {"popsize": 16, "seed": 1, "verbose": -9,
+                                                                 "bounds": [-bound, bound]})  # fmt: skip
+    found = False
+    for _ in range(80):
+        x = np.asarray(es.ask())
+        out = env.evaluate(x, seeds=0)
+        es.tell(list(x), list(-out["return"]))
+        if out["is_success"].any():
+            found = True
+            break
+    env.close()
+    assert found
