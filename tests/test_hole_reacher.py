@@ -175,6 +175,24 @@ def test_unknown_and_bad_kwargs_raise() -> None:
 
 
 # ----------------------------------------------------------------------------- episodes
+#: Mean of a CMA-ES run on the dense thesis task (300 iterations, popsize 32): reaches ~0.49 m
+#: into the hole without touching anything.
+SOLVED = [0.898, 0.254, 0.098, 1.095, -1.097, 2.117, 2.199, 3.578, -0.543, 3.413, 0.72, 2.834, 2.914, 0.319, 2.202]
+
+
+@pytest.mark.parametrize("kwargs", [dict(), dict(noisy=True), dict(reward="sparse")])
+def test_known_solution_reaches_into_the_hole(kwargs: dict) -> None:
+    env = HoleReacherProMPEnv(**kwargs)
+    out = env.evaluate(np.repeat(np.array(SOLVED)[None], 8, axis=0), seeds=0)
+    assert np.all(out["is_success"]) and not out["collision"].any() and np.all(out["length"] == 200)
+    assert np.all(out["max_depth"] > 0.4) and np.all(np.abs(out["final_ee_x"] - 2.0) < 0.1)
+    tipped = env.evaluate(np.array(SOLVED)[None] * 1.15, seeds=[0])  # a little further: the arm hits the wall
+    assert tipped["collision"][0]
+    if "reward" not in kwargs:  # (sparse: a shorter, colliding episode may pay less action cost)
+        assert np.all(out["return"] > 100)  # ~200 steps of 1 + |y| below ground minus action costs
+        assert tipped["return"][0] < out["return"][0]
+
+
 def test_zero_params_stay_upright_without_collision() -> None:
     env = HoleReacherProMPEnv()
     out = env.evaluate(np.zeros((1, 15)), seeds=0)
