@@ -126,10 +126,38 @@ class _BBRL(BlackBoxOptimizer):
         super().__init__(dim, x0, sigma0, seed)
         self.hp = self.params_cls.for_dim(self.dim, **hyper)
         self.gen = torch.Generator().manual_seed(int(self.rng.integers(2**62)))
-        self._mu = torch.tensor(self.x0, dtype=_DT, requires_grad=True)
-        self._off = torch.zeros((self.dim, self.dim), dtype=_DT, requires_grad=True)
-        self._log_diag = torch.full((self.dim,), math.log(self.sigma0), dtype=_DT, requires_grad=True)
-        self.adam = torch.optim.Adam([self._mu, self._off, self._log_diag], lr=self.hp.lr, eps=self.hp.adam_eps)
+        # plain tensors: the gradients are computed in closed form (no autograd graph per step)
+        # one flat parameter vector [μ, L's strict lower part (n×n, upper entries unused), log diag L];
+        # the gradients are computed in closed form (no autograd graph per step)
+        n = self.dim
+        self._params = torch.cat(
+            [torch.tensor(self.x0, dtype=_DT), torch.zeros(n * n, dtype=_DT), torch.full((n,), math.log(self.sigma0))]
+        ).to(_DT)
+        self._adam_m = torch.zeros_like(self._params)
+        self._adam_v = torch.zeros_like(self._params)
+        self._adam_t = 0
+
+    @property
+    def _mu(self) -> torch.Tensor:
+        return self._params[: self.dim]
+
+    @property
+    def _off(self) -> torch.Tensor:
+        n = self.dim
+        return self._params[n : n + n * n].view(n, n)
+
+    @property
+    def _log_diag(self) -> torch.Tensor:
+        return self._params[-self.dim :]
+
+    def _adam_step(self, grad: torch.Tensor) -> None:
+        """One Adam step (Kingma & Ba 2015; the update of ``torch.optim.Adam``) on the flat parameters."""
+        b1, b2 = 0.9, 0.999
+        self._adam_t += 1
+        self._adam_m.lerp_(grad, 1.0 - b1)
+        self._adam_v.mul_(b2).addcmul_(grad, grad, value=1.0 - b2)
+        denom = (self._adam_v.sqrt() / math.sqrt(1.0 - b2**self._adam_t)).add_(self.hp.adam_eps)
+        self._params.addcdiv_(self._adam_m, denom, value=-self.hp.lr / (1.0 - b1**self._adam_t))
 
     # -- distribution ------------------------------------------------------------------
     def _L(self) -> torch.Tensor:
@@ -137,11 +165,11 @@ class _BBRL(BlackBoxOptimizer):
 
     @property
     def mean(self) -> np.ndarray:
-        return self._mu.detach().numpy().copy()
+        return self._mu.numpy().copy()
 
     @property
     def cov(self) -> np.ndarray:
-        L = self._L().detach().numpy()
+        L = self._L().numpy()
         return L @ L.T
 
     # -- ask / tell ----------------------------------------------------------------------
@@ -151,7 +179,7 @@ class _BBRL(BlackBoxOptimizer):
             return (self._mu + Z @ self._L().T).numpy()
 
     def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
-        with _one_thread():
+        with torch.no_grad(), _one_thread():
             return self._tell_impl(X, f)
 
     def _tell_impl(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
@@ -161,9 +189,8 @@ class _BBRL(BlackBoxOptimizer):
             return self._diagnostics(old_mean, old_cov, accepted=False, loss=float("nan"))
         adv = torch.from_numpy((f - f.mean()) / std)
         theta = torch.from_numpy(X)
-        with torch.no_grad():
-            mu_old, L_old = self._mu.detach().clone(), self._L().detach()
-            logp_old = _log_prob(theta, mu_old, L_old)
+        mu_old, L_old = self._mu.clone(), self._L()
+        logp_old = _log_prob(theta, mu_old, L_old)
         self._begin(mu_old, L_old)
         n, mb = X.shape[0], min(self.hp.minibatch, X.shape[0])
         loss_val = float("nan")
@@ -176,11 +203,13 @@ class _BBRL(BlackBoxOptimizer):
                     if idx is None
                     else (theta[idx[sl]], adv[idx[sl]], logp_old[idx[sl]])
                 )
-                self.adam.zero_grad(set_to_none=True)
-                loss = self._loss(*b)
-                loss.backward()
-                self.adam.step()
-                loss_val = float(loss.detach())
+                L = self._L()
+                loss, g_mu, g_L = self._loss_and_grad(L, *b)
+                # chain rule to the parameters: strict lower part of L, and log diag (through exp)
+                self._adam_step(
+                    torch.cat([g_mu, torch.tril(g_L, -1).reshape(-1), torch.diagonal(g_L) * torch.diagonal(L)])
+                )
+                loss_val = float(loss)
         self._end()
         return self._diagnostics(old_mean, old_cov, accepted=True, loss=loss_val)
 
@@ -202,7 +231,7 @@ class _BBRL(BlackBoxOptimizer):
     @property
     def entropy(self) -> float:
         """Entropy of the search distribution, from the Cholesky diagonal (no factorisation of ``cov``)."""
-        return 0.5 * self.dim * math.log(2 * math.pi * math.e) + float(self._log_diag.detach().sum())
+        return 0.5 * self.dim * math.log(2 * math.pi * math.e) + float(self._log_diag.sum())
 
     def stop(self) -> StopStatus:
         """Base criteria, then the largest standard deviation below ``tol_std``."""
@@ -221,7 +250,10 @@ class _BBRL(BlackBoxOptimizer):
     def _end(self) -> None:
         """Called once per ``tell`` after the epochs."""
 
-    def _loss(self, theta: torch.Tensor, adv: torch.Tensor, logp_old: torch.Tensor) -> torch.Tensor:
+    def _loss_and_grad(
+        self, L: torch.Tensor, theta: torch.Tensor, adv: torch.Tensor, logp_old: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Minibatch loss and its gradients with respect to ``μ`` and ``L`` (lower triangle used)."""
         raise NotImplementedError
 
 
@@ -231,10 +263,25 @@ class BBRLPPO(_BBRL):
     name = "bbrl_ppo"
     params_cls = BBRLPPOParams
 
-    def _loss(self, theta: torch.Tensor, adv: torch.Tensor, logp_old: torch.Tensor) -> torch.Tensor:
-        ratio = torch.exp(_log_prob(theta, self._mu, self._L()) - logp_old)
+    def _loss_and_grad(self, L, theta, adv, logp_old):
+        """``−mean(min(r A, clip(r, 1 ± ε) A))``.
+
+        ``∇_μ log π = L⁻ᵀz`` and ``∇_L log π = tril(L⁻ᵀ z zᵀ) − diag(1/l)`` with ``z = L⁻¹(θ − μ)``.
+        """
+        Z = torch.linalg.solve_triangular(L, (theta - self._mu).T, upper=False)  # (n, B)
+        logp = -0.5 * (Z * Z).sum(0) - self._log_diag.sum()
+        ratio = torch.exp(logp - logp_old)
         clip = self.hp.clip
-        return -torch.minimum(ratio * adv, torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * adv).mean()
+        loss = -torch.minimum(ratio * adv, torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * adv).mean()
+        # the unclipped branch is the minimum (and carries the gradient) iff r ≤ 1 + ε for A ≥ 0, r ≥ 1 − ε for A < 0
+        active = torch.where(adv >= 0, ratio <= 1.0 + clip, ratio >= 1.0 - clip)
+        w = -(active * ratio * adv) / theta.shape[0]  # d loss / d log π of each sample
+        Lt = L.T
+        g_mu = torch.linalg.solve_triangular(Lt, (Z @ w)[:, None], upper=True)[:, 0]
+        g_L = torch.linalg.solve_triangular(Lt, (Z * w) @ Z.T, upper=True) - w.sum() * torch.diag(
+            1.0 / torch.diagonal(L)
+        )
+        return loss, g_mu, g_L
 
 
 def _cov_projection_eta(s: np.ndarray, eps: float) -> float:
@@ -264,44 +311,66 @@ class BBRLTRPL(_BBRL):
         self._mu_old, self._L_old = mu_old, L_old
         self._prec_old = torch.cholesky_inverse(L_old)
 
-    def _project(self, mu: torch.Tensor, L: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Projected ``(μ̃, Λ̃, M)`` with ``Λ̃ = Σ̃⁻¹ = M Mᵀ`` (differentiable in ``μ``, ``L``; η constant)."""
+    def _project(self, mu: torch.Tensor, L: torch.Tensor) -> tuple[torch.Tensor, float, torch.Tensor, float]:
+        """Projected mean ``μ̃``, its scale ``c`` (``μ̃ = μ_old + c Δμ``), projected precision ``Λ̃``, and ``η``."""
         hp = self.hp
         d = torch.linalg.solve_triangular(self._L_old, (mu - self._mu_old)[:, None], upper=False)[:, 0]
-        maha = 0.5 * (d * d).sum()
-        if float(maha.detach()) > hp.eps_mean:
-            mu = self._mu_old + torch.sqrt(hp.eps_mean / maha) * (mu - self._mu_old)
-        B = torch.linalg.solve_triangular(self._L_old, L.detach(), upper=False)
+        maha = 0.5 * float((d * d).sum())
+        c = math.sqrt(hp.eps_mean / maha) if maha > hp.eps_mean else 1.0
+        mu_p = self._mu_old + c * (mu - self._mu_old)
+        B = torch.linalg.solve_triangular(self._L_old, L, upper=False)
         s = torch.linalg.svdvals(B).numpy() ** 2
         eta = _cov_projection_eta(s, hp.eps_cov)
         prec = torch.cholesky_inverse(L)
         if eta > 0.0:
             prec = (eta * self._prec_old + prec) / (eta + 1.0)
-        return mu, prec, torch.linalg.cholesky(prec)
+        return mu_p, c, prec, eta
 
-    def _loss(self, theta: torch.Tensor, adv: torch.Tensor, logp_old: torch.Tensor) -> torch.Tensor:
-        L = self._L()
-        mu_p, prec_p, M = self._project(self._mu, L)
-        W = (theta - mu_p) @ M  # rows: Mᵀ (θ - μ̃)
+    def _loss_and_grad(self, L, theta, adv, logp_old):
+        """``−mean(r̃ A) + α KL(π_θ ‖ ⌊π̃⌋)`` with ``r̃`` the ratio of the projected policy; η held constant.
+
+        Gradients: ``∂log π̃/∂μ̃ = Λ̃ d``, ``∂log π̃/∂Λ̃ = ½(Λ̃⁻¹ − d dᵀ)`` (``d = θ − μ̃``), pulled back through
+        ``Λ̃ = (η Λ_old + Σ⁻¹)/(η + 1)``, ``Σ = L Lᵀ`` and the mean scaling; the regression term gives
+        ``Λ̄(μ − μ̄)`` and ``tril(Λ̄ L) − diag(1/l)``.
+        """
+        mu, n_b = self._mu, theta.shape[0]
+        mu_p, c, prec_p, eta = self._project(mu, L)
+        M = torch.linalg.cholesky(prec_p)
+        D = theta - mu_p  # (B, n)
+        W = D @ M  # rows: Mᵀ d
         logp = -0.5 * (W * W).sum(1) + torch.log(torch.diagonal(M)).sum()
-        surrogate = (torch.exp(logp - logp_old) * adv).mean()
-        # regression term KL(π_θ ‖ ⌊π̃⌋) towards the detached projection
-        Md, mud = M.detach(), mu_p.detach()
-        ML = Md.T @ L
-        dm = Md.T @ (self._mu - mud)
+        ratio = torch.exp(logp - logp_old)
+        w = ratio * adv / n_b  # d surrogate / d log π̃
+        surrogate = (ratio * adv).sum() / n_b
+        # surrogate gradients
+        g_mup = prec_p @ (D.T @ w)
+        G_prec = -0.5 * (D.T * w) @ D + 0.5 * w.sum() * torch.cholesky_inverse(M)
+        if c < 1.0:
+            delta = mu - self._mu_old
+            pd = self._prec_old @ delta
+            m = 0.5 * float(delta @ pd)
+            g_mu_s = c * g_mup - (c / (2.0 * m)) * pd * float(delta @ g_mup)
+        else:
+            g_mu_s = g_mup
+        P = torch.cholesky_inverse(L)
+        G_sigma = -P @ (G_prec / (eta + 1.0)) @ P
+        g_L_s = 2.0 * G_sigma @ L
+        # regression term KL(π_θ ‖ ⌊π̃⌋) towards the (constant) projection
+        ML = M.T @ L
+        dm = M.T @ (mu - mu_p)
         kl = 0.5 * (
-            (ML * ML).sum()
-            + (dm * dm).sum()
-            - self.dim
-            - 2.0 * torch.log(torch.diagonal(Md)).sum()
-            - 2.0 * self._log_diag.sum()
-        )
-        return -surrogate + self.hp.trust_region_coeff * kl
+            (ML * ML).sum() + (dm * dm).sum() - self.dim
+            - 2.0 * torch.log(torch.diagonal(M)).sum() - 2.0 * self._log_diag.sum()
+        )  # fmt: skip
+        g_mu_r = prec_p @ (mu - mu_p)
+        g_L_r = prec_p @ L - torch.diag(1.0 / torch.diagonal(L))
+        alpha = self.hp.trust_region_coeff
+        return -surrogate + alpha * kl, -g_mu_s + alpha * g_mu_r, -g_L_s + alpha * g_L_r
 
     def _end(self) -> None:
         with torch.no_grad():
-            mu_p, prec_p, M = self._project(self._mu, self._L())
-            Lp = torch.linalg.cholesky(torch.cholesky_inverse(M))
+            mu_p, _, prec_p, _ = self._project(self._mu, self._L())
+            Lp = torch.linalg.cholesky(torch.cholesky_inverse(torch.linalg.cholesky(prec_p)))
             self._mu.copy_(mu_p)
             self._off.copy_(torch.tril(Lp, -1))
             self._log_diag.copy_(torch.log(torch.diagonal(Lp)))
