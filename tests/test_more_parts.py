@@ -414,3 +414,31 @@ def test_incremental_surrogate_matches_the_direct_fit(kind, blocks, normalizatio
         mean = mean + 0.1
         chol = chol * 0.97
     assert inc.rebuilds >= 2
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_newton_and_brent_find_the_same_multiplier(seed):
+    from algos.more.duals import cov_kl_from_scales, cov_kl_slope, cov_scales, mean_kl, mean_kl_slope, solve_multiplier
+
+    spec = _frame(np.random.default_rng(300 + seed), 5, seed % 2 == 0)[-1]
+    lower = spec.pd_bound()
+    for warm in (None, lower + 3.0):
+        a = solve_multiplier(lambda x: mean_kl(spec, x), lower, 0.1, warm)
+        b = solve_multiplier(lambda x: mean_kl(spec, x), lower, 0.1, warm, lambda x: mean_kl_slope(spec, x))
+        assert b == pytest.approx(a, rel=1e-9)
+        kl = lambda x: cov_kl_from_scales(cov_scales(spec, x, 0.2)[0])
+        a = solve_multiplier(kl, lower, 0.01, warm)
+        b = solve_multiplier(kl, lower, 0.01, warm, lambda x: cov_kl_slope(spec, x, 0.2))
+        assert b == pytest.approx(a, rel=1e-9)
+        v, dv = cov_kl_slope(spec, b, 0.2)
+        h = 1e-6 * b
+        assert dv == pytest.approx((kl(b + h) - kl(b - h)) / (2 * h), rel=1e-5)
+
+
+@pytest.mark.parametrize("kind,blocks", [("full", None), ("block", [7, 13])])
+def test_row_block_features_match_the_gathered_layout(kind, blocks):
+    from algos.more.surrogate import _pairs
+
+    X = np.random.default_rng(13).standard_normal((9, 20))  # above the gather threshold
+    I, J = _pairs(20, kind, None if blocks is None else tuple(blocks))
+    np.testing.assert_array_equal(quadratic_features(X, kind, blocks), np.c_[X, X[:, I] * X[:, J]])

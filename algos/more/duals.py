@@ -78,11 +78,19 @@ class DualSolution:
     omega: float = 0.0  # entropy multiplier (joint dual / entropy floor)
 
 
-def solve_multiplier(kl: Callable[[float], float], lower: float, eps: float, warm: float | None = None) -> float:
+def solve_multiplier(
+    kl: Callable[[float], float],
+    lower: float,
+    eps: float,
+    warm: float | None = None,
+    kl_slope: Callable[[float], tuple[float, float]] | None = None,
+) -> float:
     """Root of the non-increasing ``kl(x) = eps`` on ``x > lower``; ``lower`` itself if ``kl(lower⁺) ≤ eps``.
 
-    ``lower = 0`` means the unconstrained solution is admissible, so a multiplier of 0 is returned
-    when it satisfies the bound. Raises ``ValueError`` if the bound cannot be met for any multiplier.
+    Works in ``t = log(x − lower)``: a bracket is grown from the warm start, then refined by Newton's
+    method on ``log kl`` (when ``kl_slope(x) = (kl, dkl/dx)`` is given; bisection safeguards every step)
+    or by Brent's method. ``lower = 0`` means the unconstrained solution is admissible, so a multiplier
+    of 0 is returned when it satisfies the bound. Raises ``ValueError`` if the bound cannot be met.
     """
     x_of = lambda t: lower + math.exp(t)
     with np.errstate(all="ignore"):
@@ -92,7 +100,7 @@ def solve_multiplier(kl: Callable[[float], float], lower: float, eps: float, war
         f0 = f(t0)
         if f0 == 0.0:
             return x_of(t0)
-        step = 4.0
+        step = 1.0 if warm is not None else 4.0
         if f0 > 0:  # KL too large: increase the multiplier
             lo, hi = t0, t0 + step
             while f(hi) > 0:
@@ -105,8 +113,38 @@ def solve_multiplier(kl: Callable[[float], float], lower: float, eps: float, war
                 hi, lo, step = lo, lo - step, step * 2
                 if lo < _T_MIN:
                     return lower if lower == 0.0 or kl(lower) <= eps else x_of(_T_MIN)
+        if kl_slope is not None:
+            t = _safeguarded_newton(kl_slope, x_of, lower, eps, lo, hi)
+            if t is not None:
+                return x_of(t)
         t = brentq(f, lo, hi, xtol=1e-13, rtol=4 * np.finfo(float).eps, maxiter=200)
     return x_of(t)
+
+
+def _safeguarded_newton(kl_slope, x_of, lower: float, eps: float, lo: float, hi: float) -> float | None:
+    """Newton's method on ``φ(t) = log kl(lower + eᵗ) − log ε`` inside the bracket ``φ(lo) > 0 ≥ φ(hi)``."""
+    log_eps = math.log(eps)
+    t = 0.5 * (lo + hi)
+    for _ in range(60):
+        x = x_of(t)
+        v, dv = kl_slope(x)
+        if not (v > 0 and math.isfinite(v) and math.isfinite(dv)):
+            return None
+        phi = math.log(v) - log_eps
+        if abs(phi) < 1e-12:
+            return t
+        if phi > 0:
+            lo = t
+        else:
+            hi = t
+        slope = (x - lower) * dv / v  # dφ/dt
+        t_new = t - phi / slope if slope < 0 else 0.5 * (lo + hi)
+        if not lo < t_new < hi:
+            t_new = 0.5 * (lo + hi)
+        if hi - lo < 1e-13:
+            return t_new
+        t = t_new
+    return None
 
 
 def _log_ratio(v: float, eps: float) -> float:
@@ -123,6 +161,22 @@ def mean_kl(spec: Spectrum, lam: float) -> float:
     """``½ Σ b_i²/(λ + d_i)²``: KL of the mean update with multiplier λ."""
     q = spec.b / (lam + spec.d)
     return 0.5 * float(q @ q)
+
+
+def mean_kl_slope(spec: Spectrum, lam: float) -> tuple[float, float]:
+    """``KL_μ(λ)`` and its derivative ``−Σ b_i²/(λ + d_i)³``."""
+    inv = 1.0 / (lam + spec.d)
+    q = spec.b * inv
+    q2 = q * q
+    return 0.5 * float(q2.sum()), -float(q2 @ inv)
+
+
+def cov_kl_slope(spec: Spectrum, nu: float, rho: float = 0.0) -> tuple[float, float]:
+    """``KL_Σ(ν)`` without entropy floor and its derivative ``½ Σ (1 − 1/r_i)(d_i − ρ)/(ν + d_i)²``."""
+    inv = 1.0 / (nu + spec.d)
+    r = (nu + rho) * inv
+    dr = (spec.d - rho) * inv * inv
+    return 0.5 * float(np.sum(r - 1.0 - np.log(r))), 0.5 * float(np.sum((1.0 - 1.0 / r) * dr))
 
 
 def cov_scales(spec: Spectrum, nu: float, rho: float = 0.0, log_det_floor: float | None = None) -> tuple:
@@ -148,7 +202,7 @@ def solve_mean(spec: Spectrum, eps: float, warm: float | None = None) -> DualSol
     if not np.any(spec.b):
         return DualSolution(lower, 0.0, True, np.zeros_like(spec.b))
     try:
-        lam = solve_multiplier(lambda x: mean_kl(spec, x), lower, eps, warm)
+        lam = solve_multiplier(lambda x: mean_kl(spec, x), lower, eps, warm, lambda x: mean_kl_slope(spec, x))
     except (ValueError, ArithmeticError):
         return DualSolution(math.nan, math.nan, False)
     if lam == lower and lower > 0:  # "hard case": the bound is not reachable from the PD side
@@ -167,8 +221,9 @@ def solve_cov(
     """Covariance dual (5.3.1.2, 6.2.1): ν with ``KL_Σ(ν) = ε``; optional entropy floor (via ω)."""
     lower = spec.pd_bound(0.0)
     kl = lambda x: cov_kl_from_scales(cov_scales(spec, x, rho, log_det_floor)[0])
+    slope = (lambda x: cov_kl_slope(spec, x, rho)) if log_det_floor is None else None
     try:
-        nu = solve_multiplier(kl, lower, eps, warm)
+        nu = solve_multiplier(kl, lower, eps, warm, slope)
     except (ValueError, ArithmeticError):
         return DualSolution(math.nan, math.nan, False)
     with np.errstate(all="ignore"):

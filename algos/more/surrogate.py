@@ -27,12 +27,14 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 from scipy.linalg.blas import dsyrk
 
 from .gaussian import solve_lower
 from .normalization import Whitening, robust_normalize, standardize_targets
 
 MODEL_KINDS = ("linear", "diag", "full", "block")
+_GATHER_MAX_DIM = 16  # quadratic features by fancy indexing up to this dimension, row blocks above
 DATA_FACTOR = 1.1  # 5.4.2: at least 10 % more samples than model parameters
 
 
@@ -101,6 +103,9 @@ def quadratic_features(X: np.ndarray, kind: str, blocks: Sequence[int] | None = 
     """
     X = np.asarray(X, dtype=np.float64)
     n = X.shape[1]
+    if n <= _GATHER_MAX_DIM and kind in ("full", "block"):  # small: one gathered product is faster
+        I, J = _pairs(n, kind, None if blocks is None else tuple(int(b) for b in blocks))
+        return np.concatenate([X, X[:, I] * X[:, J]], axis=1)
     out = np.empty((X.shape[0], n + n_quadratic_terms(n, kind, blocks)))
     out[:, :n] = X
     if kind == "diag":
@@ -259,25 +264,25 @@ def solve_normal_equations(
 
 
 def _solve_ridge(G: np.ndarray, rhs: np.ndarray, ridge: float, live: np.ndarray) -> np.ndarray:
-    """Solve ``(G + ridge·I) w = rhs`` by Cholesky, raising the ridge until the system is PD."""
+    """Solve ``(G + ridge·I) w = rhs`` (upper triangle of ``G`` is read) by Cholesky, raising the ridge
+    until the system is positive definite. Dead (constant) columns get weight 0."""
     p = G.shape[0]
     G = G.copy()
-    G[~live, :] = 0.0
-    G[:, ~live] = 0.0
-    G[~live, ~live] = 1.0
-    rhs = np.where(live, rhs, 0.0)
+    if not live.all():
+        G[~live, :] = 0.0
+        G[:, ~live] = 0.0
+        G[~live, ~live] = 1.0
+        rhs = np.where(live, rhs, 0.0)
+    diag = np.diag_indices(p)
+    base = G[diag].copy()
     lam = ridge
-    idx = np.arange(p)
-    base = G[idx, idx].copy()
     for _ in range(20):
-        G[idx, idx] = base + lam
-        try:
-            c = sla.cho_factor(G, lower=False, check_finite=False)
-            w = sla.cho_solve(c, rhs, check_finite=False)
-            if np.all(np.isfinite(w)):
+        G[diag] = base + lam
+        c, info = lapack.dpotrf(G, lower=0, clean=0, overwrite_a=0)
+        if info == 0:
+            w, info = lapack.dpotrs(c, rhs, lower=0)
+            if info == 0 and np.all(np.isfinite(w)):
                 return w
-        except np.linalg.LinAlgError:
-            pass
         lam = max(10.0 * lam, 1e-10)
     return np.zeros(p)
 
