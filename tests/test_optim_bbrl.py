@@ -49,9 +49,9 @@ def perturbed_state(name, seed, dim=4, **hyper):
 
     logp_old = _log_prob(theta, opt._mu, opt._L())
     opt._begin(opt._mu.clone(), opt._L())
-    opt._mu += torch.from_numpy(rng.normal(0, 0.4, dim))
-    opt._off += torch.from_numpy(np.tril(rng.normal(0, 0.2, (dim, dim)), -1))
-    opt._log_diag += torch.from_numpy(rng.normal(0, 0.2, dim))
+    opt._mu.add_(torch.from_numpy(rng.normal(0, 0.4, dim)))  # views into the flat parameter vector
+    opt._off.add_(torch.from_numpy(np.tril(rng.normal(0, 0.2, (dim, dim)), -1)))
+    opt._log_diag.add_(torch.from_numpy(rng.normal(0, 0.2, dim)))
     return opt, theta, adv, logp_old
 
 
