@@ -32,11 +32,14 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+# isort: off
+from episodic_envs import mujoco_core as mc  # first: it sets MUJOCO_GL=osmesa before mujoco is imported
+
+# isort: on
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-from episodic_envs import mujoco_core as mc
 from episodic_envs.blackbox import BlackBoxEnv
 from episodic_envs.promp import ProMP
 
