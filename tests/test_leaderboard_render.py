@@ -34,6 +34,7 @@ def fixture_db(tmp_path_factory: pytest.TempPathFactory) -> Path:
     }
     db = tmp / "fixture.sqlite"
     with Store(db) as store:
+        store.note_experiment("fake", "fake.yaml", "a fake experiment", "pszoo bench fake.yaml")
         report = run_grid(expand(parse_config(cfg, "t")), store, LocalExecutor(1), progress=False)
     assert report.done == 15 and not report.failed
     lines = ["algo,function,dim,instance,target,evals"]
@@ -78,6 +79,8 @@ def test_render_markdown_and_html(fixture_db: Path, tmp_path: Path) -> None:
     assert "BBOB 5-D" in md and "plots/bbob-ecdf-5d.png" in page
     separators = [ln for ln in md.splitlines() if ln.startswith("|---")]
     assert page.count("<table>") == len(separators) == 5  # 3 task tables + 2 provenance tables
+    assert "Config: fake.yaml. Run with: pszoo bench fake.yaml" in md and "a fake experiment" in page
+    assert f"Rendered with: pszoo leaderboard --db {fixture_db}" in md
     assert "http://" not in page and "https://" not in page and "<script" not in page
 
 

@@ -164,6 +164,10 @@ def test_bench_cli_runs_skips_and_validates(tmp_path: Path, capsys: pytest.Captu
     assert "6 runs: 0 run now, 6 already done" in capsys.readouterr().out
     with Store(db) as store:
         assert len(store.runs()) == 6
+        (info,) = store.experiments().values()
+    assert info["source"] == str(path) and info["commands"] == [
+        f"pszoo bench {path} --db {db} --workers 1 --no-progress --seeds 0:3"
+    ]
     cfg["algorithms"]["es"]["algo"] = "nope"
     path.write_text(yaml.safe_dump(cfg))
     assert bench_main([str(path), "--db", str(db)]) == 2

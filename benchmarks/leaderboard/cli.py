@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -28,19 +29,29 @@ def leaderboard_main(argv: Sequence[str]) -> int:
     p.add_argument("--curve-reps", type=int, default=300, help="bootstrap resamples per curve point")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
     args = p.parse_args(argv)
-    groups, prov = [], {"git_sha": {}, "versions": {}, "status": {}}
+    groups, prov, experiments = [], {"git_sha": {}, "versions": {}, "status": {}}, {}
     for db in args.db:
         if not Path(db).exists():
             print(f"pszoo leaderboard: no results database at {db}; run `pszoo bench CONFIG` first", file=sys.stderr)
             return 2
         with Store(db) as store:
             groups += load_groups(store, args.experiments)
+            experiments.update(store.experiments())
             _merge(prov, provenance(store, args.experiments))
     summary = Path(args.bbob_summary)
     bbob = read_summary(summary) if summary.exists() else None
     out = Path(args.out)
     sections = build(
-        groups, out, prov, bbob, reps=args.reps, curve_reps=args.curve_reps, seed=args.seed, source=", ".join(args.db)
+        groups,
+        out,
+        prov,
+        bbob,
+        reps=args.reps,
+        curve_reps=args.curve_reps,
+        seed=args.seed,
+        source=", ".join(args.db),
+        experiments=experiments,
+        command=shlex.join(["pszoo", "leaderboard", *argv]),
     )
     md, page = write(sections, out)
     extra = f" + BBOB ECDFs from {summary}" if bbob is not None else ""

@@ -109,6 +109,8 @@ def build(
     curve_reps: int = 300,
     seed: int = 0,
     source: str = "",
+    experiments: dict[str, dict[str, Any]] | None = None,
+    command: str = "",
 ) -> list[Section]:
     """All sections of the page; writes the figures under ``out_dir/plots``."""
     plot_dir = out_dir / PLOTS_DIR
@@ -122,11 +124,19 @@ def build(
         "values are interquartile means (IQM) over seeds with 95 % stratified bootstrap confidence intervals "
         "(rliable, Agarwal et al. 2021), as in the thesis."
     )
+    if command:
+        intro.paragraphs.append(f"Rendered with: {command}")
     sections = [intro]
     if not groups:
         intro.paragraphs.append("No finished runs in the store yet.")
     for exp in sorted({g.experiment for g in groups}):
-        sections.append(Section(f"Experiment {exp}", level=2))
+        head = Section(f"Experiment {exp}", level=2)
+        info = (experiments or {}).get(exp)
+        if info:
+            if info.get("description"):
+                head.paragraphs.append(str(info["description"]))
+            head.paragraphs.append(f"Config: {info.get('source')}. Run with: " + " ; ".join(info["commands"]))
+        sections.append(head)
         for g in (g for g in groups if g.experiment == exp):
             s = Section(f"{g.task} — {g.task_id}", level=3)
             s.paragraphs.append(f"{g.label()}.")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import sys
 from collections.abc import Sequence
 from dataclasses import asdict
@@ -88,6 +89,7 @@ def bench_main(argv: Sequence[str]) -> int:
         print(f"{len(specs)} runs -> {db}")
         return 0
     with Store(db) as store:
+        store.note_experiment(exp.name, exp.source, exp.description, shlex.join(["pszoo", "bench", *argv]))
         report = run_grid(specs, store, executor, progress=not args.no_progress)
     print(summarize(report))
     print(f"results in {db}; render with: pszoo leaderboard --db {db}")

@@ -131,6 +131,11 @@ def _rollout(env: Any, learner: Any, seed: int) -> tuple[float, bool | None, boo
     return total, None if success is None else bool(success), None if collision is None else bool(collision)
 
 
+def _reduce(fn: Callable[[Any], Any], values: Any) -> float | None:
+    """``fn(values)`` as a float, ``None`` for a missing or empty sequence."""
+    return float(fn(values)) if values is not None and len(values) else None
+
+
 def _evaluate_policy(env: Any, learner: Any, seed: int, episodes: int) -> dict[str, float | None]:
     """Mean return / success / collision of ``episodes`` deterministic episodes with fixed seeds."""
     rs, ss, cs = zip(*[_rollout(env, learner, derived_seed(seed, _EVAL_STREAM, e)) for e in range(episodes)])
@@ -170,15 +175,13 @@ def run_learner(
             raise ValueError(f"learner callback: 'steps' went backwards ({state['steps']} -> {steps})")
         state["steps"] = steps
         rets = info.get("episode_returns")
-        succ = info.get("episode_successes")
-        coll = info.get("episode_collisions")
         row: dict[str, Any] = {
             "iteration": state["it"],
             "evaluations": steps,
-            "sample_return": float(np.mean(rets)) if rets is not None and len(rets) else None,
-            "sample_return_max": float(np.max(rets)) if rets is not None and len(rets) else None,
-            "success_rate": float(np.mean(succ)) if succ is not None and len(succ) else None,
-            "collision_rate": float(np.mean(coll)) if coll is not None and len(coll) else None,
+            "sample_return": _reduce(np.mean, rets),
+            "sample_return_max": _reduce(np.max, rets),
+            "success_rate": _reduce(np.mean, info.get("episode_successes")),
+            "collision_rate": _reduce(np.mean, info.get("episode_collisions")),
             "mean_return": None,
             "mean_success": None,
             "mean_collision": None,

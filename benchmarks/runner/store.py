@@ -77,6 +77,13 @@ CREATE TABLE IF NOT EXISTS iterations (
     extra_json TEXT,
     PRIMARY KEY (run_id, iteration)
 );
+CREATE TABLE IF NOT EXISTS experiments (
+    name TEXT PRIMARY KEY,
+    source TEXT,
+    description TEXT,
+    commands_json TEXT NOT NULL,
+    updated_at REAL NOT NULL
+);
 CREATE INDEX IF NOT EXISTS runs_by_group ON runs (experiment, task, algo, status);
 """
 
@@ -228,7 +235,29 @@ class Store:
                     ],
                 )
 
+    def note_experiment(self, name: str, source: str, description: str, command: str) -> None:
+        """Remember an experiment's config file, description and every distinct command that ran it."""
+        with self.transaction() as c:
+            row = c.execute("SELECT commands_json FROM experiments WHERE name=?", (name,)).fetchone()
+            commands = json.loads(row[0]) if row else []
+            if command not in commands:
+                commands.append(command)
+            c.execute(
+                """INSERT INTO experiments (name, source, description, commands_json, updated_at) VALUES (?,?,?,?,?)
+                   ON CONFLICT (name) DO UPDATE SET source=excluded.source, description=excluded.description,
+                       commands_json=excluded.commands_json, updated_at=excluded.updated_at""",
+                (name, source, description, json.dumps(commands), time.time()),
+            )
+
     # ------------------------------------------------------------------------- reading
+    def experiments(self) -> dict[str, dict[str, Any]]:
+        """``name -> {source, description, commands}`` of the experiments run into this store."""
+        rows = self.conn.execute("SELECT name, source, description, commands_json FROM experiments").fetchall()
+        return {
+            r["name"]: dict(source=r["source"], description=r["description"], commands=json.loads(r["commands_json"]))
+            for r in rows
+        }
+
     def runs(self, experiment: str | None = None, status: str | None = "done") -> list[dict[str, Any]]:
         """Run rows as dicts, optionally filtered by experiment and status."""
         q, args = "SELECT * FROM runs WHERE 1=1", []
