@@ -16,7 +16,8 @@ With the eigendecomposition ``A_z = V diag(d) Vᵀ`` and ``b = Vᵀa_z`` every u
 Each dual's derivative is ``ε − KL(multiplier)`` (for the joint dual after profiling out ω, which
 keeps it convex), so the dual minimum is the root of a monotone 1-D function on the domain where
 ``multiplier·I + A_z`` is positive definite. :func:`solve_multiplier` brackets that root in
-``log(multiplier − lower bound)`` (starting from a warm start) and refines it with Brent's method;
+``log(multiplier − lower bound)`` (starting from a warm start) and refines it with a safeguarded
+Newton method (mean and covariance duals, analytic slopes) or Brent's method (joint dual, floors);
 the PD barrier is the exact lower end of the bracket. A multiplier of 0 is returned when the
 unconstrained optimum already satisfies the bound (KKT: λ·(ε − KL) = 0).
 :func:`mean_dual` and :func:`cov_dual` evaluate the thesis's dual functions in the original
