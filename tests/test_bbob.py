@@ -152,3 +152,13 @@ def test_cocopp_postprocessing_makes_ert_and_ecdf_figures(tmp_path):
     figs = [p.name for p in (tmp_path / "ppdata").rglob("*") if p.suffix in (".svg", ".png")]
     assert any(n.startswith("pprldmany") for n in figs), figs  # ECDF
     assert any(n.startswith("ppfigs") for n in figs), figs  # ERT vs dimension
+
+
+def test_bbob_evals_benchmark_script_runs(capsys):
+    from benchmarks.perf import bbob_evals
+
+    evals, best = bbob_evals.run_one("cma_es", 1, 2, seed=0, budget=2000)
+    assert evals < 2000 and best <= 1e-8
+    assert bbob_evals.main(["--algos", "xnes", "--functions", "1", "--dim", "2", "--seeds", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "| f1 sphere |" in out and "pycma" in out

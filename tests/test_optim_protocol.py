@@ -222,3 +222,11 @@ def test_xnes_keeps_unit_determinant_shape():
     opt = make("xnes", dim=4)
     run(opt, 10, f=lambda X: -np.sum(np.arange(1, 5) * X**2, axis=1))
     assert abs(np.linalg.det(opt._B) - 1.0) < 1e-8
+
+
+def test_optim_bench_script_runs(capsys):
+    from benchmarks.perf import optim_bench
+
+    rc = optim_bench.main(["--algos", "cma_es,xnes", "--dims", "3", "--seconds", "0.02", "--warmup", "1"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "| cma_es | 3 |" in out and "| xnes | 3 |" in out and "failed" not in out

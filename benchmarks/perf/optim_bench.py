@@ -94,11 +94,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     names = args.algos.split(",") if args.algos else registry.list_algos("blackbox")
     dims = [int(d) for d in args.dims.split(",")]
-    print("| optimizer | n | popsize | ms / iteration | × pycma | timed iterations |")
-    print("|---|---|---|---|---|---|")
+    print(
+        "| optimizer | n | popsize | ms / iteration | pycma ms / iteration (just before) | × pycma | timed iterations |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for dim in dims:
         base, nb = time_pycma(dim, args.seconds, args.min_iters, args.warmup)
-        print(f"| pycma (baseline) | {dim} | {4 + int(3 * np.log(dim))} | {1e3 * base:.3f} | 1.00 | {nb} |", flush=True)
+        pop = 4 + int(3 * np.log(dim))
+        print(f"| pycma (baseline) | {dim} | {pop} | {1e3 * base:.3f} | {1e3 * base:.3f} | 1.00 | {nb} |", flush=True)
         for name in names:
             try:
                 base, _ = time_pycma(dim, args.seconds / 2, args.min_iters, args.warmup)
@@ -106,9 +109,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 pop = registry.make_optimizer(
                     name, dim, **({"blocks": [dim // 2, dim - dim // 2]} if name == "factorized_more" else {})
                 ).popsize
-                print(f"| {name} | {dim} | {pop} | {1e3 * sec:.3f} | {sec / base:.2f} | {n} |", flush=True)
+                row = f"| {name} | {dim} | {pop} | {1e3 * sec:.3f} | {1e3 * base:.3f} | {sec / base:.2f} | {n} |"
+                print(row, flush=True)
             except Exception as exc:  # a broken or missing optimizer must not hide the others
-                print(f"| {name} | {dim} | – | failed: {type(exc).__name__}: {exc} | – | – |", flush=True)
+                print(f"| {name} | {dim} | – | failed: {type(exc).__name__}: {exc} | – | – | – |", flush=True)
     return 0
 
 
