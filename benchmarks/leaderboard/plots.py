@@ -68,8 +68,9 @@ def ecdf_figure(panels: Mapping[str, Mapping[str, ECDF]], dim: int, path: Path, 
     colors = _colors(names)
     for ax, (title, curves) in zip(axes.flat, panels.items()):
         xmax = max([c.x[-1] for c in curves.values() if c.x.size] + [10.0])
+        xmin = min([c.x[0] for c in curves.values() if c.x.size] + [1.0]) / 2
         for algo, c in curves.items():
-            xs = np.concatenate([[0.5], c.x, [xmax * 2]])
+            xs = np.concatenate([[xmin], c.x, [xmax * 2]])
             ys = np.concatenate([[0.0], c.fraction(), [c.final]])
             ax.step(xs, ys, where="post", color=colors[algo], label=f"{algo} ({c.runs} runs)", lw=1.4)
         ax.set_xscale("log")
