@@ -200,3 +200,24 @@ def test_episodic_preset_on_a_noisy_objective():
     start = -sphere(opt.mean[None])[0]
     drive(opt, noisy, 30)
     assert -sphere(opt.mean[None])[0] < 0.5 * start
+
+
+@pytest.mark.parametrize("incremental", [False, True])
+def test_numerical_failure_keeps_the_distribution(monkeypatch, incremental):
+    from algos.more import variants
+
+    opt = CASMORE(dim=3, seed=10, incremental_fit=incremental)
+    drive(opt, sphere, 5)
+    before = opt.dist.copy()
+
+    def broken(*args, **kwargs):
+        raise np.linalg.LinAlgError("eigh did not converge")
+
+    monkeypatch.setattr(variants.Spectrum, "from_model", broken)
+    X = opt.ask()
+    d = opt.tell(X, sphere(X))
+    assert "LinAlgError" in d["model_failure"] and not d["accepted_mean"] and not d["accepted_cov"]
+    np.testing.assert_array_equal(opt.dist.mean, before.mean)
+    np.testing.assert_array_equal(opt.dist.chol, before.chol)
+    monkeypatch.undo()
+    drive(opt, sphere, 5)  # and it recovers

@@ -204,7 +204,7 @@ def solve_mean(spec: Spectrum, eps: float, warm: float | None = None) -> DualSol
         return DualSolution(lower, 0.0, True, np.zeros_like(spec.b))
     try:
         lam = solve_multiplier(lambda x: mean_kl(spec, x), lower, eps, warm, lambda x: mean_kl_slope(spec, x))
-    except (ValueError, ArithmeticError):
+    except (ValueError, ArithmeticError, RuntimeError):
         return DualSolution(math.nan, math.nan, False)
     if lam == lower and lower > 0:  # "hard case": the bound is not reachable from the PD side
         return DualSolution(lam, math.nan, False)
@@ -225,7 +225,7 @@ def solve_cov(
     slope = (lambda x: cov_kl_slope(spec, x, rho)) if log_det_floor is None else None
     try:
         nu = solve_multiplier(kl, lower, eps, warm, slope)
-    except (ValueError, ArithmeticError):
+    except (ValueError, ArithmeticError, RuntimeError):
         return DualSolution(math.nan, math.nan, False)
     with np.errstate(all="ignore"):
         r, omega = cov_scales(spec, nu, rho, log_det_floor)
@@ -244,7 +244,7 @@ def solve_joint(spec: Spectrum, eps: float, log_det_floor: float, warm: float | 
 
     try:
         eta = solve_multiplier(kl, lower, eps, warm)
-    except (ValueError, ArithmeticError):
+    except (ValueError, ArithmeticError, RuntimeError):
         return DualSolution(math.nan, math.nan, False)
     with np.errstate(all="ignore"):
         r, omega = cov_scales(spec, eta, 0.0, log_det_floor)

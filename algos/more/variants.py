@@ -109,25 +109,35 @@ class _MOREFamily(BlackBoxOptimizer):
             "step_size_factor": 1.0,
         }
         if kind is not None:
-            Xs, ys = self.buffer.slots()  # slot order: the regression does not depend on the order
-            if self.fitter is not None:
-                self.fitter.update(Xs, slots, evicted, X[-slots.size :], kind, old.mean, old.chol)
-                model = self.fitter.fit(ys)
-            else:
-                model = fit_surrogate(Xs, ys, kind, self.surrogate_cfg, blocks)
-            A_z, a_z, _ = model.in_frame(old.chol, old.mean)
-            if np.all(np.isfinite(A_z)) and np.all(np.isfinite(a_z)):
-                spec = Spectrum.from_model(A_z, a_z, blocks)
-                diag.update(self._update(spec))
-            else:
-                diag["model_failure"] = True
-        diag.update(self._entropy_control(old, diag))
+            try:
+                diag.update(self._model_step(kind, slots, evicted, X, blocks))
+            except (np.linalg.LinAlgError, ValueError, RuntimeError, FloatingPointError) as exc:
+                self.dist = old  # numerical failure: keep the old distribution, report it
+                if self.fitter is not None:
+                    self.fitter.kind = None  # its state may be half-updated: rebuild next time
+                diag.update(model_failure=repr(exc), accepted_mean=False, accepted_cov=False)
+        if "model_failure" not in diag:
+            diag.update(self._entropy_control(old, diag))
         if not self.dist.is_valid():  # last line of defence: never leave a broken distribution
             self.dist = old
             diag.update(accepted_mean=False, accepted_cov=False, reverted=True)
         self.last_model_kind = diag["model_type"]
         diag["entropy"] = self.dist.entropy
         return diag
+
+    def _model_step(self, kind: str, slots: np.ndarray, evicted: np.ndarray, X: np.ndarray, blocks) -> dict:
+        """Fit the surrogate on the buffer and apply the variant's update in the current frame."""
+        old = self.dist
+        Xs, ys = self.buffer.slots()  # slot order: the regression does not depend on the order
+        if self.fitter is not None:
+            self.fitter.update(Xs, slots, evicted, X[-slots.size :], kind, old.mean, old.chol)
+            model = self.fitter.fit(ys)
+        else:
+            model = fit_surrogate(Xs, ys, kind, self.surrogate_cfg, blocks)
+        A_z, a_z, _ = model.in_frame(old.chol, old.mean)
+        if not (np.all(np.isfinite(A_z)) and np.all(np.isfinite(a_z))):
+            return {"model_failure": "non-finite surrogate"}
+        return self._update(Spectrum.from_model(A_z, a_z, blocks))
 
     # -- parts a variant combines ---------------------------------------------------------
     def _update(self, spec: Spectrum) -> dict[str, Any]:
