@@ -107,6 +107,10 @@ class MujocoTask(ABC):
         """Modify the states ``(K, nstate)`` before control step ``events[index]`` (default: none)."""
         return states
 
+    def interaction_over(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> bool:
+        """Step twin: whether the agent's part of the episode is over (the rest runs without it)."""
+        return False
+
     def extra_controls(self, phase: int) -> np.ndarray:
         """Non-``ctrl`` control entries (e.g. ``eq_active``) during phase ``phase`` (between events)."""
         return np.zeros(0)
@@ -317,14 +321,41 @@ class MujocoStepEnv(gym.Env):
             raise ValueError(f"action must be finite, got {a}")
         if self._t >= self.task.n_steps:
             raise RuntimeError("episode is over; call reset()")
+        self._advance(np.clip(a, -1.0, 1.0))
+        task, fs = self.task, self.task.frame_skip
+        seg = mc.Recording(self._states[:, : self._t * fs], self._sens[:, : self._t * fs])
+        tau = float(task.action_cost_terms(self.sim, seg.sensordata[:, -fs:])[0, 0])
+        reward = -task.action_cost_weight * np.nan_to_num(tau)
+        info: dict[str, Any] = {}
+        unstable = mc.first_unstable_step(self.sim, seg, self._t0)[0] < seg.state.shape[1]
+        if not unstable and self._t < task.n_steps and task.interaction_over(self.sim, seg, self._eps):
+            while self._t < task.n_steps:  # the rest of the episode without the agent (zero torques)
+                self._advance(np.zeros(task.n_dof))
+            seg = mc.Recording(self._states, self._sens)
+            unstable = mc.first_unstable_step(self.sim, seg, self._t0)[0] < seg.state.shape[1]
+        terminated = bool(unstable or self._t >= task.n_steps)
+        if unstable:
+            reward -= task.invalid_penalty
+            info.update(is_success=False, unstable=True)
+            mujoco.mj_resetData(self._model, self._data)  # keep the observation finite
+        elif self._t >= task.n_steps:
+            out = task.task_reward(self.sim, seg, self._eps)
+            reward += float(out.pop("task_reward")[0])
+            info.update({key: np.asarray(v)[0].item() for key, v in out.items()})
+            info["unstable"] = False
+        return self._obs(), float(reward), terminated, False, info
+
+    def _advance(self, torques: np.ndarray) -> None:
+        """Simulate one control step with normalised ``torques`` of the MP joints and record it."""
         task, m, d = self.task, self._model, self._data
+        assert d is not None
         if self._t in task.events:
             state = np.empty(self.sim.nstate)
             mujoco.mj_getState(m, d, state, mc.FULL_STATE)
             state = task.apply_event(self.sim, task.events.index(self._t), state[None].copy(), self._eps)[0]
             mujoco.mj_setState(m, d, state, mc.FULL_STATE)
         ctrl = np.zeros(m.nu)
-        ctrl[: task.n_dof] = np.clip(a, -1.0, 1.0)
+        ctrl[: task.n_dof] = torques
         phase = int(np.searchsorted(task.events, self._t, side="right"))
         control = np.concatenate([ctrl, task.extra_controls(phase)])
         fs = task.frame_skip
@@ -335,22 +366,6 @@ class MujocoStepEnv(gym.Env):
             mujoco.mj_getState(m, d, self._states[0, j], mc.FULL_STATE)
             self._sens[0, j] = d.sensordata
         self._t += 1
-        seg = mc.Recording(self._states[:, : self._t * fs], self._sens[:, : self._t * fs])
-        tau = float(task.action_cost_terms(self.sim, seg.sensordata[:, -fs:])[0, 0])
-        reward = -task.action_cost_weight * np.nan_to_num(tau)
-        info: dict[str, Any] = {}
-        unstable = mc.first_unstable_step(self.sim, seg, self._t0)[0] < seg.state.shape[1]
-        terminated = bool(unstable or self._t >= task.n_steps)
-        if unstable:
-            reward -= task.invalid_penalty
-            info.update(is_success=False, unstable=True)
-            mujoco.mj_resetData(m, d)  # keep the observation finite
-        elif self._t >= task.n_steps:
-            out = task.task_reward(self.sim, seg, self._eps)
-            reward += float(out.pop("task_reward")[0])
-            info.update({key: np.asarray(v)[0].item() for key, v in out.items()})
-            info["unstable"] = False
-        return self._obs(), float(reward), terminated, False, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self._data is None:

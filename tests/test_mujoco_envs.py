@@ -154,12 +154,29 @@ def test_step_twin_full_episode(task_id: str) -> None:
         assert np.isfinite(r) and np.all(np.isfinite(obs)) and not truncated
         total += r
         steps += 1
-    assert steps == n_steps and obs[-1] == 1.0
-    assert "is_success" in info and not info["unstable"]
+    assert obs[-1] == 1.0 and "is_success" in info and not info["unstable"]
+    assert steps == n_steps or (task_id == "pszoo/TableTennis-v0" and info["hit"])
     with pytest.raises(ValueError, match="finite"):
         env.reset(seed=1)
         env.step(np.full(n_act, np.nan))
     env.close()
+
+
+def test_table_tennis_twin_hands_over_at_the_hit() -> None:
+    """Thesis 5.5.2.2: the agent acts until the racket touches the ball; that step returns R_task too."""
+    from episodic_envs.tasks import table_tennis as tt
+
+    env = gym.make("pszoo/TableTennis-v0", noisy=False)
+    obs, _ = env.reset(seed=0)
+    rewards, terminated = [], False
+    while not terminated:  # a PD agent holding the start posture keeps the racket in the ball's path
+        action = np.clip(tt.KP * (tt.Q_START - obs[:7]) - tt.KD * obs[7:14], -1.0, 1.0)
+        obs, r, terminated, _, info = env.step(action)
+        rewards.append(r)
+    env.close()
+    assert info["hit"] and info["landed_on_table"] and len(rewards) < 350
+    assert obs[-1] == 1.0  # the rest of the episode was simulated in the last step
+    assert max(rewards[:-1]) <= 0.0 < rewards[-1]  # action costs only, then the task reward
 
 
 @pytest.mark.parametrize("task_id", sorted(PROMP))

@@ -185,6 +185,10 @@ class TableTennisTask(MujocoTask):
             "ball_vx": eps.ctx["ball_vx"],
         }
 
+    def interaction_over(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> bool:
+        """Step twin (thesis 5.5.2.2): the agent acts until the racket touches the ball."""
+        return bool((sim.sensor(rec.sensordata, "ball_racket")[..., 0] > 0).any())
+
     def trajectories(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> dict[str, np.ndarray]:
         at = slice(self.frame_skip - 1, None, self.frame_skip)
         return {
@@ -274,8 +278,10 @@ class TableTennisEnv(MujocoStepEnv):
     ``Box(-inf, inf, (15,))``: 7 joint angles, 7 joint velocities and ``t / 350``.
 
     ## Episode End
-    After 350 control steps (reward ``-1e-3 tau_t`` each step plus ``R_task`` at the last), or at a
-    simulator instability (reward ``-1``).
+    As in thesis 5.5.2.2, the agent acts until the racket touches the ball (reward ``-1e-3 tau_t``
+    per step); that step then simulates the rest of the 350 control steps without the agent (zero
+    torques) and returns ``R_task`` as well, ending the episode. Without a hit the episode ends
+    after 350 steps with ``R_task``. A simulator instability ends it with reward ``-1``.
 
     ## Arguments
     ``noisy=True``, ``render_mode=None|"rgb_array"``.
