@@ -90,7 +90,12 @@ def bench_main(argv: Sequence[str]) -> int:
         return 0
     with Store(db) as store:
         store.note_experiment(exp.name, exp.source, exp.description, shlex.join(["pszoo", "bench", *argv]))
-        report = run_grid(specs, store, executor, progress=not args.no_progress)
+        try:
+            report = run_grid(specs, store, executor, progress=not args.no_progress)
+        except KeyboardInterrupt:
+            msg = "interrupted; finished runs are stored, rerun the same command to resume"
+            print(f"\npszoo bench: {msg}", file=sys.stderr)
+            return 130
     print(summarize(report))
     print(f"results in {db}; render with: pszoo leaderboard --db {db}")
     return 1 if report.failed else 0

@@ -62,7 +62,9 @@ class LocalExecutor:
                 yield i, fn(s)
             return
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_init_worker) as pool:
+        pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_init_worker)
+        pending: dict[Any, int] = {}
+        try:
             with _single_threaded_children():  # workers are spawned during the submits
                 pending = {pool.submit(fn, s): i for i, s in enumerate(specs)}
             while pending:
@@ -74,6 +76,8 @@ class LocalExecutor:
                     except Exception as exc:  # the worker died (segfault, OOM kill) or the pool broke
                         result = failure(f"worker failed: {exc!r}")
                     yield i, result
+        finally:  # on Ctrl-C or an error in the caller: drop queued trials, do not wait for running ones
+            pool.shutdown(wait=not pending, cancel_futures=True)
 
 
 class RayExecutor:
