@@ -147,6 +147,7 @@ def test_cli(tmp_path, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::UserWarning")  # cocopp: "less than 15 instances", "not consistent"
 def test_cocopp_postprocessing_makes_ert_and_ecdf_figures(tmp_path):
     bbob.run(tiny(functions=(1,), postprocess=True), tmp_path)
     figs = [p.name for p in (tmp_path / "ppdata").rglob("*") if p.suffix in (".svg", ".png")]

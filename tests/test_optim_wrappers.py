@@ -153,3 +153,15 @@ def test_reevaluate_helps_on_noisy_sphere():
             vals.append(float(np.sum(opt.mean**2)))
         finals[r] = np.median(vals)
     assert finals[8] < finals[1]
+
+
+def test_reevaluate_round_trip_and_restart_composition():
+    opt = Reevaluate(Restart("cma_es", 3, sigma0=0.5, seed=4, max_restarts=1), repeats=2)
+    for _ in range(3):
+        X = opt.ask()
+        opt.tell(X, -np.sum(X**2, axis=1))
+    state = pickle.loads(pickle.dumps(opt.state_dict()))
+    a = opt.ask()
+    other = Reevaluate(Restart("cma_es", 3, sigma0=0.5, seed=0, max_restarts=1), repeats=2)
+    other.load_state_dict(state)
+    np.testing.assert_array_equal(a, other.ask())

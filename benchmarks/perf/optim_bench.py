@@ -5,7 +5,10 @@ n = 40; the baseline, measured in the same process, is pycma's ``CMAEvolutionStr
 directly (ask, evaluate, tell, with its logging off), re-measured right before each optimizer so
 that each ratio compares timings taken under the same machine load. Warm-up iterations (up to
 ``--warmup`` or 1/3 of the time budget) fill the sample buffers of the model-based optimizers
-first; then at least ``--min-iters`` iterations or ``--seconds`` of wall-clock time are timed. Prints a Markdown table::
+first; then at least ``--min-iters`` iterations or ``--seconds`` of wall-clock time are timed. Run as a script or with
+``-m`` it sets ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=MKL_NUM_THREADS=1`` unless they are set (on a
+busy 2-core machine multi-threaded BLAS on small matrices stalls for milliseconds). Prints a
+Markdown table::
 
     python -m benchmarks.perf.optim_bench                 # every registered optimizer, n = 10, 40
     python -m benchmarks.perf.optim_bench --algos cas_more,cma_es --dims 10 --seconds 2
@@ -15,10 +18,15 @@ first; then at least ``--min-iters`` iterations or ``--seconds`` of wall-clock t
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+
+if __name__ == "__main__":  # single-threaded BLAS (unless set): stable timings on a shared machine
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
 
 if __package__ in (None, ""):  # run as a plain script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
