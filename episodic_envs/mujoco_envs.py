@@ -244,6 +244,11 @@ class MujocoProMPEnv(BlackBoxEnv):
         self.sim = mc.BatchedSim(task.build_model("pd"), n_threads)
         self.render_size = (int(render_size[0]), int(render_size[1]))
 
+    @property
+    def n_steps(self) -> int:
+        """Control steps per episode (used e.g. by the GIF helper to thin frames)."""
+        return self.task.n_steps
+
     def _rollout(
         self, params: np.ndarray, rngs: list[np.random.Generator], return_trajectories: bool
     ) -> dict[str, np.ndarray]:

@@ -59,6 +59,11 @@ def add_wam(
         name="wam_base_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.1, 0.08, 0], pos=[0, 0, -0.12],
         mass=BASE_MASS, contype=0, conaffinity=0, rgba=[0.3, 0.3, 0.32, 1],
     )  # fmt: skip
+    if pos[2] > 0.25:  # a visual pedestal down to the floor (the base is static: no effect on the dynamics)
+        base.add_geom(
+            name="wam_pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, fromto=[0, 0, -pos[2], 0, 0, -0.2],
+            size=[0.07, 0, 0], mass=0.0, contype=0, conaffinity=0, rgba=[0.25, 0.25, 0.27, 1],
+        )  # fmt: skip
     body = base
     offset = np.zeros(3)
     alpha = 0.0

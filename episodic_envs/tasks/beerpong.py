@@ -95,7 +95,7 @@ class BeerPongTask(MujocoTask):
     def build_model(self, control: Control) -> mujoco.MjModel:
         spec = wam.new_scene("beerpong")
         world = spec.worldbody
-        world.add_camera(name="side", pos=[-0.9, -3.4, 1.9], xyaxes=[1, 0, 0, 0, 0.45, 0.89])
+        world.add_camera(name="side", pos=[-0.8, -3.6, 2.3], xyaxes=[1, 0, 0, 0, 0.5, 0.87])
         (cx, cy), (hx, hy), top = TABLE_CENTER, TABLE_HALF, TABLE_HEIGHT
         world.add_geom(
             name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, 0.02], pos=[cx, cy, top - 0.02],
