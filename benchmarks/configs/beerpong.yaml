@@ -3,12 +3,12 @@
 # Algorithms and hyper-parameters as in hole_reacher.yaml (thesis 5.5.2, Tables B.1/B.2): 64
 # samples per iteration, MORE family with the episodic preset, BBRL with Table B.2, initial std 1.0,
 # initial mean 0.
-# REDUCED for 2 cores: 3 seeds (thesis: 20) and 60 iterations = 3 840 episodes per run; the mean is
+# REDUCED for 2 cores: 3 seeds (thesis: 20) and 100 iterations = 6 400 episodes per run; the mean is
 # evaluated on 16 episodes every 5th iteration (and at the end).
 name: beerpong
 description: thesis Fig. 5.11 — WAM throw, one bounce then cup, release velocity noisy, 12 parameters (App. B.5.3)
 seeds: 3
-budget: 3840                       # episodes per run = 60 iterations x 64
+budget: 6400                       # episodes per run = 100 iterations x 64
 eval: {every: 5, episodes: 16}
 tasks:
   beerpong:

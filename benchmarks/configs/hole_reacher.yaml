@@ -3,10 +3,10 @@
 # iteration; the MORE family with the episodic preset (eps_mu 0.05, eps_sigma 0.005, CAS-MORE
 # alpha 0.1, standard target normalisation); BBRL with Table B.2 (100 epochs, minibatch 64, lr 1e-3 /
 # 3e-4, clip 0.2 / eps 0.05, 0.005); initial std 1.0, initial mean 0.
-# REDUCED for 2 cores: 5 seeds (thesis: 20) and 200 iterations = 12 800 episodes per run.
+# REDUCED for 2 cores: 10 seeds (thesis: 20) and 200 iterations = 12 800 episodes per run.
 name: hole_reacher
 description: thesis Fig. 5.7 — hole reacher, dense/sparse reward x deterministic/noisy depth
-seeds: 5
+seeds: 10
 budget: 12800                      # episodes per run = 200 iterations x 64
 eval: {every: 2, episodes: 1}
 tasks:

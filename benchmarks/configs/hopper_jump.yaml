@@ -3,13 +3,13 @@
 # Algorithms and hyper-parameters as in hole_reacher.yaml (thesis 5.5.2, Tables B.1/B.2): 64
 # samples per iteration, MORE family with the episodic preset, BBRL with Table B.2, initial std 1.0,
 # initial mean 0.
-# REDUCED for 2 cores: 3 seeds (thesis: 20) and 40 iterations = 2 560 episodes per run (a hopper
-# episode is ~2.5x as expensive as a table-tennis one); the mean is
+# REDUCED for 2 cores: 3 seeds (thesis: 20) and 60 iterations = 3 840 episodes per run (a hopper
+# episode is ~2x as expensive as a table-tennis one); the mean is
 # evaluated on 16 episodes every 5th iteration (and at the end).
 name: hopper_jump
 description: thesis Fig. 5.13 — Hopper jumps onto a box, box distance and height noisy, 9 parameters (App. B.5.4)
 seeds: 3
-budget: 2560                       # episodes per run = 40 iterations x 64
+budget: 3840                       # episodes per run = 60 iterations x 64
 eval: {every: 5, episodes: 16}
 tasks:
   hopper_jump:

@@ -1,12 +1,12 @@
 # quick: every algorithm family once on the hole reacher and on one BBOB function.
 # What `make bench` runs (`pszoo bench benchmarks/configs/quick.yaml` then `pszoo leaderboard`).
-# Reduced on purpose: 3 seeds, 50 iterations of 64 episodes on the hole reacher (the thesis runs
-# 20 seeds and far longer), 600·n evaluations on BBOB f8 (the thesis: 10 000·n with restarts).
-# A few minutes on 2 cores.
+# Reduced on purpose: 5 seeds, 100 iterations of 64 episodes on the hole reacher (the thesis runs
+# 20 seeds), 1000·n evaluations on BBOB f8 (the thesis: 10 000·n with restarts). About 1–2 minutes
+# on 2 cores.
 name: quick
 description: all algorithm families on hole reacher (dense, deterministic) + BBOB f8 (Rosenbrock) 5-D
-seeds: 3
-budget: 3200                       # evaluations (episodes / function evaluations) per run
+seeds: 5
+budget: 6400                       # evaluations (episodes / function evaluations) per run
 eval: {every: 1, episodes: 1}      # the mean of the search distribution, every iteration
 tasks:
   hole_reacher:
@@ -16,7 +16,7 @@ tasks:
     hyper: {popsize: 64}           # 64 samples per iteration (thesis 5.5.2)
   bbob_f8:
     id: bbob/f8-d5-i1              # Rosenbrock, 5-D, instance 1; return = -(f - f_opt)
-    budget: 3000
+    budget: 5000
     sigma0: 2.0                    # default population sizes (Table B.1 / pycma)
 algorithms:
   cma_es: {}
