@@ -313,6 +313,11 @@ def run_algorithm(entry: AlgoEntry, cfg: BBOBConfig, out: Path, progress: bool =
             tracker = TargetTracker(f_opt, int(cfg.budget_multiplier * dim), cfg.target)
             try:
                 runner(entry, cfg, problem, observer, tracker, _run_seed(cfg.seed, entry.tag, f_id, dim, inst))
+            except (ImportError, KeyError, TypeError):
+                raise  # configuration errors: unknown algorithm or hyper-parameter
+            except Exception as exc:  # an optimizer failure ends this run only; its first hits are kept
+                print(f"pszoo bbob: {entry.tag} on {problem.id} failed after {tracker.evals} evaluations: {exc!r}",
+                      file=sys.stderr)  # fmt: skip
             finally:
                 problem.free()
             rows.extend((entry.tag, f_id, dim, inst, float(t), e) for t, e in zip(TARGETS, tracker.hit))

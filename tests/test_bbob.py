@@ -163,3 +163,23 @@ def test_bbob_evals_benchmark_script_runs(capsys):
     assert bbob_evals.main(["--algos", "xnes", "--functions", "1", "--dim", "2", "--seeds", "1"]) == 0
     out = capsys.readouterr().out
     assert "| f1 sphere |" in out and "pycma" in out
+
+
+def test_a_crashing_optimizer_ends_only_its_run(tmp_path, capsys, monkeypatch):
+    from algos.xnes import XNES
+
+    calls = {"n": 0}
+    orig = XNES._tell
+
+    def flaky(self, X, f):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise FloatingPointError("boom")
+        return orig(self, X, f)
+
+    monkeypatch.setattr(XNES, "_tell", flaky)
+    rows = bbob.read_summary(bbob.run(tiny(algos=("xnes",), functions=(1,)), tmp_path))
+    assert "failed after" in capsys.readouterr().err
+    assert len(rows) == 2 * 51  # both instances still have their rows
+    first = [r for r in rows if r["instance"] == 1]
+    assert first[0]["evals"] < math.inf and first[-1]["evals"] == math.inf  # early hits kept, then stopped
