@@ -267,6 +267,13 @@ class BatchedSim:
             self._serial.close()
             self._serial = None
 
+    def __getstate__(self) -> dict[str, object]:
+        """Pickle only the model and the thread count (pools and data are rebuilt)."""
+        return {"model": self.model, "n_threads": self.n_threads}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__init__(state["model"], state["n_threads"])  # type: ignore[misc, arg-type]
+
     def __enter__(self) -> BatchedSim:
         return self
 

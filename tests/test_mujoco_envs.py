@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import registry  # noqa: F401  (registers the pszoo ids)
 
@@ -76,6 +80,35 @@ def test_thread_count_does_not_change_results(promp) -> None:  # noqa: ANN001
     a, b = env.evaluate(p, seeds=9), single.evaluate(p, seeds=9)
     np.testing.assert_array_equal(a["return"], b["return"])
     single.close()
+
+
+@pytest.fixture(scope="module")
+def table_tennis():  # noqa: ANN201
+    env = gym.make("pszoo/TableTennisProMP-v0", n_threads=2)
+    yield env.unwrapped
+    env.close()
+
+
+@settings(max_examples=4, deadline=None)
+@given(seed=st.integers(0, 2**31), perm=st.permutations(range(4)))
+def test_rows_are_permutation_equivariant(table_tennis, seed: int, perm: list[int]) -> None:  # noqa: ANN001
+    """Row k's result depends only on its own parameters and seed, not on its position in the batch."""
+    env = table_tennis
+    params = _params(env, 4, scale=1.0, seed=seed)
+    seeds = np.random.default_rng(seed).integers(2**62, size=4)
+    out = env.evaluate(params, seeds=seeds)
+    shuffled = env.evaluate(params[perm], seeds=seeds[perm])
+    for key in ("return", "length", "is_success", "landing_x"):
+        np.testing.assert_array_equal(shuffled[key], out[key][perm])
+    assert np.all(np.isfinite(out["return"]))
+
+
+def test_pickle_roundtrip(promp) -> None:  # noqa: ANN001
+    _, env = promp
+    clone = pickle.loads(pickle.dumps(env))
+    p = _params(env, 2, seed=8)
+    np.testing.assert_array_equal(clone.evaluate(p, seeds=1)["return"], env.evaluate(p, seeds=1)["return"])
+    clone.close()
 
 
 def test_seeded_noise(promp) -> None:  # noqa: ANN001
