@@ -13,7 +13,7 @@ eval: {every: 5, episodes: 16}
 tasks:
   beerpong:
     id: pszoo/BeerPongProMP-v0
-    kwargs: {noisy: true}
+    kwargs: {noisy: true, n_threads: 1}   # one rollout thread: the runner parallelises over trials
     sigma0: 1.0
     hyper: {popsize: 64}
 algorithms:

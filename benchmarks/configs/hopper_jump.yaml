@@ -14,7 +14,7 @@ eval: {every: 5, episodes: 16}
 tasks:
   hopper_jump:
     id: pszoo/HopperJumpProMP-v0
-    kwargs: {noisy: true}
+    kwargs: {noisy: true, n_threads: 1}   # one rollout thread: the runner parallelises over trials
     sigma0: 1.0
     hyper: {popsize: 64}
 algorithms:
