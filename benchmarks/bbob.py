@@ -404,7 +404,7 @@ def run(cfg: BBOBConfig, out: str | os.PathLike[str], progress: bool = False) ->
 
 
 def bbob_main(argv: Sequence[str]) -> int:
-    """``pszoo bbob CONFIG [--out DIR] [--algos a,b] [--budget-multiplier M] [--no-postprocess]``."""
+    """``pszoo bbob CONFIG [--out DIR] [--algos a,b] [--budget-multiplier M] [--[no-]postprocess]``."""
     p = argparse.ArgumentParser(prog="pszoo bbob", description="run optimizers on the COCO bbob suite")
     p.add_argument("config", help="YAML file or shipped name (smoke, full)")
     p.add_argument("--out", default="results/bbob", help="output folder (exdata/, summary.csv, ppdata/)")
@@ -413,7 +413,9 @@ def bbob_main(argv: Sequence[str]) -> int:
     p.add_argument("--dimensions", default=None, help="comma-separated dimensions")
     p.add_argument("--instances", default=None, help="comma-separated instance ids")
     p.add_argument("--budget-multiplier", type=float, default=None, help="budget = M * dim evaluations")
-    p.add_argument("--no-postprocess", action="store_true", help="skip cocopp")
+    p.add_argument(
+        "--postprocess", action=argparse.BooleanOptionalAction, default=None, help="run cocopp (default: the config's)"
+    )
     p.add_argument("-q", "--quiet", action="store_true")
     args = p.parse_args(argv)
     cfg = load_config(args.config)
@@ -426,8 +428,8 @@ def bbob_main(argv: Sequence[str]) -> int:
             over[key] = tuple(int(x) for x in v.split(","))
     if args.budget_multiplier is not None:
         over["budget_multiplier"] = args.budget_multiplier
-    if args.no_postprocess:
-        over["postprocess"] = False
+    if args.postprocess is not None:
+        over["postprocess"] = args.postprocess
     if over:
         cfg = BBOBConfig(**{**{f.name: getattr(cfg, f.name) for f in fields(cfg)}, **over})
     path = run(cfg, args.out, progress=not args.quiet)
