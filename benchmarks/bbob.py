@@ -12,7 +12,9 @@ Outputs under ``--out`` (default ``results/bbob``):
   targets ``10**(2 − 0.2 k)``, ``k = 0..50`` (1e2 … 1e−8, precision ``f − f_opt``), ``evals`` the
   number of evaluations until the target was first reached or ``inf``. Rows of algorithms not run
   this time are kept;
-* ``ppdata/`` — ``cocopp`` post-processing (ERT and ECDF figures, local data only).
+* ``ppdata/`` — ``cocopp`` post-processing (ERT and ECDF figures, local data only), replaced on each
+  post-processing; cocopp puts the figures into one sub-folder named after the algorithms
+  (``ppdata/*/pprldmany_*`` are the ECDFs, ``ppdata/*/ppfigs_*`` ERT versus dimension).
 
 Reference data cannot be downloaded here, so the track runs pycma itself as the reference:
 ``pycma`` (``cma.fmin2`` with IPOP restarts) and ``pycma_bipop`` (``bipop=True``). pycma's
@@ -373,6 +375,8 @@ def postprocess(out: Path, tags: Sequence[str]) -> Path:
     if not folders:
         raise FileNotFoundError(f"no exdata folders for {list(tags)} under {out / 'exdata'}")
     os.environ.setdefault("MPLBACKEND", "Agg")
+    if (out / "ppdata").is_dir():  # cocopp names its sub-folder after the algorithms and the time: keep one
+        shutil.rmtree(out / "ppdata")
     with warnings.catch_warnings(), open(os.devnull, "w") as devnull, contextlib.redirect_stdout(devnull):
         warnings.simplefilter("ignore")
         import cocopp
