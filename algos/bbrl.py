@@ -126,13 +126,16 @@ class _BBRL(BlackBoxOptimizer):
         super().__init__(dim, x0, sigma0, seed)
         self.hp = self.params_cls.for_dim(self.dim, **hyper)
         self.gen = torch.Generator().manual_seed(int(self.rng.integers(2**62)))
-        # plain tensors: the gradients are computed in closed form (no autograd graph per step)
         # one flat parameter vector [μ, L's strict lower part (n×n, upper entries unused), log diag L];
         # the gradients are computed in closed form (no autograd graph per step)
         n = self.dim
         self._params = torch.cat(
-            [torch.tensor(self.x0, dtype=_DT), torch.zeros(n * n, dtype=_DT), torch.full((n,), math.log(self.sigma0))]
-        ).to(_DT)
+            [
+                torch.tensor(self.x0, dtype=_DT),
+                torch.zeros(n * n, dtype=_DT),
+                torch.full((n,), math.log(self.sigma0), dtype=_DT),
+            ]
+        )
         self._adam_m = torch.zeros_like(self._params)
         self._adam_v = torch.zeros_like(self._params)
         self._adam_t = 0
@@ -193,7 +196,7 @@ class _BBRL(BlackBoxOptimizer):
         logp_old = _log_prob(theta, mu_old, L_old)
         self._begin(mu_old, L_old)
         n, mb = X.shape[0], min(self.hp.minibatch, X.shape[0])
-        loss_val = float("nan")
+        loss = torch.tensor(float("nan"))
         for _ in range(self.hp.epochs):
             idx = torch.randperm(n, generator=self.gen) if mb < n else None
             for start in range(0, n, mb):
@@ -209,9 +212,8 @@ class _BBRL(BlackBoxOptimizer):
                 self._adam_step(
                     torch.cat([g_mu, torch.tril(g_L, -1).reshape(-1), torch.diagonal(g_L) * torch.diagonal(L)])
                 )
-                loss_val = float(loss)
         self._end()
-        return self._diagnostics(old_mean, old_cov, accepted=True, loss=loss_val)
+        return self._diagnostics(old_mean, old_cov, accepted=True, loss=float(loss))
 
     def _diagnostics(self, old_mean: np.ndarray, old_cov: np.ndarray, accepted: bool, loss: float) -> dict[str, Any]:
         new_cov = self.cov
