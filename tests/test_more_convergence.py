@@ -1,8 +1,7 @@
 """Convergence of the MORE family on sphere and Rosenbrock in 10-D (target 1e-8 at the mean).
 
-Budgets (function evaluations) are about 1.5–2× what the default settings need over the seeds
-tested (see algos/more/README.md). Original MORE (no whitening, standard target normalisation) does
-not reach 1e-8 on Rosenbrock within its budget; its test asserts what it does reach.
+Budgets (function evaluations) are about 1.4–2× what the default settings need over the seeds
+tested (see algos/more/README.md).
 """
 
 from __future__ import annotations
@@ -55,10 +54,11 @@ def test_rosenbrock(name, seed):
 
 
 @pytest.mark.slow
-def test_original_more_on_rosenbrock_reaches_what_the_readme_states():
-    # README: original MORE gets below 1e-3 on Rosenbrock 10-D within 10 000 evaluations (≈1e-4; not 1e-8)
-    fm, evals = minimise("more", rosenbrock, 0.5, 0.5, 10000, seed=1)
-    assert TARGET < fm < 1e-3, (fm, evals)
+@pytest.mark.parametrize("seed", [1, 2])
+def test_original_more_on_rosenbrock(seed):
+    # original MORE (joint dual, entropy schedule, no whitening) is slower: 11 550–17 550 evaluations
+    fm, evals = minimise("more", rosenbrock, 0.5, 0.5, 25000, seed=seed)
+    assert fm < TARGET, (fm, evals)
 
 
 @pytest.mark.slow
@@ -66,3 +66,20 @@ def test_rosenbrock_with_the_incremental_surrogate():
     # the incremental normal equations (default from ~200 model parameters) on the 10-D problem
     fm, evals = minimise("cas_more", rosenbrock, 0.5, 0.5, ROSEN_BUDGETS["cas_more"], seed=1, incremental_fit=True)
     assert fm < TARGET, (fm, evals)
+
+
+def test_standard_normalisation_stays_at_the_optimum_of_an_exact_quadratic():
+    # the model class contains the sphere, so with standard (affine) target normalisation the mean
+    # must stay at the optimum once found (robust normalisation clips old far-away samples and drifts)
+    n = 20
+    opt = registry.make_optimizer("cas_more", n, x0=np.ones(n), seed=0, target_normalization="standard")
+    worst_after_hit, hit = 0.0, None
+    while opt.evaluations < 1000:
+        X = opt.ask()
+        opt.tell(X, -sphere(X))
+        fm = float(sphere(opt.mean[None])[0])
+        if hit is None and fm < TARGET:
+            hit = opt.evaluations
+        elif hit is not None:
+            worst_after_hit = max(worst_after_hit, fm)
+    assert hit is not None and hit < 200 and worst_after_hit < 1e-6, (hit, worst_after_hit)

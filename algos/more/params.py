@@ -30,7 +30,7 @@ class SurrogateParams:
     target_normalization: str | None = None  # "robust" (bbo) / "standard" (episodic) / "none"
     v_clip: float = 3.0
     kurtosis_threshold: float = 0.55
-    ridge: float = 1e-6
+    ridge: float = 1e-10
     prior_weight: float = 1.0
     kl_tol: float = 0.1  # accept an update iff its KL lies in [(1−tol)ε, (1+tol)ε] (or multiplier ≈ 0)
     flat_iterations: int = 10  # stop() after this many consecutive batches of identical fitness

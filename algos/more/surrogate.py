@@ -169,7 +169,7 @@ class SurrogateConfig:
     target_normalization: str = "robust"  # "robust" (Algorithm 1), "standard" or "none"
     v_clip: float = 3.0
     kurtosis_threshold: float = 0.55
-    ridge: float = 1e-6  # relative to the feature correlation matrix (unit diagonal)
+    ridge: float = 1e-10  # relative to the feature correlation matrix (unit diagonal)
     prior_weight: float = 1.0  # 0: shrink towards 0; 1: towards the sphere prior
 
     def __post_init__(self) -> None:
