@@ -78,6 +78,14 @@ def test_unbuildable_configs_are_caught_before_running(tmp_path: Path, mutate: A
         check_buildable(exp)
 
 
+def test_learner_task_kwargs_checked(tmp_path: Path) -> None:
+    cfg = fake_config(tmp_path)
+    cfg["tasks"] = {"walk": {"id": "fake/Walk-v0", "kwargs": {"speed": 2}}}
+    cfg["algorithms"] = {"hill": {"algo": "fake_learner"}}
+    with pytest.raises(ConfigError, match=r"exp.yaml: tasks.walk: cannot build task 'fake/Walk-v0': .*speed"):
+        check_buildable(load_config(_write(tmp_path, cfg)))
+
+
 def test_missing_file_and_bad_yaml(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="not found"):
         load_config(tmp_path / "nope.yaml")

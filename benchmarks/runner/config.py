@@ -338,6 +338,11 @@ def check_buildable(exp: Experiment) -> None:
                     raise _err(
                         exp.source, f"tasks.{t.label}.x0", f"expected {built[t.label].dim} values, got {len(t.x0)}"
                     )
+            if any(a.kind == "learner" and (a.tasks is None or t.label in a.tasks) for a in exp.algorithms):
+                try:  # step-based learners get the plain Gymnasium env
+                    registry.make(t.id, **t.kwargs).close()
+                except Exception as exc:
+                    raise _err(exp.source, f"tasks.{t.label}", f"cannot build task {t.id!r}: {exc}") from None
         for a in exp.algorithms:
             for t in exp.tasks:
                 if a.tasks is not None and t.label not in a.tasks:
