@@ -108,7 +108,9 @@ class BBRLTRPLParams(BBRLParams):
 
 def _chol(off: torch.Tensor, log_diag: torch.Tensor) -> torch.Tensor:
     """Lower-triangular Cholesky factor from its strict lower part and log-diagonal."""
-    return torch.tril(off, -1) + torch.diag(torch.exp(log_diag))
+    L = torch.tril(off, -1)
+    L.diagonal().copy_(torch.exp(log_diag))  # (cheaper than adding torch.diag(...) on small tensors)
+    return L
 
 
 def _log_prob(theta: torch.Tensor, mean: torch.Tensor, L: torch.Tensor) -> torch.Tensor:
@@ -280,9 +282,8 @@ class BBRLPPO(_BBRL):
         w = -(active * ratio * adv) / theta.shape[0]  # d loss / d log π of each sample
         Lt = L.T
         g_mu = torch.linalg.solve_triangular(Lt, (Z @ w)[:, None], upper=True)[:, 0]
-        g_L = torch.linalg.solve_triangular(Lt, (Z * w) @ Z.T, upper=True) - w.sum() * torch.diag(
-            1.0 / torch.diagonal(L)
-        )
+        g_L = torch.linalg.solve_triangular(Lt, (Z * w) @ Z.T, upper=True)
+        g_L.diagonal().sub_(w.sum() / torch.diagonal(L))
         return loss, g_mu, g_L
 
 
@@ -365,7 +366,8 @@ class BBRLTRPL(_BBRL):
             - 2.0 * torch.log(torch.diagonal(M)).sum() - 2.0 * self._log_diag.sum()
         )  # fmt: skip
         g_mu_r = prec_p @ (mu - mu_p)
-        g_L_r = prec_p @ L - torch.diag(1.0 / torch.diagonal(L))
+        g_L_r = prec_p @ L
+        g_L_r.diagonal().sub_(1.0 / torch.diagonal(L))
         alpha = self.hp.trust_region_coeff
         return -surrogate + alpha * kl, -g_mu_s + alpha * g_mu_r, -g_L_s + alpha * g_L_r
 
