@@ -21,7 +21,7 @@ Action cost (thesis App. B.5): ``tau_t = sum_i a_{t,i}^2`` with ``a`` the *norma
 
 Invalid episodes end at the first offending control step ``t_end`` with return
 ``-invalid_penalty - excess - c * sum_{t <= t_end} tau_t`` and ``is_success=False``, where
-``excess`` is the summed joint-limit excess (rad) of the desired trajectory (0 for an unstable
+``excess`` is the time integral (rad s) of the desired trajectory's joint-limit excess (0 for an unstable
 simulation). Invalid: a desired joint position outside the joint range (tasks with
 ``check_joint_limits``) or a simulator instability (:func:`~episodic_envs.mujoco_core.first_unstable_step`).
 """
@@ -189,7 +189,7 @@ class MujocoTask(ABC):
         if self.check_joint_limits:
             excess = mc.joint_limit_excess(q_des, self.q_low, self.q_high)
             limit_step = mc.first_true(excess.max(axis=-1) > 0.0)
-            excess_total = excess.sum(axis=(1, 2))
+            excess_total = excess.sum(axis=(1, 2)) * self.dt  # rad s: graded, yet of the order of R_task
         else:
             limit_step = np.full(k, self.n_steps)
             excess_total = np.zeros(k)

@@ -235,7 +235,7 @@ class TableTennisProMPEnv(MujocoProMPEnv):
     ## Episode End
     After 350 control steps. A desired joint position outside the joint range, or a simulator
     instability, ends the episode at that step with return ``-1 - excess - cost`` (``excess``:
-    summed limit excess in rad) and no success.
+    time integral of the limit excess, rad s) and no success.
 
     ## Arguments
     ``noisy=True``, ``n_threads=None`` (rollout threads), ``render_mode=None|"rgb_array"``,
