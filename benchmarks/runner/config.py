@@ -10,10 +10,6 @@ before the first trial too.
 
 from __future__ import annotations
 
-import hashlib
-import importlib
-import importlib.util
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +19,7 @@ import yaml
 
 import registry
 from benchmarks.runner import tasks as task_adapters
+from benchmarks.runner.plugins import import_plugins, resolve_imports
 
 TOP_KEYS = ("name", "description", "db", "imports", "seeds", "budget", "eval", "tasks", "algorithms")
 TASK_KEYS = ("id", "kwargs", "budget", "sigma0", "x0", "hyper", "eval")
@@ -158,38 +155,6 @@ def _x0(source: str, key: str, v: Any) -> float | list[float] | None:
     if isinstance(v, list) and all(isinstance(e, (int, float)) and not isinstance(e, bool) for e in v):
         return [float(e) for e in v]
     raise _err(source, key, f"expected a number or a list of numbers, got {v!r}")
-
-
-def import_plugins(imports: Sequence[str], base: Path | None = None) -> None:
-    """Import plug-in modules (``pkg.mod``) or files (``path/to/file.py``) that register tasks/algorithms."""
-    for item in imports:
-        if item.endswith(".py"):
-            path = Path(item)
-            if not path.is_absolute() and base is not None:
-                path = base / path
-            path = path.resolve()
-            name = "pszoo_plugin_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
-            if name in sys.modules:
-                continue
-            spec = importlib.util.spec_from_file_location(name, path)
-            if spec is None or spec.loader is None or not path.exists():
-                raise ImportError(f"plug-in file {str(path)!r} not found")
-            module = importlib.util.module_from_spec(spec)
-            sys.modules[name] = module
-            spec.loader.exec_module(module)
-        else:
-            importlib.import_module(item)
-
-
-def resolve_imports(imports: Sequence[str], base: Path) -> tuple[str, ...]:
-    """Plug-in file paths made absolute (relative to the config file's folder); module names unchanged."""
-    out = []
-    for item in imports:
-        if item.endswith(".py") and not Path(item).is_absolute():
-            out.append(str((base / item).resolve()))
-        else:
-            out.append(item)
-    return tuple(out)
 
 
 # ------------------------------------------------------------------------------- loading

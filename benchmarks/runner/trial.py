@@ -57,7 +57,7 @@ def failure(error: str, started: float | None = None) -> dict[str, Any]:
 def _run(spec: dict[str, Any], rows: list[dict[str, Any]]) -> tuple[str, bool]:
     """Build the task and algorithm, run the protocol, append rows; (stop reason, has collision)."""
     import registry
-    from benchmarks.runner.config import import_plugins
+    from benchmarks.runner.plugins import import_plugins
     from benchmarks.runner.protocols import _OPT_STREAM, derived_seed, run_blackbox, run_learner
     from benchmarks.runner.tasks import make_task
 
