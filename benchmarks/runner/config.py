@@ -287,8 +287,6 @@ def load_config(path: str | Path) -> Experiment:
 
 def check_buildable(exp: Experiment) -> None:
     """Build every task once and every optimizer/learner once; raise :class:`ConfigError` on failure."""
-    import numpy as np
-
     from benchmarks.runner.grid import trial_settings
 
     built: dict[str, Any] = {}
@@ -316,8 +314,7 @@ def check_buildable(exp: Experiment) -> None:
                 try:
                     if a.kind == "blackbox":
                         task = built[t.label]
-                        x0 = task.default_x0 if s["x0"] is None else np.broadcast_to(s["x0"], (task.dim,))
-                        sigma0 = s["sigma0"] or task.default_sigma0
+                        x0, sigma0 = task_adapters.initial_distribution(task, s["x0"], s["sigma0"])
                         registry.make_optimizer(a.algo, task.dim, x0=x0, sigma0=sigma0, seed=1, **s["hyper"])
                     else:
                         registry.make_learner(a.algo, seed=1, **s["hyper"])

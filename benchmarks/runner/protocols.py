@@ -25,7 +25,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 # SeedSequence stream ids under the trial seed.
-_OPT_STREAM, _ITER_STREAM, _EVAL_STREAM = 0, 1, 2
+OPTIMIZER_STREAM, _ITER_STREAM, _EVAL_STREAM = 0, 1, 2
 _RESERVED = ("return", "is_success", "length", "collision")
 
 

@@ -143,6 +143,12 @@ class BBOBTask:
         self.problem.free()
 
 
+def initial_distribution(task: Any, x0: Any, sigma0: float | None) -> tuple[np.ndarray, float]:
+    """The initial mean and std of a run: the config's values, else the task's defaults."""
+    mean = task.default_x0 if x0 is None else np.broadcast_to(np.asarray(x0, dtype=np.float64), (task.dim,)).copy()
+    return mean, (task.default_sigma0 if sigma0 is None else float(sigma0))
+
+
 def make_task(task_id: str, kwargs: Mapping[str, Any] | None = None) -> EpisodicTask | BBOBTask:
     """The runner task for ``task_id`` (a ``bbob/...`` id or a registered episodic id)."""
     if is_bbob_id(task_id):

@@ -14,8 +14,6 @@ import time
 import traceback
 from typing import Any
 
-import numpy as np
-
 
 def execute_trial(spec: dict[str, Any]) -> dict[str, Any]:
     """Run the trial described by ``spec`` (``dataclasses.asdict`` of a :class:`TrialSpec`)."""
@@ -58,8 +56,8 @@ def _run(spec: dict[str, Any], rows: list[dict[str, Any]]) -> tuple[str, bool]:
     """Build the task and algorithm, run the protocol, append rows; (stop reason, has collision)."""
     import registry
     from benchmarks.runner.plugins import import_plugins
-    from benchmarks.runner.protocols import _OPT_STREAM, derived_seed, run_blackbox, run_learner
-    from benchmarks.runner.tasks import make_task
+    from benchmarks.runner.protocols import OPTIMIZER_STREAM, derived_seed, run_blackbox, run_learner
+    from benchmarks.runner.tasks import initial_distribution, make_task
 
     import_plugins(spec.get("imports", ()))
     seed = int(spec["seed"])
@@ -68,21 +66,20 @@ def _run(spec: dict[str, Any], rows: list[dict[str, Any]]) -> tuple[str, bool]:
     if spec["kind"] == "blackbox":
         task = make_task(spec["task_id"], spec["task_kwargs"])
         try:
-            x0 = task.default_x0 if spec["x0"] is None else np.broadcast_to(spec["x0"], (task.dim,)).astype(float)
-            sigma0 = task.default_sigma0 if spec["sigma0"] is None else float(spec["sigma0"])
+            x0, sigma0 = initial_distribution(task, spec["x0"], spec["sigma0"])
             opt = registry.make_optimizer(
                 spec["algo_name"],
                 task.dim,
                 x0=x0,
                 sigma0=sigma0,
-                seed=derived_seed(seed, _OPT_STREAM),
+                seed=derived_seed(seed, OPTIMIZER_STREAM),
                 **spec["hyper"],
             )
             reason = run_blackbox(task, opt, log=rows.append, **common)
             return reason, task.has_collision
         finally:
             task.close()
-    learner = registry.make_learner(spec["algo_name"], seed=derived_seed(seed, _OPT_STREAM), **spec["hyper"])
+    learner = registry.make_learner(spec["algo_name"], seed=derived_seed(seed, OPTIMIZER_STREAM), **spec["hyper"])
     reason = run_learner(
         lambda: registry.make(spec["task_id"], **spec["task_kwargs"]), learner, log=rows.append, **common
     )
