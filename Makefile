@@ -4,6 +4,13 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
+# One BLAS thread per process: the suite and the runner parallelise over processes instead.
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
+export MKL_NUM_THREADS ?= 1
+export MUJOCO_GL ?= osmesa
+export PYOPENGL_PLATFORM ?= osmesa
+
 .PHONY: venv bench test lint clean-venv
 
 $(STAMP): pyproject.toml constraints.txt
@@ -16,11 +23,11 @@ $(STAMP): pyproject.toml constraints.txt
 venv: $(STAMP)
 
 bench: $(STAMP)
-	MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa $(BIN)/pszoo bench benchmarks/configs/quick.yaml
-	MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa $(BIN)/pszoo leaderboard
+	$(BIN)/pszoo bench benchmarks/configs/quick.yaml
+	$(BIN)/pszoo leaderboard
 
 test: $(STAMP)
-	MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa $(BIN)/python -m pytest -n 2 -q
+	$(BIN)/python -m pytest -n 2 -q
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
