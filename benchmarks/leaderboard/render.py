@@ -63,11 +63,17 @@ def cell(e: Estimate | None) -> str:
     return f"{fmt(e.value)} [{fmt(e.low)}, {fmt(e.high)}]"
 
 
+def _value(run: dict[str, Any], key: str) -> float:
+    """A run's metric; ``opt_ms_per_iter`` is the optimizer time per iteration in ms (cf. thesis Table 5.1)."""
+    if key == "opt_ms_per_iter":
+        if run["opt_time"] is None or not run["n_iterations"]:
+            return np.nan
+        return 1000.0 * float(run["opt_time"]) / int(run["n_iterations"])
+    return np.nan if run[key] is None else float(run[key])
+
+
 def _column(group: Group, key: str) -> dict[str, np.ndarray]:
-    return {
-        a: np.array([np.nan if r[key] is None else float(r[key]) for r in runs], dtype=np.float64)
-        for a, runs in group.runs.items()
-    }
+    return {a: np.array([_value(r, key) for r in runs], dtype=np.float64) for a, runs in group.runs.items()}
 
 
 def group_table(group: Group, reps: int, seed: int) -> Table:
@@ -85,6 +91,7 @@ def group_table(group: Group, reps: int, seed: int) -> Table:
             cols.append(("collision rate", iqm_ci(_column(group, "final_collision_rate"), reps=reps, seed=seed)))
     cols.append((group.budget_unit, iqm_ci(_column(group, "evaluations"), reps=reps, seed=seed)))
     cols.append(("wall time [s]", iqm_ci(_column(group, "wall_time"), reps=reps, seed=seed)))
+    cols.append(("optimizer ms/iter", iqm_ci(_column(group, "opt_ms_per_iter"), reps=reps, seed=seed)))
     order = sorted(group.runs, key=lambda a: -ret[a].value if a in ret else math.inf)
     rows = []
     for rank, algo in enumerate(order, 1):
@@ -95,7 +102,8 @@ def group_table(group: Group, reps: int, seed: int) -> Table:
     where = "of the samples at the final iteration" if not group.is_bbob else "at the final iteration"
     caption = (
         f"{group.label()} — IQM over seeds with 95 % stratified bootstrap CI (rliable, {reps} resamples) "
-        f"of the final {ret_title} and the rates {where}; ranked by the {ret_title}."
+        f"of the final {ret_title} and the rates {where}; ranked by the {ret_title}. "
+        "Optimizer ms/iter: ask + tell without the episodes (cf. thesis Table 5.1)."
     )
     return Table(caption, ["#", "algorithm", ret_title, *(t for t, _ in cols), "seeds"], rows)
 
