@@ -1,0 +1,36 @@
+"""The shipped configs against the real tasks and optimizers: they build, and quick runs end to end."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+
+import pytest
+
+from benchmarks.runner.config import check_buildable, load_config
+from benchmarks.runner.grid import expand
+from benchmarks.runner.trial import execute_trial
+
+CONFIGS = Path(__file__).resolve().parents[1] / "benchmarks" / "configs"
+
+
+def test_quick_config_runs_every_trial_briefly() -> None:
+    exp = load_config(CONFIGS / "quick.yaml")
+    check_buildable(exp)
+    specs = expand(exp, seeds=[0], budget=128)
+    assert {s.algo for s in specs} >= {"cma_es", "xnes", "more", "more_ls", "cas_more", "bbrl_ppo", "bbrl_trpl"}
+    for spec in specs:
+        result = execute_trial(asdict(spec))
+        assert result["status"] == "done", f"{spec.algo}@{spec.task}: {result['error']}"
+        last = result["iterations"][-1]
+        assert last["evaluations"] >= 128 and last["mean_return"] is not None
+
+
+@pytest.mark.mujoco
+@pytest.mark.parametrize("name", ["hole_reacher", "table_tennis", "beerpong", "hopper_jump"])
+def test_thesis_configs_build(name: str) -> None:
+    exp = load_config(CONFIGS / f"{name}.yaml")
+    check_buildable(exp)  # every task once, every optimizer once per task, with the config's hyper-parameters
+    specs = expand(exp)
+    assert len({s.algo for s in specs}) == 7 and all(s.budget % 64 == 0 for s in specs)
+    assert all(s.hyper.get("popsize", 64) == 64 for s in specs)
