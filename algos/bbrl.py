@@ -66,6 +66,7 @@ class BBRLParams:
     lr: float = 1e-3
     adam_eps: float = 1e-8
     tol_std: float = 1e-12
+    tol_flat_iters: int = 10
 
     @classmethod
     def for_dim(cls, dim: int, **overrides: Any):
@@ -141,6 +142,7 @@ class _BBRL(BlackBoxOptimizer):
         self._adam_m = torch.zeros_like(self._params)
         self._adam_v = torch.zeros_like(self._params)
         self._adam_t = 0
+        self._flat = 0  # consecutive tells with constant fitness
 
     @property
     def _mu(self) -> torch.Tensor:
@@ -191,7 +193,9 @@ class _BBRL(BlackBoxOptimizer):
         old_mean, old_cov = self.mean, self.cov
         std = float(np.std(f))
         if not std > 1e-14 * float(np.max(np.abs(f))):  # constant fitness: no information, no update
+            self._flat += 1
             return self._diagnostics(old_mean, old_cov, accepted=False, loss=float("nan"))
+        self._flat = 0
         adv = torch.from_numpy((f - f.mean()) / std)
         theta = torch.from_numpy(X)
         mu_old, L_old = self._mu.clone(), self._L()
@@ -238,10 +242,12 @@ class _BBRL(BlackBoxOptimizer):
         return 0.5 * self.dim * math.log(2 * math.pi * math.e) + float(self._log_diag.sum())
 
     def stop(self) -> StopStatus:
-        """Base criteria, then the largest standard deviation below ``tol_std``."""
+        """Base criteria, ``tol_flat_iters`` consecutive constant-fitness batches, largest std below ``tol_std``."""
         base = super().stop()
         if base:
             return base
+        if self.hp.tol_flat_iters and self._flat >= self.hp.tol_flat_iters:
+            return StopStatus(True, f"tol_flat_iters: {self._flat} consecutive batches with constant fitness")
         max_sd = float(np.sqrt(np.max(np.diag(self.cov))))
         if max_sd < self.hp.tol_std:
             return StopStatus(True, f"tol_std: max standard deviation {max_sd:.3g} < {self.hp.tol_std:g}")

@@ -230,3 +230,15 @@ def test_optim_bench_script_runs(capsys):
     rc = optim_bench.main(["--algos", "cma_es,xnes", "--dims", "3", "--seconds", "0.02", "--warmup", "1"])
     out = capsys.readouterr().out
     assert rc == 0 and "| cma_es | 3 |" in out and "| xnes | 3 |" in out and "failed" not in out
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_constant_fitness_eventually_stops_with_a_reason(name):
+    opt = make(name)
+    for _ in range(500):
+        if opt.stop():
+            break
+        X = opt.ask()
+        opt.tell(X, np.full(len(X), 3.0))
+    s = opt.stop()
+    assert s and s.reason
