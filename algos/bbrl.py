@@ -226,7 +226,7 @@ class _BBRL(BlackBoxOptimizer):
         kl_mean, kl_cov = decoupled_kl(self.mean, new_cov, old_mean, old_cov)
         sd_old, sd_new = np.sqrt(np.diag(old_cov)), np.sqrt(np.diag(new_cov))
         return {
-            "model": self.name,
+            "model_type": self.name,
             "kl_mean": kl_mean,
             "kl_cov": kl_cov,
             "entropy": self.entropy,

@@ -149,7 +149,7 @@ class CMAES(BlackBoxOptimizer):
             kl_cov = max(kl_cov_part(new_L, old_L), 0.0)
             entropy = entropy_from_chol(new_L)
         return {
-            "model": "cma",
+            "model_type": "cma",
             "sigma": self.sigma,
             "step_size_factor": self.sigma / old_sigma,
             "kl_mean": kl_mean,

@@ -160,7 +160,7 @@ class XNES(BlackBoxOptimizer):
         new_cov = self.cov
         kl_mean, kl_cov = decoupled_kl(self._m, new_cov, old_mean, old_cov)
         return {
-            "model": "xnes",
+            "model_type": "xnes",
             "sigma": self._sigma,
             "step_size_factor": sigma_factor,
             "kl_mean": kl_mean,

@@ -94,7 +94,7 @@ def test_diagnostics_keys(name):
     opt = make(name)
     X = opt.ask()
     d = opt.tell(X, sphere(X))
-    for key in ("model", "kl_mean", "kl_cov", "entropy", "step_size_factor", "accepted_mean", "accepted_cov"):
+    for key in ("model_type", "kl_mean", "kl_cov", "entropy", "step_size_factor", "accepted_mean", "accepted_cov"):
         assert key in d, key
     assert d["n_nonfinite"] == 0
     assert np.isfinite(d["entropy"])
