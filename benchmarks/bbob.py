@@ -36,6 +36,7 @@ import shutil
 import sys
 import time
 import warnings
+import zlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -280,7 +281,7 @@ def _cwd(path: Path) -> Iterator[None]:
 
 
 def _run_seed(cfg_seed: int, tag: str, function: int, dim: int, instance: int) -> int:
-    tag_code = int.from_bytes(tag.encode()[:8].ljust(8, b"\0"), "little")
+    tag_code = zlib.crc32(tag.encode())
     return int(np.random.SeedSequence([cfg_seed, tag_code, function, dim, instance]).generate_state(1)[0])
 
 
