@@ -162,11 +162,14 @@ def test_bench_cli_runs_skips_and_validates(tmp_path: Path, capsys: pytest.Captu
     assert "6 runs: 6 run now, 0 already done, 0 failed" in capsys.readouterr().out
     assert bench_main([str(path), "--db", str(db), "--workers", "1", "--no-progress", "--seeds", "0:3"]) == 0
     assert "6 runs: 0 run now, 6 already done" in capsys.readouterr().out
+    assert bench_main([str(path), "--db", str(db), "--workers", "1", "--no-progress", "--seeds", "1", "--rerun"]) == 0
+    assert "2 runs: 2 run now, 0 already done" in capsys.readouterr().out
     with Store(db) as store:
         assert len(store.runs()) == 6
         (info,) = store.experiments().values()
-    assert info["source"] == str(path) and info["commands"] == [
-        f"pszoo bench {path} --db {db} --workers 1 --no-progress --seeds 0:3"
+    assert info["source"] == str(path) and info["commands"] == [  # distinct command lines, in order
+        f"pszoo bench {path} --db {db} --workers 1 --no-progress --seeds 0:3",
+        f"pszoo bench {path} --db {db} --workers 1 --no-progress --seeds 1 --rerun",
     ]
     cfg["algorithms"]["es"]["algo"] = "nope"
     path.write_text(yaml.safe_dump(cfg))

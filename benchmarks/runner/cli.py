@@ -67,6 +67,7 @@ def bench_main(argv: Sequence[str]) -> int:
     p.add_argument("--db", default=None, help=f"results database (default: the config's db or {DEFAULT_DB})")
     p.add_argument("--tasks", nargs="+", default=None, help="only these task labels")
     p.add_argument("--algos", nargs="+", default=None, help="only these algorithm labels")
+    p.add_argument("--rerun", action="store_true", help="run finished runs again too (e.g. after a code change)")
     p.add_argument("--dry-run", action="store_true", help="validate and list the grid, run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
@@ -91,7 +92,7 @@ def bench_main(argv: Sequence[str]) -> int:
     with Store(db) as store:
         store.note_experiment(exp.name, exp.source, exp.description, shlex.join(["pszoo", "bench", *argv]))
         try:
-            report = run_grid(specs, store, executor, progress=not args.no_progress)
+            report = run_grid(specs, store, executor, progress=not args.no_progress, rerun=args.rerun)
         except KeyboardInterrupt:
             msg = "interrupted; finished runs are stored, rerun the same command to resume"
             print(f"\npszoo bench: {msg}", file=sys.stderr)

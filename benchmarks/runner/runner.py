@@ -34,13 +34,14 @@ def run_grid(
     store: Store,
     executor: LocalExecutor | RayExecutor,
     progress: bool = True,
+    rerun: bool = False,
 ) -> GridReport:
-    """Run every spec whose run is not ``done`` in ``store``; returns counts and failures."""
+    """Run every spec whose run is not ``done`` in ``store`` (``rerun``: every spec); counts and failures."""
     ids = [s.run_id for s in specs]
     if len(set(ids)) != len(ids):
         raise ValueError("the grid contains duplicate trials (same experiment, task, algorithm, seed and settings)")
     status = store.statuses(ids)
-    todo = [s for s in specs if status.get(s.run_id) != "done"]
+    todo = list(specs) if rerun else [s for s in specs if status.get(s.run_id) != "done"]
     report = GridReport(total=len(specs), skipped=len(specs) - len(todo))
     if not todo:
         return report
