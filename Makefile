@@ -24,6 +24,7 @@ venv: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/pszoo bench benchmarks/configs/quick.yaml
+	$(BIN)/pszoo bbob smoke
 	$(BIN)/pszoo leaderboard
 
 test: $(STAMP)
