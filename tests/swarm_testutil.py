@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
+from golden_data import require_golden
 
-GOLDEN = Path("/work/shared/golden")
 PRESETS = (
     "pszoo/RendezvousGlobal-v0",
     "pszoo/RendezvousLocal-v0",
@@ -20,7 +18,7 @@ def golden(name: str) -> dict[str, np.ndarray]:
     """Load ``golden/<name>.npz`` (skips the test when the golden folder is absent)."""
     import pytest
 
-    path = GOLDEN / f"{name}.npz"
+    path = require_golden() / f"{name}.npz"
     if not path.exists():
         pytest.skip(f"golden file {path} not available")
     with np.load(path) as z:

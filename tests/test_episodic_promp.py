@@ -2,18 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from golden_data import require_golden
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from episodic_envs.controllers import PDController, PositionController, VelocityController
 from episodic_envs.promp import ProMP
-
-GOLDEN = Path("/work/shared/golden")
 
 
 @pytest.mark.parametrize("n_basis,n_zero", [(1, 0), (3, 0), (5, 1), (4, 2)])
@@ -78,7 +75,7 @@ def test_forward_difference_velocity_repeats_last_row() -> None:
 
 
 def test_matches_fancy_gym_golden_basis() -> None:
-    g = np.load(GOLDEN / "holereacher_promp_v0_s03.npz")
+    g = np.load(require_golden() / "holereacher_promp_v0_s03.npz")
     mp = ProMP(5, 5, 200, 0.01, n_zero_basis=1, weight_scale=2.0, velocity="forward_difference")
     np.testing.assert_allclose(mp.times, g["times"], atol=1e-7)
     np.testing.assert_allclose(mp.full_basis, g["basis"], atol=1e-6)

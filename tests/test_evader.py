@@ -8,16 +8,15 @@ tolerance on the positions of the 50 recorded evader steps of each pursuit rollo
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from golden_data import require_golden
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarm_envs.evader import evader_velocity, voronoi_direction
 
-GOLDEN = Path(__file__).resolve().parents[2] / "shared" / "golden"
 W = 100.0
 
 
@@ -30,7 +29,7 @@ def direction(e, p, alive=None, *, r=20.0, torus=False, **kw) -> np.ndarray:
 
 @pytest.mark.parametrize("name,torus", [("box", False), ("torus", True)])
 def test_golden_directions(name: str, torus: bool) -> None:
-    data = np.load(GOLDEN / f"swarm_voronoi_evader_{name}.npz")
+    data = np.load(require_golden() / f"swarm_voronoi_evader_{name}.npz")
     got = voronoi_direction(data["evader"], data["pursuers"], obs_radius=data["obs_radius"], world_size=W, torus=torus)
     np.testing.assert_allclose(got, data["direction"], rtol=0, atol=1e-12)
     still = data["n_in_radius"] == 0
@@ -40,7 +39,7 @@ def test_golden_directions(name: str, torus: bool) -> None:
 
 
 def test_golden_velocity_is_speed_times_direction() -> None:
-    data = np.load(GOLDEN / "swarm_voronoi_evader_torus.npz")
+    data = np.load(require_golden() / "swarm_voronoi_evader_torus.npz")
     vel = evader_velocity(
         data["evader"], data["pursuers"], obs_radius=data["obs_radius"], max_speed=20.0, world_size=W, torus=True
     )
@@ -50,8 +49,8 @@ def test_golden_velocity_is_speed_times_direction() -> None:
 @pytest.mark.parametrize("case", ["c283_interior", "c283_corner", "c40_interior", "c40_corner"])
 def test_golden_pursuit_rollouts_replay_the_evader(case: str) -> None:
     """Every recorded evader step is e + 2·d(e, pursuers of the previous step), wrapped as the reference does."""
-    meta = json.loads((GOLDEN / "swarm_meta.json").read_text())["cases"][case]
-    data = np.load(GOLDEN / meta["file"])
+    meta = json.loads((require_golden() / "swarm_meta.json").read_text())["cases"][case]
+    data = np.load(require_golden() / meta["file"])
     pursuers, evader = data["states"][:-1, :, :2], data["evader"]
     d = voronoi_direction(evader[:-1], pursuers, obs_radius=meta["obs_radius"], world_size=W, torus=True)
     nxt = evader[:-1] + 2.0 * d

@@ -11,17 +11,15 @@ Tolerance: 1e-9 (absolute, per component) against the oracle; the golden file is
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from golden_data import require_golden
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import Voronoi
 
 from swarm_envs.evader import voronoi_direction
 
-GOLDEN = Path(__file__).resolve().parents[2] / "shared" / "golden"
 WORLD = 100.0
 TOL = 1e-9
 
@@ -98,7 +96,7 @@ def oracle_direction(
 
 @pytest.mark.parametrize("name,torus", [("box", False), ("torus", True)])
 def test_oracle_reproduces_golden(name: str, torus: bool) -> None:
-    data = np.load(GOLDEN / f"swarm_voronoi_evader_{name}.npz")
+    data = np.load(require_golden() / f"swarm_voronoi_evader_{name}.npz")
     got = np.array(
         [
             oracle_direction(e, p, r, torus=torus)

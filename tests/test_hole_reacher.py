@@ -9,6 +9,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from golden_data import require_golden
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -23,7 +24,6 @@ from episodic_envs.tasks.hole_reacher import (
     make_config,
 )
 
-GOLDEN = Path("/work/shared/golden")
 FIXED = dict(random_start=False, hole_width=0.25, hole_x=2.0, hole_depth=1.0)
 
 
@@ -286,7 +286,7 @@ def test_step_env_bad_actions_and_order() -> None:
 @pytest.mark.parametrize("variant", ["v0", "fixed"])
 @pytest.mark.parametrize("group", ["std", "s03"])
 def test_golden_promp_episodes(variant: str, group: str) -> None:
-    g = dict(np.load(GOLDEN / f"holereacher_promp_{variant}_{group}.npz"))
+    g = dict(np.load(require_golden() / f"holereacher_promp_{variant}_{group}.npz"))
     env = HoleReacherProMPEnv(config="fancy", **(FIXED if variant == "fixed" else {}))
     out = env.evaluate(g["params"], seeds=g["reset_seed"].astype(np.int64), return_trajectories=True)
     np.testing.assert_array_equal(out["length"], g["ep_length"])
@@ -303,7 +303,7 @@ def test_golden_promp_episodes(variant: str, group: str) -> None:
 @pytest.mark.parametrize("variant", ["v0", "fixed"])
 @pytest.mark.parametrize("group", ["random", "const"])
 def test_golden_step_episodes(variant: str, group: str) -> None:
-    g = dict(np.load(GOLDEN / f"holereacher_step_{variant}_{group}.npz"))
+    g = dict(np.load(require_golden() / f"holereacher_step_{variant}_{group}.npz"))
     env = HoleReacherEnv(config="fancy", **(FIXED if variant == "fixed" else {}))
     for e, seed in enumerate(g["reset_seed"]):
         obs, _ = env.reset(seed=int(seed))

@@ -121,9 +121,9 @@ def test_golden_meta_matches_settings():
     """The recorded settings are the ones the replays above assume."""
     import json
 
-    from swarm_testutil import GOLDEN
+    from golden_data import require_golden
 
-    path = GOLDEN / "swarm_meta.json"
+    path = require_golden() / "swarm_meta.json"
     if not path.exists():
         pytest.skip("golden meta not available")
     meta = json.loads(path.read_text())["cases"]
