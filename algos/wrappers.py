@@ -64,7 +64,21 @@ class UniformX0:
         return rng.uniform(self.low, self.high, self.dim)
 
 
-class Restart(BlackBoxOptimizer):
+class _Wrapper(BlackBoxOptimizer):
+    """Base of the wrappers: the search distribution is that of the wrapped optimizer ``self.inner``."""
+
+    inner: BlackBoxOptimizer
+
+    @property
+    def mean(self) -> np.ndarray:
+        return self.inner.mean
+
+    @property
+    def cov(self) -> np.ndarray:
+        return self.inner.cov
+
+
+class Restart(_Wrapper):
     """IPOP/BIPOP restarts of ``inner`` (a registered name or ``factory(x0=, sigma0=, seed=, popsize=)``).
 
     ``x0_sampler(rng) -> x0`` draws the initial mean of each restart (default: the constructor's
@@ -119,14 +133,6 @@ class Restart(BlackBoxOptimizer):
     def popsize(self) -> int:
         return int(self.inner.popsize)
 
-    @property
-    def mean(self) -> np.ndarray:
-        return self.inner.mean
-
-    @property
-    def cov(self) -> np.ndarray:
-        return self.inner.cov
-
     def _ask(self) -> np.ndarray:
         return self.inner.ask()
 
@@ -171,7 +177,7 @@ class Restart(BlackBoxOptimizer):
         self.inner = self._make(x0=x0, sigma0=sigma, seed=self._child_seed(), popsize=popsize)
 
 
-class Reevaluate(BlackBoxOptimizer):
+class Reevaluate(_Wrapper):
     """Ask for every sample of ``inner`` ``repeats`` times (consecutive rows); tell it the aggregate.
 
     ``ask`` returns ``np.repeat(inner.ask(), repeats, axis=0)``; ``tell`` expects the same rows and
@@ -194,14 +200,6 @@ class Reevaluate(BlackBoxOptimizer):
     @property
     def popsize(self) -> int:
         return int(self.inner.popsize) * self.repeats
-
-    @property
-    def mean(self) -> np.ndarray:
-        return self.inner.mean
-
-    @property
-    def cov(self) -> np.ndarray:
-        return self.inner.cov
 
     def _ask(self) -> np.ndarray:
         return np.repeat(self.inner.ask(), self.repeats, axis=0)
