@@ -150,12 +150,18 @@ class BlackBoxOptimizer(ABC):
 
     def stop(self) -> StopStatus:
         """Whether to stop, with a reason. The base criterion: a degenerate distribution."""
-        cov = self.cov
-        if not np.all(np.isfinite(cov)) or not np.all(np.isfinite(self.mean)):
+        var = self._variances()
+        if not (np.isfinite(var).all() and np.isfinite(self.mean).all()):
             return StopStatus(True, "non-finite distribution")
-        if float(np.max(np.diag(cov))) < 1e-30:
+        if float(var.max()) < 1e-30:
             return StopStatus(True, "covariance collapsed (max variance < 1e-30)")
         return StopStatus(False)
+
+    def _variances(self) -> np.ndarray:
+        """Diagonal of :attr:`cov` (all NaN if any entry of ``cov`` is not finite); subclasses that store a
+        factor override it with something cheaper."""
+        cov = self.cov
+        return np.diag(cov).copy() if np.isfinite(cov).all() else np.full(self.dim, np.nan)
 
     def state_dict(self) -> dict[str, Any]:
         """A picklable snapshot; :meth:`load_state_dict` continues bit-identically."""

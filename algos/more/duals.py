@@ -31,10 +31,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.optimize import brentq
 
 _T_MIN, _T_MAX = -700.0, 700.0  # log-range of (multiplier − lower bound)
 _BIG = 1e6  # finite stand-in for ±inf in the root-finding function
+_NEWTON_TOL = 1e-10  # |log KL − log ε| at which Newton's method stops (KL within 1e-10 relative of ε)
 
 
 @dataclass(frozen=True)
@@ -51,20 +53,29 @@ class Spectrum:
         A_z = 0.5 * (A_z + A_z.T)
         n = A_z.shape[0]
         if blocks is None or len(blocks) <= 1:
-            d, V = np.linalg.eigh(A_z)
+            d, V = _eigh(A_z)
         else:
             d = np.empty(n)
             V = np.zeros((n, n))
             s = 0
             for size in blocks:
                 e = s + int(size)
-                d[s:e], V[s:e, s:e] = np.linalg.eigh(A_z[s:e, s:e])
+                d[s:e], V[s:e, s:e] = _eigh(A_z[s:e, s:e])
                 s = e
         return cls(d, V, V.T @ a_z)
 
     def pd_bound(self, offset: float = 0.0) -> float:
         """Smallest admissible multiplier: ``max(offset, −min d)`` (``ν I + A_z`` must be PD)."""
         return max(offset, -float(self.d.min()))
+
+
+def _eigh(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (ascending) and eigenvectors of a symmetric matrix: LAPACK ``dsyevd`` directly
+    (a fraction of ``numpy.linalg.eigh``'s overhead on small matrices); numpy if it reports a failure."""
+    d, V, info = lapack.dsyevd(S, compute_v=1, lower=1)
+    if info != 0 or not np.isfinite(d).all():
+        return np.linalg.eigh(S)
+    return d, V
 
 
 @dataclass(frozen=True)
@@ -93,6 +104,11 @@ def solve_multiplier(
     or by Brent's method. ``lower = 0`` means the unconstrained solution is admissible, so a multiplier
     of 0 is returned when it satisfies the bound. Raises ``ValueError`` if the bound cannot be met.
     """
+    if kl_slope is not None:
+        with np.errstate(all="ignore"):
+            x = _newton_from_warm_start(kl_slope, lower, eps, warm)
+        if x is not None:
+            return x
     x_of = lambda t: lower + math.exp(t)
     with np.errstate(all="ignore"):
         f = lambda t: _log_ratio(kl(x_of(t)), eps)
@@ -120,6 +136,52 @@ def solve_multiplier(
                 return x_of(t)
         t = brentq(f, lo, hi, xtol=1e-13, rtol=4 * np.finfo(float).eps, maxiter=200)
     return x_of(t)
+
+
+def _newton_from_warm_start(
+    kl_slope: Callable[[float], tuple[float, float]], lower: float, eps: float, warm: float | None
+) -> float | None:
+    """Newton's method on ``φ(t) = log kl(lower + eᵗ) − log ε`` started at the warm start, no bracket needed.
+
+    ``φ`` is decreasing; the bracket ``φ(lo) > 0 ≥ φ(hi)`` is built from the iterates as they come, a step
+    that leaves it is replaced by bisection (or by a doubling step while one side is still open), so
+    the usual case costs 2–4 evaluations of ``kl_slope``. ``None`` means "no answer here" (an end of
+    the log-range was reached, or a value was not finite): the caller falls back to bracketing.
+    """
+    if lower == 0.0:  # the unconstrained optimum is admissible: multiplier 0 if it meets the bound
+        v0, _ = kl_slope(0.0)
+        if v0 <= eps:
+            return 0.0
+    log_eps = math.log(eps)
+    t = 0.0 if warm is None or not warm > lower else math.log(warm - lower)
+    lo, hi, step = -math.inf, math.inf, 2.0
+    for _ in range(100):
+        if not _T_MIN < t < _T_MAX:
+            return None
+        x = lower + math.exp(t)
+        v, dv = kl_slope(x)
+        if not (v > 0 and math.isfinite(v) and math.isfinite(dv)):
+            return None
+        phi = math.log(v) - log_eps
+        if abs(phi) < _NEWTON_TOL:
+            return x
+        if phi > 0:
+            lo = t
+        else:
+            hi = t
+        slope = (x - lower) * dv / v  # dφ/dt (< 0)
+        t_new = t - phi / slope if slope < 0 else math.nan
+        if not lo < t_new < hi:  # NaN included
+            if hi == math.inf:
+                t_new, step = lo + step, 2.0 * step
+            elif lo == -math.inf:
+                t_new, step = hi - step, 2.0 * step
+            else:
+                t_new = 0.5 * (lo + hi)
+        if hi - lo < 1e-13:
+            return lower + math.exp(t_new)
+        t = t_new
+    return None
 
 
 def _safeguarded_newton(kl_slope, x_of, lower: float, eps: float, lo: float, hi: float) -> float | None:
@@ -168,16 +230,20 @@ def mean_kl_slope(spec: Spectrum, lam: float) -> tuple[float, float]:
     """``KL_μ(λ)`` and its derivative ``−Σ b_i²/(λ + d_i)³``."""
     inv = 1.0 / (lam + spec.d)
     q = spec.b * inv
-    q2 = q * q
-    return 0.5 * float(q2.sum()), -float(q2 @ inv)
+    return 0.5 * float(q @ q), -float((q * inv) @ q)
 
 
 def cov_kl_slope(spec: Spectrum, nu: float, rho: float = 0.0) -> tuple[float, float]:
-    """``KL_Σ(ν)`` without entropy floor and its derivative ``½ Σ (1 − 1/r_i)(d_i − ρ)/(ν + d_i)²``."""
+    """``KL_Σ(ν)`` without entropy floor and its derivative ``−½ Σ (d_i − ρ)²/((ν + ρ)(ν + d_i)²)``.
+
+    (``dKL/dν = ½ Σ (1 − 1/r_i) dr_i/dν`` with ``1 − 1/r_i = (ρ − d_i)/(ν + ρ)``, ``dr_i/dν = (d_i − ρ)/(ν + d_i)²``.)
+    """
+    num = nu + rho
     inv = 1.0 / (nu + spec.d)
-    r = (nu + rho) * inv
-    dr = (spec.d - rho) * inv * inv
-    return 0.5 * float(np.sum(r - 1.0 - np.log(r))), 0.5 * float(np.sum((1.0 - 1.0 / r) * dr))
+    r = num * inv
+    q = (spec.d - rho) * inv if rho else spec.d * inv
+    kl = 0.5 * (float(r.sum()) - r.size - float(np.log(r).sum()))
+    return kl, (-0.5 / num * float(q @ q) if num else -math.inf)
 
 
 def cov_scales(spec: Spectrum, nu: float, rho: float = 0.0, log_det_floor: float | None = None) -> tuple:
@@ -193,14 +259,14 @@ def cov_scales(spec: Spectrum, nu: float, rho: float = 0.0, log_det_floor: float
 
 def cov_kl_from_scales(r: np.ndarray) -> float:
     """``½ Σ (r_i − 1 − log r_i)``: covariance KL of ``Σ_z = V diag(r) Vᵀ`` from ``I``."""
-    return 0.5 * float(np.sum(r - 1.0 - np.log(r)))
+    return 0.5 * (float(r.sum()) - r.size - float(np.log(r).sum()))
 
 
 # ------------------------------------------------------------------------------ solvers
 def solve_mean(spec: Spectrum, eps: float, warm: float | None = None) -> DualSolution:
     """Mean dual (5.3.1.1): smallest-KL-violating-free λ ≥ 0 with ``KL_μ(λ) = ε`` (or λ = 0 inside)."""
     lower = spec.pd_bound(0.0)
-    if not np.any(spec.b):
+    if not spec.b.any():
         return DualSolution(lower, 0.0, True, np.zeros_like(spec.b))
     try:
         lam = solve_multiplier(lambda x: mean_kl(spec, x), lower, eps, warm, lambda x: mean_kl_slope(spec, x))
@@ -229,7 +295,7 @@ def solve_cov(
         return DualSolution(math.nan, math.nan, False)
     with np.errstate(all="ignore"):
         r, omega = cov_scales(spec, nu, rho, log_det_floor)
-    if not np.all(np.isfinite(r)) or np.any(r <= 0):
+    if not (np.isfinite(r).all() and r.min() > 0):
         return DualSolution(nu, math.nan, False)
     return DualSolution(nu, cov_kl_from_scales(r), True, scale=r, omega=omega)
 
@@ -249,7 +315,7 @@ def solve_joint(spec: Spectrum, eps: float, log_det_floor: float, warm: float | 
     with np.errstate(all="ignore"):
         r, omega = cov_scales(spec, eta, 0.0, log_det_floor)
         step = spec.b / (eta + spec.d)
-    if not (np.all(np.isfinite(r)) and np.all(r > 0) and np.all(np.isfinite(step))):
+    if not (np.isfinite(r).all() and r.min() > 0 and np.isfinite(step).all()):
         return DualSolution(eta, math.nan, False)
     return DualSolution(eta, kl(eta), True, step, r, omega)
 

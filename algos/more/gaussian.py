@@ -45,7 +45,7 @@ _SMALL_RHS = 4096
 
 def log_det_chol(chol: np.ndarray) -> float:
     """``log|L Lᵀ|`` from a lower Cholesky factor ``L``."""
-    return 2.0 * float(np.sum(np.log(np.abs(np.diag(chol)))))
+    return 2.0 * float(np.log(np.abs(chol.diagonal())).sum())
 
 
 def entropy_from_chol(chol: np.ndarray) -> float:
@@ -64,7 +64,7 @@ def kl_cov_part(chol_p: np.ndarray, chol_q: np.ndarray) -> float:
     """Covariance part of ``KL(p ‖ q)``: ``½ (tr(Σ_q⁻¹Σ_p) − n + log|Σ_q| − log|Σ_p|)``."""
     n = chol_p.shape[0]
     M = solve_lower(chol_q, chol_p)  # L_q⁻¹ L_p
-    return 0.5 * (float(np.sum(M * M)) - n + log_det_chol(chol_q) - log_det_chol(chol_p))
+    return 0.5 * (float(np.einsum("ij,ij->", M, M)) - n + log_det_chol(chol_q) - log_det_chol(chol_p))
 
 
 def gaussian_kl(mean_p: np.ndarray, chol_p: np.ndarray, mean_q: np.ndarray, chol_q: np.ndarray) -> float:
@@ -73,10 +73,20 @@ def gaussian_kl(mean_p: np.ndarray, chol_p: np.ndarray, mean_q: np.ndarray, chol
 
 
 def chol_from_sqrt(B: np.ndarray) -> np.ndarray:
-    """Lower Cholesky factor of ``B Bᵀ`` via a QR decomposition of ``Bᵀ`` (no squaring of ``B``)."""
-    R = np.linalg.qr(B.T, mode="r")
-    L = R.T
-    signs = np.sign(np.diag(L))
+    """Lower Cholesky factor of ``B Bᵀ`` via a QR decomposition of ``Bᵀ`` (no squaring of ``B``).
+
+    ``Bᵀ = QR`` gives ``BBᵀ = RᵀR``; the rows of ``R`` are flipped to a positive diagonal (LAPACK
+    ``dgeqrf`` directly: ``numpy.linalg.qr`` costs several times more on the small matrices here).
+    """
+    B = np.asarray(B, dtype=np.float64)
+    n = B.shape[0]
+    qr, _, _, info = lapack.dgeqrf(B.T)
+    if info != 0 or B.shape[1] < n:
+        R = np.linalg.qr(B.T, mode="r")
+    else:
+        R = qr[:n]
+    L = np.tril(R.T)
+    signs = np.sign(L.diagonal())
     signs[signs == 0] = 1.0
     return L * signs[None, :]
 
@@ -117,8 +127,7 @@ class Gaussian:
 
     def is_valid(self) -> bool:
         """Finite mean and Cholesky factor with a strictly positive diagonal."""
-        d = np.diag(self.chol)
-        return bool(np.all(np.isfinite(self.mean)) and np.all(np.isfinite(self.chol)) and np.all(d > 0))
+        return bool(np.isfinite(self.mean).all() and np.isfinite(self.chol).all() and self.chol.diagonal().min() > 0)
 
     def copy(self) -> Gaussian:
         return Gaussian(self.mean.copy(), self.chol.copy())

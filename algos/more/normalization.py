@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from .gaussian import solve_lower
 
@@ -33,20 +34,34 @@ class Whitening:
     @classmethod
     def fit(cls, X: np.ndarray, structure: str = "full", blocks: Sequence[int] | None = None) -> Whitening:
         """Empirical mean and (block-)Cholesky factor of the empirical covariance of ``X`` (rows = samples)."""
+        return cls._fit_centred(X, structure, blocks)[0]
+
+    @classmethod
+    def fit_transform(
+        cls, X: np.ndarray, structure: str = "full", blocks: Sequence[int] | None = None
+    ) -> tuple[Whitening, np.ndarray]:
+        """:meth:`fit` and the whitened rows of ``X`` (sharing the centring)."""
+        wh, Xc = cls._fit_centred(X, structure, blocks)
+        if structure == "diag":
+            return wh, Xc / wh.C.diagonal()
+        return wh, solve_lower(wh.C, Xc.T).T
+
+    @classmethod
+    def _fit_centred(cls, X: np.ndarray, structure: str, blocks: Sequence[int] | None) -> tuple[Whitening, np.ndarray]:
         X = np.asarray(X, dtype=np.float64)
-        n = X.shape[1]
-        shift = X.mean(axis=0)
+        Q, n = X.shape
+        shift = X.sum(axis=0) / Q
         Xc = X - shift
         if structure == "diag":
-            std = np.sqrt(np.mean(Xc * Xc, axis=0))
+            std = np.sqrt(np.einsum("ij,ij->j", Xc, Xc) / Q)
             std = np.where(std > 0, std, _fallback_scale(std, shift))
-            return cls(shift, np.diag(std))
-        cov = (Xc.T @ Xc) / X.shape[0]
+            return cls(shift, np.diag(std)), Xc
+        cov = (Xc.T @ Xc) / Q
         if structure == "block":
             cov = cov * block_mask(blocks if blocks is not None else [n], n)
         elif structure != "full":
             raise ValueError(f"whitening structure must be 'full', 'block' or 'diag', got {structure!r}")
-        return cls(shift, _robust_cholesky(cov, shift))
+        return cls(shift, _robust_cholesky(cov, shift)), Xc
 
     @classmethod
     def identity(cls, dim: int) -> Whitening:
@@ -94,21 +109,26 @@ def _fallback_scale(std: np.ndarray, shift: np.ndarray) -> float:
 
 
 def _robust_cholesky(cov: np.ndarray, shift: np.ndarray) -> np.ndarray:
-    """Cholesky factor of ``cov``; rank-deficient matrices get the smallest jitter that makes them PD."""
-    try:
-        return np.linalg.cholesky(cov)
-    except np.linalg.LinAlgError:
-        pass
+    """Cholesky factor of ``cov``; rank-deficient matrices get the smallest jitter that makes them PD.
+
+    Raises ``LinAlgError`` for a non-finite ``cov`` or when even a jitter of the matrix's own scale fails.
+    """
+    c, info = lapack.dpotrf(cov, lower=1)
+    if info == 0:
+        return c
+    if not np.all(np.isfinite(cov)):
+        raise np.linalg.LinAlgError("whitening: non-finite data covariance")
     scale = float(np.trace(cov)) / cov.shape[0]
     if not np.isfinite(scale) or scale <= 0:
         scale = _fallback_scale(np.zeros(1), shift) ** 2
     jitter = 1e-12 * scale
     eye = np.eye(cov.shape[0])
-    while True:
-        try:
-            return np.linalg.cholesky(cov + jitter * eye)
-        except np.linalg.LinAlgError:
-            jitter *= 10.0
+    while jitter <= 1e3 * scale:
+        c, info = lapack.dpotrf(cov + jitter * eye, lower=1)
+        if info == 0:
+            return c
+        jitter *= 10.0
+    raise np.linalg.LinAlgError("whitening: data covariance is not positive definite even with jitter")
 
 
 def standardize_targets(y: np.ndarray) -> np.ndarray:
@@ -139,23 +159,49 @@ def robust_normalize(
     excess kurtosis exceeds ``kurtosis_threshold`` and their standard deviation is not (close to) 1;
     finally every value is clipped to the range of the values inside the interval. The output is a
     non-decreasing function of the input (ranks are preserved, ties may be created).
+
+    Every level is an increasing affine map, so each level's inside set is a contiguous run of the
+    sorted targets, and the composite map of level k is the standardisation with the mean and standard
+    deviation of that run (in the original units). The recursion therefore runs on slices of one
+    sorted copy, and the output is one standardise-and-clip of the input with the deepest level's map.
     """
     y = np.asarray(y, dtype=np.float64)
-    return _normalize_level(y.copy(), float(v_clip), float(kurtosis_threshold), max_depth)
-
-
-def _normalize_level(y: np.ndarray, v_clip: float, threshold: float, depth: int) -> np.ndarray:
-    c = y - float(y.sum()) / y.size
-    var = float(c @ c) / y.size
+    if y.size == 0:
+        return y.copy()
+    s = np.sort(y)
+    m = float(s.sum()) / s.size  # the level's mean (original units) ...
+    c = s - m  # ... its run of sorted values, centred ...
+    var = float(c @ c) / c.size  # ... and their variance
     if not var > 0:
         return np.zeros_like(y)
-    sigma = math.sqrt(var)
-    y = c / sigma
-    inside = np.abs(y) < v_clip
-    S = y[inside]
-    if S.size < 2:  # nothing meaningful inside the interval: plain standardisation
-        return y
-    if depth > 0 and abs(sigma - 1.0) > STD_CLOSE_TO_ONE and excess_kurtosis(S) > threshold:
-        S = _normalize_level(S, v_clip, threshold, depth - 1)
-        y[inside] = S
-    return np.clip(y, S.min(), S.max(), out=y)
+    parent_sd, top = 1.0, True  # the "σ ≠ 1" test uses the standard deviation in the parent's units
+    for depth in range(max_depth, -1, -1):
+        sd = math.sqrt(var)
+        # inside (−v_clip, v_clip) after standardising: a contiguous run of the sorted values
+        ilo = int(np.searchsorted(c, -v_clip * sd, side="right"))
+        ihi = int(np.searchsorted(c, v_clip * sd, side="left"))
+        k = ihi - ilo
+        if k < 2:  # nothing meaningful inside: this level's plain standardisation (parents clip it)
+            return (y - m) / sd if top else _standardize_clip(y, m, sd, c[0], c[-1])
+        inner = c[ilo:ihi]
+        m_in = float(inner.sum()) / k
+        c_in = inner - m_in
+        c2 = c_in * c_in
+        var_in = float(c2.sum()) / k
+        if var_in > 0:  # excess kurtosis m₄/m₂² − 3 (on c²/m₂: no underflow of m₂²)
+            u = c2 / var_in
+            kurt = float(u @ u) / k - 3.0
+        else:
+            kurt = -math.inf
+        if depth > 0 and abs(sd / parent_sd - 1.0) > STD_CLOSE_TO_ONE and kurt > kurtosis_threshold:
+            parent_sd, top = sd, False
+            m, c, var = m + m_in, c_in, var_in
+            continue
+        return _standardize_clip(y, m, sd, inner[0], inner[-1])
+    raise AssertionError("unreachable: the last level never recurses")
+
+
+def _standardize_clip(y: np.ndarray, m: float, sd: float, c_lo: float, c_hi: float) -> np.ndarray:
+    """``(y − m)/sd`` clipped to ``[c_lo/sd, c_hi/sd]`` (centred end points of the clipping run)."""
+    out = (y - m) / sd
+    return np.clip(out, c_lo / sd, c_hi / sd, out=out)

@@ -54,7 +54,7 @@ class EvolutionPath:
         c = self.c_sigma
         self.path = (1.0 - c) * self.path + math.sqrt(c * (2.0 - c) / (2.0 * self.eps_mu)) * np.asarray(step_z)
         self.desired = desired_length(self.desired, c, self.theta)
-        return self.alpha * (1.0 - float(np.linalg.norm(self.path)) / self.desired)
+        return self.alpha * (1.0 - math.sqrt(float(self.path @ self.path)) / self.desired)
 
     def factor(self, delta: float) -> float:
         """Standard-deviation factor ``σ = exp(−δ/n)``."""

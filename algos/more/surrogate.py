@@ -122,18 +122,25 @@ def quadratic_features(X: np.ndarray, kind: str, blocks: Sequence[int] | None = 
     return out
 
 
+@lru_cache(maxsize=64)
+def _layout(dim: int, kind: str, blocks: tuple[int, ...] | None) -> tuple[np.ndarray, ...]:
+    """Cached index arrays of a model kind: flat positions ``i·n + j`` and ``j·n + i`` of each quadratic
+    weight in ``A``, its factor (−2 on the diagonal, −1 off it) and the positions of the squares."""
+    I, J = _pairs(dim, kind, blocks)
+    factor = np.where(I == J, -2.0, -1.0)
+    return I * dim + J, J * dim + I, factor, np.flatnonzero(I == J)
+
+
 def weights_to_model(w: np.ndarray, dim: int, kind: str, blocks: Sequence[int] | None = None):
     """``(A, a)`` from the non-intercept weights ``w = [w_lin, w_quad]`` (see the module docstring)."""
     a = np.array(w[:dim], dtype=np.float64)
-    A = np.zeros((dim, dim))
-    I, J = _pairs(dim, kind, None if blocks is None else tuple(int(b) for b in blocks))
-    if I.size:
-        wq = w[dim:]
-        A[I, J] = -wq
-        A[J, I] = -wq
-        diag = I == J
-        A[I[diag], I[diag]] = -2.0 * wq[diag]
-    return A, a
+    A = np.zeros(dim * dim)
+    flat_ij, flat_ji, factor, _ = _layout(dim, kind, None if blocks is None else tuple(int(b) for b in blocks))
+    if flat_ij.size:
+        vals = factor * w[dim:]
+        A[flat_ij] = vals
+        A[flat_ji] = vals
+    return A.reshape(dim, dim), a
 
 
 @dataclass(frozen=True)
@@ -189,7 +196,7 @@ def normalize_targets(y: np.ndarray, cfg: SurrogateConfig) -> np.ndarray:
     """
     y = np.asarray(y, dtype=np.float64)
     if cfg.target_normalization != "none":
-        top = float(np.max(np.abs(y))) if y.size else 0.0
+        top = float(np.abs(y).max()) if y.size else 0.0
         if top > 0 and np.isfinite(top):
             y = y / top
     if cfg.target_normalization == "robust":
@@ -199,11 +206,14 @@ def normalize_targets(y: np.ndarray, cfg: SurrogateConfig) -> np.ndarray:
     return np.asarray(y, dtype=np.float64).copy()
 
 
-def _whitening_for(X: np.ndarray, kind: str, cfg: SurrogateConfig, blocks: Sequence[int] | None) -> Whitening:
+def _whitening_for(
+    X: np.ndarray, kind: str, cfg: SurrogateConfig, blocks: Sequence[int] | None
+) -> tuple[Whitening, np.ndarray]:
+    """The whitening matched to the model kind, and the whitened rows of ``X``."""
     if not cfg.whiten:
-        return Whitening.identity(X.shape[1])
+        return Whitening.identity(X.shape[1]), np.array(X, dtype=np.float64)
     structure = {"linear": "diag", "diag": "diag", "full": "full", "block": "block"}[kind]
-    return Whitening.fit(X, structure, blocks)
+    return Whitening.fit_transform(X, structure, blocks)
 
 
 def fit_surrogate(
@@ -218,13 +228,13 @@ def fit_surrogate(
     if kind not in MODEL_KINDS:
         raise ValueError(f"model kind must be one of {MODEL_KINDS}, got {kind!r}")
     yn = normalize_targets(y, cfg)
-    wh = _whitening_for(X, kind, cfg, blocks)
-    Phi = quadratic_features(wh.transform(X), kind, blocks)
+    wh, Xw = _whitening_for(X, kind, cfg, blocks)
+    Phi = quadratic_features(Xw, kind, blocks)
     Q = X.shape[0]
-    mu = Phi.mean(axis=0)
+    mu = Phi.sum(axis=0) / Q
     Phi -= mu
     cov = dsyrk(1.0 / Q, Phi.T, trans=0)  # upper triangle of the centred ΦᵀΦ/Q
-    ym = float(yn.mean())
+    ym = float(yn.sum()) / Q
     rhs = Phi.T @ (yn - ym) / Q
     return solve_normal_equations(cov, mu, rhs, ym, kind, cfg, wh, blocks)
 
@@ -246,42 +256,46 @@ def solve_normal_equations(
     the standardised weights towards the sphere prior of the module docstring.
     """
     n = wh.shift.size
-    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    bl = None if blocks is None else tuple(int(b) for b in blocks)
+    sd = np.sqrt(np.maximum(cov.diagonal(), 0.0))
     live = sd > live_tol * np.maximum(1.0, np.abs(mu))  # constant (or numerically constant) columns
-    scale = np.where(live, sd, 1.0)
-    R = cov / scale[:, None]
-    R /= scale[None, :]
-    w_prior = np.zeros(mu.size)
-    if cfg.prior_weight and kind != "linear":
-        I, J = _pairs(n, kind, None if blocks is None else tuple(int(b) for b in blocks))
-        sq = n + np.flatnonzero(I == J)
-        w_prior[sq] = -cfg.prior_weight / math.sqrt(2.0 * n) * scale[sq]
-    ws = _solve_ridge(R, rhs / scale + cfg.ridge * w_prior, cfg.ridge, live)
-    w = np.where(live, ws / scale, 0.0)
+    all_live = bool(live.all())
+    scale = sd if all_live else np.where(live, sd, 1.0)
+    inv_scale = 1.0 / scale
+    R = cov * inv_scale[:, None]
+    R *= inv_scale[None, :]
+    b = rhs * inv_scale
+    if cfg.prior_weight and kind != "linear" and cfg.ridge:
+        sq = n + _layout(n, kind, bl)[3]
+        b[sq] -= (cfg.ridge * cfg.prior_weight / math.sqrt(2.0 * n)) * scale[sq]
+    ws = _solve_ridge(R, b, cfg.ridge, live, all_live)
+    w = ws * inv_scale if all_live else np.where(live, ws * inv_scale, 0.0)
     c_w = ym - float(mu @ w)
     A_w, a_w = weights_to_model(w, n, kind, blocks)
     return QuadraticModel(A_w, a_w, c_w, kind, wh)
 
 
-def _solve_ridge(G: np.ndarray, rhs: np.ndarray, ridge: float, live: np.ndarray) -> np.ndarray:
-    """Solve ``(G + ridge·I) w = rhs`` (upper triangle of ``G`` is read) by Cholesky, raising the ridge
-    until the system is positive definite. Dead (constant) columns get weight 0."""
+def _solve_ridge(
+    G: np.ndarray, rhs: np.ndarray, ridge: float, live: np.ndarray, all_live: bool | None = None
+) -> np.ndarray:
+    """Solve ``(G + ridge·I) w = rhs`` (upper triangle of ``G`` is read; ``G`` is overwritten) by
+    Cholesky, raising the ridge until the system is positive definite. Dead (constant) columns get
+    weight 0."""
     p = G.shape[0]
-    G = G.copy()
-    if not live.all():
+    if not (live.all() if all_live is None else all_live):
         G[~live, :] = 0.0
         G[:, ~live] = 0.0
         G[~live, ~live] = 1.0
         rhs = np.where(live, rhs, 0.0)
-    diag = np.diag_indices(p)
-    base = G[diag].copy()
+    diag = np.einsum("ii->i", G)  # a writeable view of the diagonal (any memory order)
+    base = diag.copy()
     lam = ridge
     for _ in range(20):
-        G[diag] = base + lam
+        diag[:] = base + lam
         c, info = lapack.dpotrf(G, lower=0, clean=0, overwrite_a=0)
         if info == 0:
             w, info = lapack.dpotrs(c, rhs, lower=0)
-            if info == 0 and np.all(np.isfinite(w)):
+            if info == 0 and np.isfinite(w).all():
                 return w
         lam = max(10.0 * lam, 1e-10)
     return np.zeros(p)
@@ -336,7 +350,7 @@ class IncrementalSurrogate:
     def _rebuild(self, X: np.ndarray, kind: str) -> None:
         n = self.dim
         self.kind = kind
-        self.wh = _whitening_for(X, kind, self.cfg, self.blocks)
+        self.wh = _whitening_for(X, kind, self.cfg, self.blocks)[0]
         feats = self._features(X)
         Q, p = feats.shape
         self.Phi = np.zeros((self.capacity, p))
@@ -385,7 +399,7 @@ class IncrementalSurrogate:
             return
         self.Phi[slots] = new
         self.rows_since_rebuild += X_new.shape[0]
-        if not np.all(np.isfinite(self.Minv)):
+        if not np.isfinite(self.Minv).all():
             self._rebuild(X_slots, kind)
 
     def fit(self, y_slots: np.ndarray) -> QuadraticModel:

@@ -28,6 +28,7 @@ import math
 from typing import Any, ClassVar
 
 import numpy as np
+from scipy.linalg import lapack
 
 from ..base import BlackBoxOptimizer, StopStatus
 from .buffer import SampleBuffer
@@ -83,13 +84,18 @@ class _MOREFamily(BlackBoxOptimizer):
     def _ask(self) -> np.ndarray:
         return self.dist.sample(self.rng, self.hp.popsize)
 
+    def _variances(self) -> np.ndarray:
+        chol = self.dist.chol
+        return np.einsum("ij,ij->i", chol, chol)  # squared row norms of L: diag(L Lᵀ), NaN-propagating
+
     def stop(self) -> StopStatus:
         base = super().stop()
         if base:
             return base
+        chol = self.dist.chol
         if self._flat_count >= self.hp.flat_iterations:
             return StopStatus(True, f"flat fitness in {self._flat_count} consecutive batches")
-        dg = np.diag(self.dist.chol)
+        dg = chol.diagonal()
         if float(dg.max()) > MAX_CHOL_RATIO * float(dg.min()):
             return StopStatus(True, f"ill-conditioned covariance (Cholesky diagonal ratio > {MAX_CHOL_RATIO:g})")
         return StopStatus(False)
@@ -135,7 +141,7 @@ class _MOREFamily(BlackBoxOptimizer):
         else:
             model = fit_surrogate(Xs, ys, kind, self.surrogate_cfg, blocks)
         A_z, a_z, _ = model.in_frame(old.chol, old.mean)
-        if not (np.all(np.isfinite(A_z)) and np.all(np.isfinite(a_z))):
+        if not (np.isfinite(A_z).all() and np.isfinite(a_z).all()):
             return {"model_failure": "non-finite surrogate"}
         return self._update(Spectrum.from_model(A_z, a_z, blocks))
 
@@ -165,8 +171,15 @@ class _MOREFamily(BlackBoxOptimizer):
         return self.dist.mean + self.dist.chol @ (spec.V @ step)
 
     def _new_chol(self, scale: np.ndarray, spec: Spectrum) -> np.ndarray:
-        B = self.dist.chol @ (spec.V * np.sqrt(scale)[None, :])
-        L = chol_from_sqrt(B)
+        """Cholesky factor of ``L V diag(r) Vᵀ Lᵀ``: ``L K`` with ``K`` the Cholesky factor of ``V diag(r) Vᵀ``
+        (a product of lower-triangular factors is lower triangular; ``V diag(r) Vᵀ`` is as well
+        conditioned as the trust region allows, max r / min r). Falls back to a QR of ``(L V √r)ᵀ``."""
+        M = (spec.V * scale[None, :]) @ spec.V.T
+        K, info = lapack.dpotrf(M, lower=1)
+        if info == 0 and np.isfinite(K).all():
+            L = self.dist.chol @ K
+        else:
+            L = chol_from_sqrt(self.dist.chol @ (spec.V * np.sqrt(scale)[None, :]))
         blocks = self.hp.model_blocks()
         if blocks is not None and len(blocks) > 1:
             from .normalization import block_mask
@@ -213,7 +226,7 @@ class _DecoupledUpdate(_MOREFamily):
         step_z = np.zeros(self.dim)
         if ms.success:
             cand = self._new_mean(ms.step, spec)
-            if np.all(np.isfinite(cand)):
+            if np.isfinite(cand).all():
                 kl_m = kl_mean_part(cand, old.mean, old.chol)
                 out["kl_mean"] = kl_m
                 if self._accept(ms, kl_m, hp.eps_mu):
@@ -223,7 +236,7 @@ class _DecoupledUpdate(_MOREFamily):
         if cs.success:
             with np.errstate(all="ignore"):
                 cand_L = self._new_chol(cs.scale, spec)
-            if np.all(np.isfinite(cand_L)) and np.all(np.diag(cand_L) > 0):
+            if np.isfinite(cand_L).all() and cand_L.diagonal().min() > 0:
                 kl_c = kl_cov_part(cand_L, old.chol)
                 out["kl_cov"] = kl_c
                 if self._accept(cs, kl_c, hp.eps_sigma):
@@ -250,7 +263,7 @@ class _PathStepSize(_DecoupledUpdate):
         delta = self.path.update(step_z)
         sigma = self.path.factor(delta)
         self.dist = Gaussian(self.dist.mean, self.dist.chol * sigma)
-        return {"step_size_factor": sigma, "path_length": float(np.linalg.norm(self.path.path))}
+        return {"step_size_factor": sigma, "path_length": math.sqrt(float(self.path.path @ self.path.path))}
 
 
 class _ScheduledEntropy(_DecoupledUpdate):

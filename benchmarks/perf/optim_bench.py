@@ -2,10 +2,11 @@
 
 Not a timed test. Each optimizer runs on the sphere (negated: the zoo maximises) at n = 10 and
 n = 40; the baseline, measured in the same process, is pycma's ``CMAEvolutionStrategy`` driven
-directly (ask, evaluate, tell, with its logging off), re-measured right before each optimizer so
-that each ratio compares timings taken under the same machine load. Warm-up iterations (up to
-``--warmup`` or 1/3 of the time budget) fill the sample buffers of the model-based optimizers
-first; then at least ``--min-iters`` iterations or ``--seconds`` of wall-clock time are timed. Run as a script or with
+directly (ask, evaluate, tell, with its logging off). Warm-up iterations (up to ``--warmup`` or
+1/3 of the time budget) fill the sample buffers of the model-based optimizers first; then
+``--blocks`` alternating blocks of pycma and the optimizer are timed (``--seconds`` in all) and
+the table reports the medians and the median of the per-block ratios, so that each ratio compares
+timings taken under the same machine load. Both are restarted from scratch when they stop. Run as a script or with
 ``-m`` it sets ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=MKL_NUM_THREADS=1`` unless they are set (on a
 busy 2-core machine multi-threaded BLAS on small matrices stalls for milliseconds). Prints a
 Markdown table::
@@ -40,13 +41,16 @@ def _sphere(X: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", X, X)
 
 
-def _time_loop(step: Callable[[], None], seconds: float, min_iters: int, warmup: int) -> tuple[float, int]:
-    """Mean seconds per ``step`` after warm-up; returns (seconds per iteration, timed iterations)."""
-    t_end = time.perf_counter() + seconds / 3
+def _warm_up(step: Callable[[], None], seconds: float, warmup: int) -> None:
+    t_end = time.perf_counter() + seconds
     for _ in range(warmup):
         step()
         if time.perf_counter() > t_end:
             break
+
+
+def _time_block(step: Callable[[], None], seconds: float, min_iters: int) -> tuple[float, int]:
+    """Mean seconds per ``step`` over at least ``min_iters`` steps and ``seconds`` of wall-clock time."""
     n, t0 = 0, time.perf_counter()
     while n < min_iters or time.perf_counter() - t0 < seconds:
         step()
@@ -54,27 +58,33 @@ def _time_loop(step: Callable[[], None], seconds: float, min_iters: int, warmup:
     return (time.perf_counter() - t0) / n, n
 
 
-def time_pycma(dim: int, seconds: float, min_iters: int, warmup: int, seed: int = 0) -> tuple[float, int]:
-    """The baseline: pycma itself, minimising the sphere."""
+def pycma_stepper(dim: int, seed: int = 0) -> Callable[[], None]:
+    """The baseline: one ask/evaluate/tell of pycma itself, minimising the sphere (restarted if it stops)."""
     import cma
 
-    es = cma.CMAEvolutionStrategy(
-        np.ones(dim), 0.5, {"seed": seed + 1, "verbose": -9, "verb_log": 0, "verb_disp": 0, "tolfun": 0, "tolx": 0}
-    )
-    state = np.random.get_state()  # pycma seeds the global RNG; keep the process state as it was
+    opts = {"seed": seed + 1, "verbose": -9, "verb_log": 0, "verb_disp": 0, "tolfun": 0, "tolx": 0}
+
+    def fresh():
+        state = np.random.get_state()  # pycma seeds the global RNG; keep the process state as it was
+        try:
+            return cma.CMAEvolutionStrategy(np.ones(dim), 0.5, opts)
+        finally:
+            np.random.set_state(state)
+
+    holder = [fresh()]
 
     def step() -> None:
+        es = holder[0]
+        if es.stop():
+            holder[0] = es = fresh()
         X = es.ask()
         es.tell(X, list(_sphere(np.asarray(X))))
 
-    try:
-        return _time_loop(step, seconds, min_iters, warmup)
-    finally:
-        np.random.set_state(state)
+    return step
 
 
-def time_zoo(name: str, dim: int, seconds: float, min_iters: int, warmup: int, seed: int = 0) -> tuple[float, int]:
-    """One registered optimizer (restarted from scratch if it stops, which the sphere can cause)."""
+def zoo_stepper(name: str, dim: int, seed: int = 0) -> Callable[[], None]:
+    """One ask/evaluate/tell of a registered optimizer (restarted from scratch if it stops)."""
     hyper = {"blocks": [dim // 2, dim - dim // 2]} if name == "factorized_more" else {}
 
     def fresh():
@@ -89,36 +99,53 @@ def time_zoo(name: str, dim: int, seconds: float, min_iters: int, warmup: int, s
         X = opt.ask()
         opt.tell(X, -_sphere(X))
 
-    return _time_loop(step, seconds, min_iters, warmup)
+    return step
+
+
+def compare(
+    name: str, dim: int, seconds: float, min_iters: int, warmup: int, blocks: int
+) -> tuple[float, float, float, int]:
+    """Interleaved timing of ``name`` and pycma: ``blocks`` alternating blocks of each after warm-up.
+
+    Returns (median ms of the optimizer, median ms of pycma, median of the per-block ratios, timed
+    iterations of the optimizer). Interleaving makes each ratio compare timings under the same load.
+    """
+    pycma, zoo = pycma_stepper(dim), zoo_stepper(name, dim)
+    _warm_up(pycma, seconds / 3, warmup)
+    _warm_up(zoo, seconds / 3, warmup)
+    per = seconds / blocks
+    base, mine, ratios, total = [], [], [], 0
+    for _ in range(blocks):
+        b, _ = _time_block(pycma, per / 2, min_iters)
+        m, n = _time_block(zoo, per, min_iters)
+        base.append(b)
+        mine.append(m)
+        ratios.append(m / b)
+        total += n
+    return 1e3 * float(np.median(mine)), 1e3 * float(np.median(base)), float(np.median(ratios)), total
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--algos", default=None, help="comma-separated registered names (default: all black-box)")
     p.add_argument("--dims", default="10,40")
-    p.add_argument("--seconds", type=float, default=1.5, help="timed wall-clock per optimizer and dimension")
+    p.add_argument("--seconds", type=float, default=3.0, help="timed wall-clock per optimizer and dimension")
+    p.add_argument("--blocks", type=int, default=7, help="interleaved blocks (optimizer, pycma) per measurement")
     p.add_argument("--min-iters", type=int, default=3)
     p.add_argument("--warmup", type=int, default=100, help="at most this many warm-up iterations")
     args = p.parse_args(argv)
     names = args.algos.split(",") if args.algos else registry.list_algos("blackbox")
     dims = [int(d) for d in args.dims.split(",")]
-    print(
-        "| optimizer | n | popsize | ms / iteration | pycma ms / iteration (just before) | × pycma | timed iterations |"
-    )
+    print("| optimizer | n | popsize | ms / iteration | pycma ms / iteration (interleaved) | × pycma | iterations |")
     print("|---|---|---|---|---|---|---|")
     for dim in dims:
-        base, nb = time_pycma(dim, args.seconds, args.min_iters, args.warmup)
-        pop = 4 + int(3 * np.log(dim))
-        print(f"| pycma (baseline) | {dim} | {pop} | {1e3 * base:.3f} | {1e3 * base:.3f} | 1.00 | {nb} |", flush=True)
         for name in names:
             try:
-                base, _ = time_pycma(dim, args.seconds / 2, args.min_iters, args.warmup)
-                sec, n = time_zoo(name, dim, args.seconds, args.min_iters, args.warmup)
+                ms, base, ratio, n = compare(name, dim, args.seconds, args.min_iters, args.warmup, args.blocks)
                 pop = registry.make_optimizer(
                     name, dim, **({"blocks": [dim // 2, dim - dim // 2]} if name == "factorized_more" else {})
                 ).popsize
-                row = f"| {name} | {dim} | {pop} | {1e3 * sec:.3f} | {1e3 * base:.3f} | {sec / base:.2f} | {n} |"
-                print(row, flush=True)
+                print(f"| {name} | {dim} | {pop} | {ms:.3f} | {base:.3f} | {ratio:.2f} | {n} |", flush=True)
             except Exception as exc:  # a broken or missing optimizer must not hide the others
                 print(f"| {name} | {dim} | – | failed: {type(exc).__name__}: {exc} | – | – | – |", flush=True)
     return 0
