@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from algos.more.buffer import SampleBuffer
 from algos.more.duals import Spectrum, cov_dual, mean_dual, solve_cov, solve_joint, solve_mean
@@ -174,6 +176,45 @@ def test_robust_normalize_recurses_when_inliers_are_peaked():
     one_pass = np.clip(z, z[inside].min(), z[inside].max())
     assert excess_kurtosis(z[inside]) > 0.55
     assert not np.allclose(robust_normalize(y), one_pass)
+
+
+def _algorithm_1_literal(y: np.ndarray, v_clip: float, threshold: float, depth: int = 64) -> np.ndarray:
+    """Algorithm 1 (Appendix B.2) written as the thesis states it: recursive, on boolean masks."""
+    c = y - y.mean()
+    sigma = float(np.sqrt(np.mean(c * c)))
+    if not sigma > 0:
+        return np.zeros_like(y)
+    y = c / sigma
+    inside = np.abs(y) < v_clip
+    S = y[inside]
+    if S.size < 2:
+        return y
+    if depth > 0 and abs(sigma - 1.0) > 1e-3 and excess_kurtosis(S) > threshold:
+        S = _algorithm_1_literal(S, v_clip, threshold, depth - 1)
+        y[inside] = S
+    return np.clip(y, S.min(), S.max())
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(2, 300),
+    family=st.sampled_from(["normal", "laplace", "cauchy", "outliers", "rounded"]),
+    v_clip=st.floats(1.5, 5.0),
+    threshold=st.floats(-1.0, 3.0),
+)
+def test_robust_normalize_equals_the_literal_algorithm(seed, n, family, v_clip, threshold):
+    # the implementation works on runs of one sorted copy; it must agree with the recursion on masks
+    rng = np.random.default_rng(seed)
+    y = {
+        "normal": lambda: rng.standard_normal(n),
+        "laplace": lambda: rng.laplace(size=n) * 10 ** rng.uniform(-6, 6),
+        "cauchy": lambda: rng.standard_cauchy(n),
+        "outliers": lambda: np.r_[rng.standard_normal(n), 1e3 * rng.standard_normal(3)],
+        "rounded": lambda: np.round(rng.standard_normal(n), 1),
+    }[family]()
+    expected = _algorithm_1_literal(y.copy(), v_clip, threshold)
+    np.testing.assert_allclose(robust_normalize(y, v_clip, threshold), expected, rtol=1e-9, atol=1e-9)
 
 
 # ------------------------------------------------------------------------------ surrogate
