@@ -61,10 +61,12 @@ def as_vector(x: Any, dim: int, name: str) -> np.ndarray:
 
 def sanitize_fitness(f: np.ndarray) -> tuple[np.ndarray, int]:
     """Apply the module's non-finite policy; returns (fitness, number of non-finite entries)."""
-    f = np.asarray(f, dtype=np.float64).copy()
+    f = np.array(f, dtype=np.float64)
+    if np.isfinite(f).all():
+        return f, 0
     bad = ~np.isfinite(f)
     n_bad = int(bad.sum())
-    if n_bad == 0 or n_bad == f.size:
+    if n_bad == f.size:
         return f, n_bad
     good = f[~bad]
     spread = float(good.max() - good.min()) or 1.0
@@ -118,7 +120,7 @@ class BlackBoxOptimizer(ABC):
             f = f[:, 0]
         if f.shape != (X.shape[0],):
             raise ValueError(f"tell: f must have shape ({X.shape[0]},) to match X, got {f.shape}")
-        if not np.all(np.isfinite(X)):
+        if not np.isfinite(X).all():
             raise ValueError("tell: X contains non-finite values")
         f, n_bad = sanitize_fitness(f)
         self.evaluations += X.shape[0]

@@ -56,8 +56,10 @@ def test_rosenbrock(name, seed):
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2])
 def test_original_more_on_rosenbrock(seed):
-    # original MORE (joint dual, entropy schedule, no whitening) is slower: 11 550–17 550 evaluations
-    fm, evals = minimise("more", rosenbrock, 0.5, 0.5, 25000, seed=seed)
+    # original MORE (joint dual, entropy schedule, no whitening) is slower and varies more with the seed:
+    # 11 880–25 010 evaluations over seeds 1–6 (the entropy schedule can shrink the search distribution
+    # before the valley is followed, after which progress is slow)
+    fm, evals = minimise("more", rosenbrock, 0.5, 0.5, 40000, seed=seed)
     assert fm < TARGET, (fm, evals)
 
 

@@ -96,6 +96,8 @@ def solve_multiplier(
     eps: float,
     warm: float | None = None,
     kl_slope: Callable[[float], tuple[float, float]] | None = None,
+    zero_feasible: bool = True,
+    guess: float | None = None,
 ) -> float:
     """Root of the non-increasing ``kl(x) = eps`` on ``x > lower``; ``lower`` itself if ``kl(lower⁺) ≤ eps``.
 
@@ -103,10 +105,13 @@ def solve_multiplier(
     method on ``log kl`` (when ``kl_slope(x) = (kl, dkl/dx)`` is given; bisection safeguards every step)
     or by Brent's method. ``lower = 0`` means the unconstrained solution is admissible, so a multiplier
     of 0 is returned when it satisfies the bound. Raises ``ValueError`` if the bound cannot be met.
+    ``zero_feasible=False`` says that ``kl(0)`` is known to exceed ``eps`` (skips that evaluation);
+    ``guess`` is a starting point for Newton's method when there is no warm start.
     """
     if kl_slope is not None:
         with np.errstate(all="ignore"):
-            x = _newton_from_warm_start(kl_slope, lower, eps, warm)
+            start = warm if warm is not None and warm > lower else guess
+            x = _newton_from_warm_start(kl_slope, lower, eps, start, zero_feasible and lower == 0.0)
         if x is not None:
             return x
     x_of = lambda t: lower + math.exp(t)
@@ -139,7 +144,11 @@ def solve_multiplier(
 
 
 def _newton_from_warm_start(
-    kl_slope: Callable[[float], tuple[float, float]], lower: float, eps: float, warm: float | None
+    kl_slope: Callable[[float], tuple[float, float]],
+    lower: float,
+    eps: float,
+    warm: float | None,
+    try_zero: bool = True,
 ) -> float | None:
     """Newton's method on ``φ(t) = log kl(lower + eᵗ) − log ε`` started at the warm start, no bracket needed.
 
@@ -148,7 +157,7 @@ def _newton_from_warm_start(
     the usual case costs 2–4 evaluations of ``kl_slope``. ``None`` means "no answer here" (an end of
     the log-range was reached, or a value was not finite): the caller falls back to bracketing.
     """
-    if lower == 0.0:  # the unconstrained optimum is admissible: multiplier 0 if it meets the bound
+    if try_zero and lower == 0.0:  # the unconstrained optimum is admissible: multiplier 0 if it meets the bound
         v0, _ = kl_slope(0.0)
         if v0 <= eps:
             return 0.0
@@ -269,7 +278,11 @@ def solve_mean(spec: Spectrum, eps: float, warm: float | None = None) -> DualSol
     if not spec.b.any():
         return DualSolution(lower, 0.0, True, np.zeros_like(spec.b))
     try:
-        lam = solve_multiplier(lambda x: mean_kl(spec, x), lower, eps, warm, lambda x: mean_kl_slope(spec, x))
+        # for λ ≫ |d|, KL_μ ≈ ½‖b‖²/λ²: a starting point without a warm start
+        guess = lower + math.sqrt(float(spec.b @ spec.b) / (2.0 * eps))
+        lam = solve_multiplier(
+            lambda x: mean_kl(spec, x), lower, eps, warm, lambda x: mean_kl_slope(spec, x), guess=guess
+        )
     except (ValueError, ArithmeticError, RuntimeError):
         return DualSolution(math.nan, math.nan, False)
     if lam == lower and lower > 0:  # "hard case": the bound is not reachable from the PD side
@@ -290,7 +303,10 @@ def solve_cov(
     kl = lambda x: cov_kl_from_scales(cov_scales(spec, x, rho, log_det_floor)[0])
     slope = (lambda x: cov_kl_slope(spec, x, rho)) if log_det_floor is None else None
     try:
-        nu = solve_multiplier(kl, lower, eps, warm, slope)
+        # for ν ≫ |d|, KL_Σ ≈ ¼Σ(d_i − ρ)²/ν²: a starting point without a warm start; with ρ = 0 the
+        # multiplier 0 would collapse the covariance (infinite KL), so it is not tried
+        guess = lower + math.sqrt(float((spec.d - rho) @ (spec.d - rho)) / (4.0 * eps))
+        nu = solve_multiplier(kl, lower, eps, warm, slope, zero_feasible=rho > 0, guess=guess)
     except (ValueError, ArithmeticError, RuntimeError):
         return DualSolution(math.nan, math.nan, False)
     with np.errstate(all="ignore"):

@@ -14,12 +14,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import lapack
-
-from .gaussian import solve_lower
 
 STD_CLOSE_TO_ONE = 1e-3  # Algorithm 1, line 8: "σ ≠ 1" is tested as |σ − 1| > this tolerance
 
@@ -30,6 +28,16 @@ class Whitening:
 
     shift: np.ndarray
     C: np.ndarray
+    C_inv: np.ndarray | None = field(default=None, repr=False, compare=False)  # cached ``C⁻¹`` (lower)
+
+    def inv(self) -> np.ndarray:
+        """``C⁻¹`` (computed once; the small triangular inverse makes the frame changes plain products)."""
+        if self.C_inv is None:
+            Ci, info = lapack.dtrtri(self.C, lower=1)
+            if info != 0:
+                raise np.linalg.LinAlgError("whitening: singular Cholesky factor")
+            object.__setattr__(self, "C_inv", Ci)
+        return self.C_inv
 
     @classmethod
     def fit(cls, X: np.ndarray, structure: str = "full", blocks: Sequence[int] | None = None) -> Whitening:
@@ -44,7 +52,7 @@ class Whitening:
         wh, Xc = cls._fit_centred(X, structure, blocks)
         if structure == "diag":
             return wh, Xc / wh.C.diagonal()
-        return wh, solve_lower(wh.C, Xc.T).T
+        return wh, Xc @ wh.inv().T
 
     @classmethod
     def _fit_centred(cls, X: np.ndarray, structure: str, blocks: Sequence[int] | None) -> tuple[Whitening, np.ndarray]:
@@ -69,7 +77,7 @@ class Whitening:
 
     def transform(self, X: np.ndarray) -> np.ndarray:
         """Whitened rows ``C⁻¹ (x − shift)``."""
-        return solve_lower(self.C, (np.asarray(X) - self.shift).T).T
+        return (np.asarray(X) - self.shift) @ self.inv().T
 
     def inverse(self, Xw: np.ndarray) -> np.ndarray:
         """Original rows ``C x_w + shift``."""
@@ -83,8 +91,9 @@ class Whitening:
         Returns ``(A_z, a_z, c_z)`` with ``q_w(C⁻¹(T z + t − shift)) = −½ zᵀA_z z + a_zᵀz + c_z``. With
         ``T = I, t = 0`` this is the exact back-transformation of 5.4.3.1 (``A = C⁻ᵀA_w C⁻¹`` …).
         """
-        M = solve_lower(self.C, T)  # C⁻¹ T
-        m = solve_lower(self.C, np.asarray(t) - self.shift)  # C⁻¹(t − shift)
+        Ci = self.inv()
+        M = Ci @ T
+        m = Ci @ (np.asarray(t) - self.shift)
         A_z = M.T @ A_w @ M
         A_z = 0.5 * (A_z + A_z.T)
         a_z = M.T @ (a_w - A_w @ m)

@@ -26,9 +26,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import scipy.linalg as sla
 from scipy.linalg import lapack
-from scipy.linalg.blas import dsyrk
+from scipy.linalg.blas import dgemm, dsyrk
 
 from .gaussian import solve_lower
 from .normalization import Whitening, robust_normalize, standardize_targets
@@ -233,7 +232,7 @@ def fit_surrogate(
     Q = X.shape[0]
     mu = Phi.sum(axis=0) / Q
     Phi -= mu
-    cov = dsyrk(1.0 / Q, Phi.T, trans=0)  # upper triangle of the centred ΦᵀΦ/Q
+    cov = dsyrk(1.0 / Q, Phi.T, trans=0, lower=1)  # lower triangle of the centred ΦᵀΦ/Q (Fortran order)
     ym = float(yn.sum()) / Q
     rhs = Phi.T @ (yn - ym) / Q
     return solve_normal_equations(cov, mu, rhs, ym, kind, cfg, wh, blocks)
@@ -250,7 +249,7 @@ def solve_normal_equations(
     blocks: Sequence[int] | None = None,
     live_tol: float = 1e-12,
 ) -> QuadraticModel:
-    """Ridge solution from the feature covariance (upper triangle suffices), means and ``cov(Φ, y)``.
+    """Ridge solution from the feature covariance (lower triangle suffices), means and ``cov(Φ, y)``.
 
     The features are standardised (unit variance; the intercept absorbs the centring); the ridge pulls
     the standardised weights towards the sphere prior of the module docstring.
@@ -278,7 +277,7 @@ def solve_normal_equations(
 def _solve_ridge(
     G: np.ndarray, rhs: np.ndarray, ridge: float, live: np.ndarray, all_live: bool | None = None
 ) -> np.ndarray:
-    """Solve ``(G + ridge·I) w = rhs`` (upper triangle of ``G`` is read; ``G`` is overwritten) by
+    """Solve ``(G + ridge·I) w = rhs`` (lower triangle of ``G`` is read; ``G`` is overwritten) by
     Cholesky, raising the ridge until the system is positive definite. Dead (constant) columns get
     weight 0."""
     p = G.shape[0]
@@ -292,9 +291,9 @@ def _solve_ridge(
     lam = ridge
     for _ in range(20):
         diag[:] = base + lam
-        c, info = lapack.dpotrf(G, lower=0, clean=0, overwrite_a=0)
+        c, info = lapack.dpotrf(G, lower=1, clean=0, overwrite_a=0)
         if info == 0:
-            w, info = lapack.dpotrs(c, rhs, lower=0)
+            w, info = lapack.dpotrs(c, rhs, lower=1)
             if info == 0 and np.isfinite(w).all():
                 return w
         lam = max(10.0 * lam, 1e-10)
@@ -364,8 +363,8 @@ class IncrementalSurrogate:
         if self.cfg.prior_weight and kind != "linear":
             I, J = _pairs(n, kind, self.blocks)
             self.w_prior[1 + n + np.flatnonzero(I == J)] = -self.cfg.prior_weight / math.sqrt(2.0 * n)
-        M = feats.T @ feats
-        M[np.diag_indices(p)] += ridge
+        M = dsyrk(1.0, feats.T, trans=0)  # upper triangle of ΦᵀΦ (Fortran order)
+        np.einsum("ii->i", M)[:] += ridge
         self.Minv = _spd_inverse(M)
         self.rows_since_rebuild = 0
         self.rebuilds += 1
@@ -392,7 +391,8 @@ class IncrementalSurrogate:
         Y = self.Minv @ Z.T  # p × 2k
         cap = np.diag(1.0 / signs) + Z @ Y
         try:
-            self.Minv -= Y @ np.linalg.solve(cap, Y.T)
+            # Minv ← Minv − Y cap⁻¹ Yᵀ in place (Minv is kept Fortran-ordered, so dgemm writes into it)
+            self.Minv = dgemm(-1.0, Y, np.linalg.solve(cap, Y.T), beta=1.0, c=self.Minv, overwrite_c=1)
         except np.linalg.LinAlgError:
             self.Phi[slots] = new
             self._rebuild(X_slots, kind)
@@ -418,14 +418,20 @@ class IncrementalSurrogate:
 
 
 def _spd_inverse(M: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric positive (semi-)definite matrix via Cholesky, with jitter if needed."""
-    p = M.shape[0]
+    """Inverse (full, symmetric, Fortran-ordered) of a symmetric positive (semi-)definite matrix whose
+    upper triangle is given, via LAPACK Cholesky ``dpotrf`` + ``dpotri``, with jitter if needed."""
+    diag = np.einsum("ii->i", M).copy()
+    scale = float(diag.mean()) or 1.0
     jitter = 0.0
-    scale = float(np.mean(np.diag(M))) or 1.0
     for _ in range(20):
-        try:
-            c = sla.cho_factor(M + jitter * np.eye(p), lower=False, check_finite=False)
-            return sla.cho_solve(c, np.eye(p), check_finite=False)
-        except np.linalg.LinAlgError:
-            jitter = max(10.0 * jitter, 1e-12 * scale)
-    return np.linalg.pinv(M)
+        A = np.array(M, order="F")
+        np.einsum("ii->i", A)[:] = diag + jitter
+        c, info = lapack.dpotrf(A, lower=0, clean=0, overwrite_a=1)
+        if info == 0:
+            inv, info = lapack.dpotri(c, lower=0, overwrite_c=1)
+            if info == 0:
+                upper = np.triu(inv)
+                return np.asfortranarray(upper + np.triu(upper, 1).T)
+        jitter = max(10.0 * jitter, 1e-12 * scale)
+    full = np.triu(M) + np.triu(M, 1).T
+    return np.asfortranarray(np.linalg.pinv(full))
