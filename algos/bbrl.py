@@ -4,10 +4,10 @@ Otto, Celik, Zhou, Zhou, Lioutikov, Neumann (2022), *Deep black-box reinforcemen
 movement primitives*, CoRL; Otto, Becker, Vien, Ziesche, Neumann (2021), *Differentiable trust
 region layers for deep reinforcement learning*, ICLR. Hyper-parameters: thesis Table B.2.
 
-Non-contextual version: the policy is one Gaussian ``N(μ, L Lᵀ)`` over the parameter vector with a
-full Cholesky factor ``L`` (diagonal through ``exp``). Each iteration samples ``popsize`` vectors,
-uses the normalised return as the advantage (no critic) and takes ``epochs`` passes of Adam over
-minibatches of the samples:
+Non-contextual version: the search distribution is one Gaussian ``N(m, A Aᵀ)`` over the parameter
+vector with a full lower-triangular Cholesky factor ``A``. Each iteration samples ``popsize`` vectors,
+turns the returns into advantages (no critic) and takes ``epochs`` passes of Adam over minibatches of
+the samples:
 
 * **BBRL-PPO** maximises the clipped importance-ratio surrogate (clip 0.2, lr 1e-3).
 * **BBRL-TRPL** projects the Gaussian onto the decoupled KL trust region around the sampling
@@ -21,6 +21,32 @@ minibatches of the samples:
   interpolation, not through ``dη/dΣ``). After the epochs the parameters are set to their
   projection, so every accepted iteration satisfies both bounds exactly.
 
+Two decisions make both optimizers converge to 1e-8 on the sphere, and PPO on Rosenbrock (measured
+budgets in ``tests/test_optim_convergence.py``); they deviate from the paper's absolute parameters
+and normalised-return advantages:
+
+* **The policy is optimised in the frame of the sampling distribution.** Inside ``tell`` the
+  parameters are ``μ = m + A δ`` and ``L = A L_δ`` with ``L_δ`` lower triangular (strict lower part
+  plus log-diagonal), starting from ``δ = 0``, ``L_δ = I``; afterwards ``m ← m + A δ``, ``A ← A L_δ``.
+  In the frame the sampling distribution is ``N(0, I)``, so an Adam step of size ``lr`` is a step of
+  ``lr`` standard deviations whatever the scale: the update is affine invariant, and ``σ`` can
+  contract geometrically (with absolute parameters the mean jittered by ~``lr`` and σ did not
+  contract: on the 10-D sphere from ``x0 = 1``, ``σ0 = 1``, PPO had f(mean) 0.13 and max σ 0.59
+  after 30 000 evaluations, TRPL f(mean) 1.9e-4). The importance ratio and the KL trust regions are affine
+  invariant, so the losses are unchanged; the TRPL projection only becomes simpler (the old
+  distribution is ``N(0, I)``, the whitened eigenvalues are those of ``L_δ L_δᵀ``). One Adam state
+  persists across iterations (as before); its moments are now frame-relative.
+* **Rank-based advantages by default** (``advantage="rank"``): the utilities of xNES
+  (``max(0, ln(λ/2 + 1) − ln k)``, centred), standardised to unit variance. With the normalised
+  return (``advantage="normalised"``, the paper's choice) the surrogate has no force that widens the
+  distribution on a slope (for a linear return ``E[A (z² − 1)] = 0``), so σ only shrinks: PPO
+  stalls on the sphere (f(mean) 0.09 after 30 000 evaluations from ``x0 = 1``, ``σ0 = 1``) and on
+  Rosenbrock, TRPL is slower on Rosenbrock. The truncated rank weights widen σ along a slope (the
+  best samples lie far out), as in xNES/CMA-ES.
+
+TRPL with the Table B.2 steps reaches 1e-8 on the 10-D sphere but not on the 10-D Rosenbrock in a
+practical budget (its mean moves ≲ 0.03 standard deviations per coordinate and iteration).
+
 torch is imported by this module only (``import algos`` stays torch-free); all computations are
 float64 on small tensors; sampling uses a ``torch.Generator`` seeded from the constructor seed.
 """
@@ -30,7 +56,7 @@ from __future__ import annotations
 import contextlib
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.optimize
@@ -40,6 +66,7 @@ from algos.base import BlackBoxOptimizer, StopStatus
 from algos.xnes import check_hyper, decoupled_kl
 
 _DT = torch.float64
+ADVANTAGES = ("rank", "normalised")
 
 
 @contextlib.contextmanager
@@ -58,7 +85,11 @@ def _one_thread():
 
 @dataclass(frozen=True)
 class BBRLParams:
-    """Shared BBRL hyper-parameters (Table B.2; they do not depend on the dimension)."""
+    """Shared BBRL hyper-parameters (Table B.2; they do not depend on the dimension).
+
+    ``advantage``: ``"rank"`` (default, xNES utilities standardised) or ``"normalised"`` (the paper's
+    standardised return); see the module docstring.
+    """
 
     popsize: int = 64
     epochs: int = 100
@@ -67,6 +98,7 @@ class BBRLParams:
     adam_eps: float = 1e-8
     tol_std: float = 1e-12
     tol_flat_iters: int = 10
+    advantage: str = "rank"
 
     @classmethod
     def for_dim(cls, dim: int, **overrides: Any):
@@ -81,6 +113,8 @@ class BBRLParams:
                 raise ValueError(f"{type(self).__name__}.{name} must be a positive int, got {v!r}")
         if not (self.lr > 0 and math.isfinite(self.lr)):
             raise ValueError(f"{type(self).__name__}.lr must be a positive finite float, got {self.lr!r}")
+        if self.advantage not in ADVANTAGES:
+            raise ValueError(f"{type(self).__name__}.advantage must be one of {ADVANTAGES}, got {self.advantage!r}")
 
 
 @dataclass(frozen=True)
@@ -114,14 +148,24 @@ def _chol(off: torch.Tensor, log_diag: torch.Tensor) -> torch.Tensor:
     return L
 
 
-def _log_prob(theta: torch.Tensor, mean: torch.Tensor, L: torch.Tensor) -> torch.Tensor:
-    """Gaussian log-density (up to the constant) of the rows of ``theta`` under ``N(mean, L Lᵀ)``."""
-    Z = torch.linalg.solve_triangular(L, (theta - mean).T, upper=False)
-    return -0.5 * (Z * Z).sum(0) - torch.log(torch.diagonal(L)).sum()
+def rank_advantages(f: np.ndarray) -> np.ndarray:
+    """xNES utilities of the ranks of ``f`` (higher is better), centred and scaled to unit variance.
+
+    Tied values share the mean utility of their ranks.
+    """
+    lam = f.size
+    u = np.maximum(0.0, math.log(lam / 2.0 + 1.0) - np.log(np.arange(1, lam + 1)))
+    u = u / u.sum() - 1.0 / lam
+    order = np.argsort(-f, kind="stable")
+    _, group, counts = np.unique(-f[order], return_inverse=True, return_counts=True)
+    u = (np.bincount(group, weights=u) / counts)[group]  # ties: the mean utility of the group
+    a = np.empty(lam)
+    a[order] = u
+    return a / a.std()
 
 
 class _BBRL(BlackBoxOptimizer):
-    """Shared parts: the Gaussian, sampling, advantage normalisation, the Adam loop."""
+    """Shared parts: the Gaussian, sampling, advantages, the frame and the Adam loop."""
 
     params_cls: type[BBRLParams] = BBRLParams
 
@@ -129,16 +173,14 @@ class _BBRL(BlackBoxOptimizer):
         super().__init__(dim, x0, sigma0, seed)
         self.hp = self.params_cls.for_dim(self.dim, **hyper)
         self.gen = torch.Generator().manual_seed(int(self.rng.integers(2**62)))
-        # one flat parameter vector [μ, L's strict lower part (n×n, upper entries unused), log diag L];
-        # the gradients are computed in closed form (no autograd graph per step)
         n = self.dim
-        self._params = torch.cat(
-            [
-                torch.tensor(self.x0, dtype=_DT),
-                torch.zeros(n * n, dtype=_DT),
-                torch.full((n,), math.log(self.sigma0), dtype=_DT),
-            ]
-        )
+        # the search distribution N(m, A Aᵀ) (A lower triangular, positive diagonal)
+        self._m = torch.tensor(self.x0, dtype=_DT)
+        self._A = torch.eye(n, dtype=_DT) * self.sigma0
+        # the policy optimised inside tell, in the frame of the sampling distribution: μ = m + A δ,
+        # L = A L_δ; one flat vector [δ, L_δ's strict lower part (n×n, upper entries unused),
+        # log diag L_δ], zero (δ = 0, L_δ = I) outside tell; closed-form gradients (no autograd)
+        self._params = torch.zeros(n + n * n + n, dtype=_DT)
         self._adam_m = torch.zeros_like(self._params)
         self._adam_v = torch.zeros_like(self._params)
         self._adam_t = 0
@@ -146,6 +188,7 @@ class _BBRL(BlackBoxOptimizer):
 
     @property
     def _mu(self) -> torch.Tensor:
+        """``δ``, the frame mean."""
         return self._params[: self.dim]
 
     @property
@@ -157,6 +200,10 @@ class _BBRL(BlackBoxOptimizer):
     def _log_diag(self) -> torch.Tensor:
         return self._params[-self.dim :]
 
+    def _L(self) -> torch.Tensor:
+        """``L_δ``, the frame Cholesky factor (``I`` outside ``tell``)."""
+        return _chol(self._off, self._log_diag)
+
     def _adam_step(self, grad: torch.Tensor) -> None:
         """One Adam step (Kingma & Ba 2015; the update of ``torch.optim.Adam``) on the flat parameters."""
         b1, b2 = 0.9, 0.999
@@ -167,51 +214,47 @@ class _BBRL(BlackBoxOptimizer):
         self._params.addcdiv_(self._adam_m, denom, value=-self.hp.lr / (1.0 - b1**self._adam_t))
 
     # -- distribution ------------------------------------------------------------------
-    def _L(self) -> torch.Tensor:
-        return _chol(self._off, self._log_diag)
-
     @property
     def mean(self) -> np.ndarray:
-        return self._mu.numpy().copy()
+        return self._m.numpy().copy()
 
     @property
     def cov(self) -> np.ndarray:
-        L = self._L().numpy()
-        return L @ L.T
+        A = self._A.numpy()
+        return A @ A.T
 
     # -- ask / tell ----------------------------------------------------------------------
     def _ask(self) -> np.ndarray:
         with torch.no_grad(), _one_thread():
             Z = torch.randn((self.hp.popsize, self.dim), generator=self.gen, dtype=_DT)
-            return (self._mu + Z @ self._L().T).numpy()
+            return (self._m + Z @ self._A.T).numpy()
 
     def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
         with torch.no_grad(), _one_thread():
             return self._tell_impl(X, f)
 
+    def _advantages(self, f: np.ndarray) -> torch.Tensor:
+        if self.hp.advantage == "rank":
+            return torch.from_numpy(rank_advantages(f))
+        return torch.from_numpy((f - f.mean()) / np.std(f))
+
     def _tell_impl(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
         old_mean, old_cov = self.mean, self.cov
-        std = float(np.std(f))
-        if not std > 1e-14 * float(np.max(np.abs(f))):  # constant fitness: no information, no update
+        if not float(np.std(f)) > 1e-14 * float(np.max(np.abs(f))):  # constant fitness: no information
             self._flat += 1
             return self._diagnostics(old_mean, old_cov, accepted=False, loss=float("nan"))
         self._flat = 0
-        adv = torch.from_numpy((f - f.mean()) / std)
-        theta = torch.from_numpy(X)
-        mu_old, L_old = self._mu.clone(), self._L()
-        logp_old = _log_prob(theta, mu_old, L_old)
-        self._begin(mu_old, L_old)
+        adv = self._advantages(f)
+        # the samples in the frame, where the sampling distribution is N(0, I)
+        Z = torch.linalg.solve_triangular(self._A, (torch.from_numpy(X) - self._m).T, upper=False).T.contiguous()
+        logp_old = -0.5 * (Z * Z).sum(1)
         n, mb = X.shape[0], min(self.hp.minibatch, X.shape[0])
         loss = torch.tensor(float("nan"))
         for _ in range(self.hp.epochs):
             idx = torch.randperm(n, generator=self.gen) if mb < n else None
             for start in range(0, n, mb):
                 sl = slice(start, start + mb)
-                b = (
-                    (theta[sl], adv[sl], logp_old[sl])
-                    if idx is None
-                    else (theta[idx[sl]], adv[idx[sl]], logp_old[idx[sl]])
-                )
+                b = (Z[sl], adv[sl], logp_old[sl]) if idx is None else (Z[idx[sl]], adv[idx[sl]], logp_old[idx[sl]])
                 L = self._L()
                 loss, g_mu, g_L = self._loss_and_grad(L, *b)
                 # chain rule to the parameters: strict lower part of L, and log diag (through exp)
@@ -219,6 +262,10 @@ class _BBRL(BlackBoxOptimizer):
                     torch.cat([g_mu, torch.tril(g_L, -1).reshape(-1), torch.diagonal(g_L) * torch.diagonal(L)])
                 )
         self._end()
+        # back from the frame: m ← m + A δ, A ← A L_δ (lower triangular with positive diagonal)
+        self._m = self._m + self._A @ self._mu
+        self._A = self._A @ self._L()
+        self._params.zero_()
         return self._diagnostics(old_mean, old_cov, accepted=True, loss=float(loss))
 
     def _diagnostics(self, old_mean: np.ndarray, old_cov: np.ndarray, accepted: bool, loss: float) -> dict[str, Any]:
@@ -239,7 +286,7 @@ class _BBRL(BlackBoxOptimizer):
     @property
     def entropy(self) -> float:
         """Entropy of the search distribution, from the Cholesky diagonal (no factorisation of ``cov``)."""
-        return 0.5 * self.dim * math.log(2 * math.pi * math.e) + float(self._log_diag.sum())
+        return 0.5 * self.dim * math.log(2 * math.pi * math.e) + float(torch.log(torch.diagonal(self._A)).sum())
 
     def stop(self) -> StopStatus:
         """Base criteria, ``tol_flat_iters`` consecutive constant-fitness batches, largest std below ``tol_std``."""
@@ -254,16 +301,17 @@ class _BBRL(BlackBoxOptimizer):
         return StopStatus(False)
 
     # -- to implement -------------------------------------------------------------------
-    def _begin(self, mu_old: torch.Tensor, L_old: torch.Tensor) -> None:
-        """Called once per ``tell`` before the epochs with the sampling distribution."""
-
     def _end(self) -> None:
-        """Called once per ``tell`` after the epochs."""
+        """Called once per ``tell`` after the epochs, before leaving the frame."""
 
     def _loss_and_grad(
         self, L: torch.Tensor, theta: torch.Tensor, adv: torch.Tensor, logp_old: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Minibatch loss and its gradients with respect to ``μ`` and ``L`` (lower triangle used)."""
+        """Minibatch loss and its gradients with respect to ``δ`` and ``L_δ`` (lower triangle used).
+
+        ``theta`` are frame samples (``N(0, I)`` under the sampling distribution), ``logp_old``
+        their ``−½|z|²``.
+        """
         raise NotImplementedError
 
 
@@ -276,16 +324,16 @@ class BBRLPPO(_BBRL):
     def _loss_and_grad(self, L, theta, adv, logp_old):
         """``−mean(min(r A, clip(r, 1 ± ε) A))``.
 
-        ``∇_μ log π = L⁻ᵀz`` and ``∇_L log π = tril(L⁻ᵀ z zᵀ) − diag(1/l)`` with ``z = L⁻¹(θ − μ)``.
+        ``∇_δ log π = L⁻ᵀz`` and ``∇_L log π = tril(L⁻ᵀ z zᵀ) − diag(1/l)`` with ``z = L⁻¹(θ − δ)``. The
+        unclipped branch is the minimum (and carries the gradient) iff ``sign(A)(r − 1) ≤ ε``.
         """
+        clip, n_b = self.hp.clip, theta.shape[0]
         Z = torch.linalg.solve_triangular(L, (theta - self._mu).T, upper=False)  # (n, B)
-        logp = -0.5 * (Z * Z).sum(0) - self._log_diag.sum()
-        ratio = torch.exp(logp - logp_old)
-        clip = self.hp.clip
-        loss = -torch.minimum(ratio * adv, torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * adv).mean()
-        # the unclipped branch is the minimum (and carries the gradient) iff r ≤ 1 + ε for A ≥ 0, r ≥ 1 − ε for A < 0
-        active = torch.where(adv >= 0, ratio <= 1.0 + clip, ratio >= 1.0 - clip)
-        w = -(active * ratio * adv) / theta.shape[0]  # d loss / d log π of each sample
+        ratio = torch.exp(-0.5 * (Z * Z).sum(0) - self._log_diag.sum() - logp_old)
+        rA = ratio * adv
+        active = torch.sign(adv) * (ratio - 1.0) <= clip
+        loss = -torch.where(active, rA, torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * adv).sum() / n_b
+        w = rA * active / (-n_b)  # d loss / d log π of each sample
         Lt = L.T
         g_mu = torch.linalg.solve_triangular(Lt, (Z @ w)[:, None], upper=True)[:, 0]
         g_L = torch.linalg.solve_triangular(Lt, (Z * w) @ Z.T, upper=True)
@@ -293,21 +341,52 @@ class BBRLPPO(_BBRL):
         return loss, g_mu, g_L
 
 
+def _cov_projection_t(s: np.ndarray, eps: float) -> float:
+    """``t = 1/(η + 1) ∈ (0, 1]`` with ``KL(Σ̃ ‖ Σ_old) = eps`` given the whitened eigenvalues ``s``; 1 if inside.
+
+    With ``a = 1/s − 1`` the projected whitened precisions are ``1 + t a``, so
+    ``KL(t) = ½ Σ (1/(1 + t a) − 1 + log(1 + t a))``, increasing from 0 at ``t = 0``, and ``KL ≈ ¼ t² Σ a²``
+    for small ``t``: Newton's method on ``√KL(t) = √eps`` (nearly linear in ``t``) converges in a few
+    steps; Brent's method is the fallback.
+    """
+    a = 1.0 / s - 1.0
+
+    def kl(t: float) -> float:
+        q = 1.0 + t * a
+        return 0.5 * float(np.sum(1.0 / q - 1.0 + np.log(q)))
+
+    if kl(1.0) <= eps:
+        return 1.0
+    root = math.sqrt(eps)
+    t = min(1.0, root / math.sqrt(0.25 * float(a @ a)))
+    for _ in range(30):
+        q = 1.0 + t * a
+        k = 0.5 * float(np.sum(1.0 / q - 1.0 + np.log(q)))
+        dk = 0.5 * t * float(np.sum((a / q) ** 2))
+        if not (k > 0.0 and dk > 0.0):
+            break
+        step = (math.sqrt(k) - root) * 2.0 * math.sqrt(k) / dk
+        t_new = min(1.0, max(0.5 * t, t - step))
+        if abs(t_new - t) <= 1e-13 * t:
+            return t_new
+        t = t_new
+    return float(scipy.optimize.brentq(lambda x: kl(x) - eps, 0.0, 1.0, xtol=1e-15, rtol=1e-12))
+
+
 def _cov_projection_eta(s: np.ndarray, eps: float) -> float:
     """``η ≥ 0`` with ``KL(Σ̃ ‖ Σ_old) = eps`` given the whitened eigenvalues ``s`` of ``Σ``; 0 if inside."""
+    return 1.0 / _cov_projection_t(s, eps) - 1.0
 
-    def kl(eta: float) -> float:
-        st = (eta + 1.0) * s / (eta * s + 1.0)
-        return 0.5 * float(np.sum(st - 1.0 - np.log(st)))
 
-    if kl(0.0) <= eps:
-        return 0.0
-    hi = 1.0
-    while kl(hi) > eps:
-        hi *= 4.0
-        if hi > 1e12:
-            return hi
-    return float(scipy.optimize.brentq(lambda e: kl(e) - eps, 0.0, hi, xtol=1e-10, rtol=1e-10))
+class _Projection(NamedTuple):
+    """The projected frame policy: mean ``μ̃ = c δ``, ``η``, and ``Λ̃ = U diag(p) Uᵀ`` (``Σ = U diag(s) Uᵀ``)."""
+
+    mu: torch.Tensor
+    c: float
+    eta: float
+    U: torch.Tensor
+    s: torch.Tensor
+    p: torch.Tensor
 
 
 class BBRLTRPL(_BBRL):
@@ -316,72 +395,63 @@ class BBRLTRPL(_BBRL):
     name = "bbrl_trpl"
     params_cls = BBRLTRPLParams
 
-    def _begin(self, mu_old: torch.Tensor, L_old: torch.Tensor) -> None:
-        self._mu_old, self._L_old = mu_old, L_old
-        self._prec_old = torch.cholesky_inverse(L_old)
+    def _project(self, mu: torch.Tensor, L: torch.Tensor) -> _Projection:
+        """The projection of ``N(δ, L Lᵀ)`` onto the trust region around the frame's ``N(0, I)``.
 
-    def _project(self, mu: torch.Tensor, L: torch.Tensor) -> tuple[torch.Tensor, float, torch.Tensor, float]:
-        """Projected mean ``μ̃``, its scale ``c`` (``μ̃ = μ_old + c Δμ``), projected precision ``Λ̃``, and ``η``."""
+        Mean: ``μ̃ = c δ`` with ``c = min(1, √(ε_μ / ½|δ|²))``. Covariance: the whitened eigenvalues are
+        those of ``Σ = L Lᵀ = U diag(s) Uᵀ``, and ``Λ̃ = (η I + Σ⁻¹)/(η + 1) = U diag(p) Uᵀ`` with
+        ``p = (η + 1/s)/(η + 1)``, so one symmetric eigendecomposition gives everything.
+        """
         hp = self.hp
-        d = torch.linalg.solve_triangular(self._L_old, (mu - self._mu_old)[:, None], upper=False)[:, 0]
-        maha = 0.5 * float((d * d).sum())
+        maha = 0.5 * float((mu * mu).sum())
         c = math.sqrt(hp.eps_mean / maha) if maha > hp.eps_mean else 1.0
-        mu_p = self._mu_old + c * (mu - self._mu_old)
-        B = torch.linalg.solve_triangular(self._L_old, L, upper=False)
-        s = torch.linalg.svdvals(B).numpy() ** 2
-        eta = _cov_projection_eta(s, hp.eps_cov)
-        prec = torch.cholesky_inverse(L)
-        if eta > 0.0:
-            prec = (eta * self._prec_old + prec) / (eta + 1.0)
-        return mu_p, c, prec, eta
+        s, U = torch.linalg.eigh(L @ L.T)
+        t = _cov_projection_t(s.numpy(), hp.eps_cov)
+        p = 1.0 + t * (1.0 / s - 1.0)  # = (η + 1/s)/(η + 1)
+        return _Projection(c * mu, c, 1.0 / t - 1.0, U, s, p)
 
     def _loss_and_grad(self, L, theta, adv, logp_old):
         """``−mean(r̃ A) + α KL(π_θ ‖ ⌊π̃⌋)`` with ``r̃`` the ratio of the projected policy; η held constant.
 
         Gradients: ``∂log π̃/∂μ̃ = Λ̃ d``, ``∂log π̃/∂Λ̃ = ½(Λ̃⁻¹ − d dᵀ)`` (``d = θ − μ̃``), pulled back through
-        ``Λ̃ = (η Λ_old + Σ⁻¹)/(η + 1)``, ``Σ = L Lᵀ`` and the mean scaling; the regression term gives
-        ``Λ̄(μ − μ̄)`` and ``tril(Λ̄ L) − diag(1/l)``.
+        ``Λ̃ = (η I + Σ⁻¹)/(η + 1)``, ``Σ = L Lᵀ`` and the mean scaling (all in the eigenbasis ``U`` of ``Σ``);
+        the regression term gives ``Λ̄(δ − δ̄)`` and ``tril(Λ̄ L) − diag(1/l)``.
         """
         mu, n_b = self._mu, theta.shape[0]
-        mu_p, c, prec_p, eta = self._project(mu, L)
-        M = torch.linalg.cholesky(prec_p)
-        D = theta - mu_p  # (B, n)
-        W = D @ M  # rows: Mᵀ d
-        logp = -0.5 * (W * W).sum(1) + torch.log(torch.diagonal(M)).sum()
+        pr = self._project(mu, L)
+        U, s, p, eta = pr.U, pr.s, pr.p, pr.eta
+        DU = (theta - pr.mu) @ U  # (B, n): the rows Uᵀ d
+        log_p = torch.log(p).sum()
+        logp = -0.5 * (DU * DU * p).sum(1) + 0.5 * log_p
         ratio = torch.exp(logp - logp_old)
         w = ratio * adv / n_b  # d surrogate / d log π̃
-        surrogate = (ratio * adv).sum() / n_b
+        surrogate = w.sum()
         # surrogate gradients
-        g_mup = prec_p @ (D.T @ w)
-        G_prec = -0.5 * (D.T * w) @ D + 0.5 * w.sum() * torch.cholesky_inverse(M)
-        if c < 1.0:
-            delta = mu - self._mu_old
-            pd = self._prec_old @ delta
-            m = 0.5 * float(delta @ pd)
-            g_mu_s = c * g_mup - (c / (2.0 * m)) * pd * float(delta @ g_mup)
+        g_mup = U @ (p * (DU.T @ w))
+        if pr.c < 1.0:
+            m = 0.5 * float(mu @ mu)
+            g_mu_s = pr.c * g_mup - (pr.c / (2.0 * m)) * mu * float(mu @ g_mup)
         else:
             g_mu_s = g_mup
-        P = torch.cholesky_inverse(L)
-        G_sigma = -P @ (G_prec / (eta + 1.0)) @ P
-        g_L_s = 2.0 * G_sigma @ L
+        G = -0.5 * (DU.T * w) @ DU  # Uᵀ (∂/∂Λ̃) U
+        G.diagonal().add_(0.5 * w.sum() / p)
+        # ∂/∂Σ = −Σ⁻¹ (∂/∂Λ̃) Σ⁻¹ / (η + 1), and ∂/∂L = 2 (∂/∂Σ) L
+        inv_s = 1.0 / s
+        g_L_s = (U @ ((-2.0 / (eta + 1.0)) * inv_s[:, None] * G * inv_s[None, :]) @ U.T) @ L
         # regression term KL(π_θ ‖ ⌊π̃⌋) towards the (constant) projection
-        ML = M.T @ L
-        dm = M.T @ (mu - mu_p)
-        kl = 0.5 * (
-            (ML * ML).sum() + (dm * dm).sum() - self.dim
-            - 2.0 * torch.log(torch.diagonal(M)).sum() - 2.0 * self._log_diag.sum()
-        )  # fmt: skip
-        g_mu_r = prec_p @ (mu - mu_p)
+        dm = U.T @ (mu - pr.mu)
+        kl = 0.5 * ((p * s).sum() + (p * dm * dm).sum() - self.dim - log_p - 2.0 * self._log_diag.sum())
+        prec_p = (U * p) @ U.T
+        g_mu_r = prec_p @ (mu - pr.mu)
         g_L_r = prec_p @ L
         g_L_r.diagonal().sub_(1.0 / torch.diagonal(L))
         alpha = self.hp.trust_region_coeff
         return -surrogate + alpha * kl, -g_mu_s + alpha * g_mu_r, -g_L_s + alpha * g_L_r
 
     def _end(self) -> None:
-        with torch.no_grad():
-            mu_p, _, prec_p, _ = self._project(self._mu, self._L())
-            Lp = torch.linalg.cholesky(torch.cholesky_inverse(torch.linalg.cholesky(prec_p)))
-            self._mu.copy_(mu_p)
-            self._off.copy_(torch.tril(Lp, -1))
-            self._log_diag.copy_(torch.log(torch.diagonal(Lp)))
-        del self._mu_old, self._L_old, self._prec_old
+        """Set the frame parameters to their projection (so the accepted update satisfies both bounds)."""
+        pr = self._project(self._mu, self._L())
+        Lp = torch.linalg.cholesky((pr.U / pr.p) @ pr.U.T)
+        self._mu.copy_(pr.mu)
+        self._off.copy_(torch.tril(Lp, -1))
+        self._log_diag.copy_(torch.log(torch.diagonal(Lp)))

@@ -2,17 +2,28 @@
 
 Stated budgets (seeded, so each number is reproducible; the bounds leave about 2x headroom; Rosenbrock
 from ``x0 = 0.5``: from the origin, single CMA-ES runs sometimes end in the local minimum near
-``x_1 = −1``, which is what the restart wrapper is for):
+``x_1 = −1``, which is what the restart wrapper is for). CMA-ES and xNES count the best sample, BBRL
+f(mean) (the distribution mean, as the MORE tests do):
 
 | optimizer | sphere 10-D to 1e-8 | Rosenbrock 10-D to 1e-8 |
 |-----------|---------------------|--------------------------|
 | cma_es    | 3 000 evaluations   | 15 000 evaluations       |
 | xnes      | 12 000              | 25 000                   |
+| bbrl_ppo  | 20 000              | 100 000                  |
+| bbrl_trpl | 60 000              | not reached (see below)  |
 
-BBRL-PPO/TRPL are not built for 1e-8 (fixed lr Adam steps, small trust regions; Table B.2 settings):
-after 40 iterations of 64 samples (2 560 evaluations) from ``x0 = 1``, ``σ0 = 1`` the mean reaches
-f < 0.1 (PPO) / f < 0.25 (TRPL) on the 10-D sphere (f(x0) = 10), and from ``x0 = 0``, ``σ0 = 0.1``
-it improves the 10-D Rosenbrock (f(x0) = 9) to f < 8.85 (PPO) / f < 8.7 (TRPL).
+BBRL with the Table B.2 settings (64 samples per iteration, 100 Adam epochs, PPO lr 1e-3 / clip 0.2,
+TRPL lr 3e-4 / ε_μ 0.05 / ε_Σ 0.005), the policy parametrised in the frame of the sampling
+distribution and rank-based advantages (``algos/bbrl.py``). Measured evaluations until f(mean) ≤ 1e-8
+(sphere from ``x0 = 1``, Rosenbrock from ``x0 = 0.5``, ``σ0 = 0.5``):
+
+* bbrl_ppo, sphere: 12 416 / 12 544 (``σ0 = 1``, seeds 0/1), 12 224 / 12 160 / 11 648 (``σ0 = 0.5``,
+  seeds 0/1/2); Rosenbrock: 61 952 / 60 672 (seeds 0/1).
+* bbrl_trpl, sphere: 38 592 (``σ0 = 1``, seed 0), 33 728 / 34 496 (``σ0 = 0.5``, seeds 0/1). Its steps
+  are small by design (the mean moves at most ~0.03 standard deviations per coordinate and iteration
+  with lr 3e-4 × 100 Adam steps, the covariance ≤ ε_Σ = 0.005 in KL), so on Rosenbrock it follows the
+  valley slowly and does not reach 1e-8: f(mean) 4.1 after 32 000 and 0.083 after 470 000 evaluations
+  (seed 1; σ had shrunk to 4e-4 by then). The test states the progress in 32 000 evaluations (~20 s).
 """
 
 from __future__ import annotations
@@ -65,25 +76,40 @@ def test_reaches_1e8_within_budget(name, fname, x0, sigma0, budget):
     assert best <= 1e-8, f"{name} on {fname}: {best:.3g} after {opt.evaluations} evaluations"
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(
-    "name,fname,x0,sigma0,bound",
-    [
-        ("bbrl_ppo", "sphere", 1.0, 1.0, 0.1),
-        ("bbrl_trpl", "sphere", 1.0, 1.0, 0.25),
-        ("bbrl_ppo", "rosenbrock", 0.0, 0.1, 8.85),
-        ("bbrl_trpl", "rosenbrock", 0.0, 0.1, 8.7),
-    ],
-)
-def test_bbrl_progress_in_40_iterations(name, fname, x0, sigma0, bound):
-    f = {"sphere": sphere, "rosenbrock": rosenbrock}[fname]
-    opt = registry.make_optimizer(name, 10, x0=np.full(10, x0), sigma0=sigma0, seed=0)
-    f0 = float(f(opt.mean[None])[0])
-    for _ in range(40):
+def minimise_mean(name, f, x0, sigma0, budget, seed=0, target=1e-8, **hyper):
+    """Run until f(mean) ≤ target, the optimizer stops or the budget is spent; returns (f(mean), optimizer)."""
+    opt = registry.make_optimizer(name, len(x0), x0=x0, sigma0=sigma0, seed=seed, **hyper)
+    fm = float(f(opt.mean[None])[0])
+    while opt.evaluations < budget and not opt.stop() and fm > target:
         X = opt.ask()
         opt.tell(X, -f(X))
-    fm = float(f(opt.mean[None])[0])
-    assert fm < bound < f0, f"{name} on {fname}: f(mean) {f0:.3g} -> {fm:.3g}"
+        fm = float(f(opt.mean[None])[0])
+    return fm, opt
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name,fname,x0,sigma0,seed,budget",
+    [
+        ("bbrl_ppo", "sphere", 1.0, 1.0, 0, 20_000),
+        ("bbrl_ppo", "sphere", 1.0, 0.5, 1, 20_000),
+        ("bbrl_ppo", "rosenbrock", 0.5, 0.5, 0, 100_000),
+        ("bbrl_trpl", "sphere", 1.0, 0.5, 1, 60_000),
+    ],
+)
+def test_bbrl_mean_reaches_1e8_within_budget(name, fname, x0, sigma0, seed, budget):
+    f = {"sphere": sphere, "rosenbrock": rosenbrock}[fname]
+    fm, opt = minimise_mean(name, f, np.full(10, x0), sigma0, budget, seed=seed)
+    assert fm <= 1e-8, f"{name} on {fname}: f(mean) {fm:.3g} after {opt.evaluations} evaluations, {opt.stop()}"
+    assert not opt.stop()  # no stop criterion fires before the target
+
+
+@pytest.mark.slow
+def test_bbrl_trpl_rosenbrock_progress():
+    # TRPL's Table B.2 steps are small (see the module docstring): stated is the progress in 32 000
+    # evaluations (seeds 0/1 reach f(mean) 4.12 / 4.14 from f(x0) = 58.5)
+    fm, opt = minimise_mean("bbrl_trpl", rosenbrock, np.full(10, 0.5), 0.5, 32_000, seed=0)
+    assert opt.evaluations >= 32_000 and fm < 6.0, f"f(mean) {fm:.3g} after {opt.evaluations} evaluations"
 
 
 def test_trpl_iterations_satisfy_both_trust_regions():
@@ -116,12 +142,14 @@ def test_cov_projection_eta_meets_the_bound(s, eps):
         assert eta > 0 and kl(eta) == pytest.approx(eps, rel=1e-6, abs=1e-12)
 
 
-def test_ppo_gradient_step_moves_mean_towards_better_samples():
-    opt = registry.make_optimizer("bbrl_ppo", 2, x0=np.zeros(2), sigma0=1.0, seed=0, epochs=10)
+@pytest.mark.parametrize("sigma0", [1.0, 1e-3])
+def test_ppo_gradient_step_moves_mean_towards_better_samples(sigma0):
+    opt = registry.make_optimizer("bbrl_ppo", 2, x0=np.zeros(2), sigma0=sigma0, seed=0, epochs=10)
     X = opt.ask()
     opt.tell(X, X[:, 0])  # fitness increases along the first axis
-    # Adam moves each coordinate by about lr per step: 10 steps of 1e-3 in the improving direction
-    assert opt.mean[0] == pytest.approx(10 * opt.hp.lr, rel=0.2)
+    # in the frame of the sampling distribution Adam moves each coordinate by about lr standard
+    # deviations per step: 10 steps of 1e-3 σ0 in the improving direction
+    assert opt.mean[0] == pytest.approx(10 * opt.hp.lr * sigma0, rel=0.2)
 
 
 def test_bbrl_torch_threads_restored():
