@@ -36,7 +36,8 @@ and normalised-return advantages:
   invariant, so the losses are unchanged; the TRPL projection only becomes simpler (the old
   distribution is ``N(0, I)``, the whitened eigenvalues are those of ``L_δ L_δᵀ``). One Adam state
   persists across iterations (as before); its moments are now frame-relative.
-* **Rank-based advantages by default** (``advantage="rank"``): the utilities of xNES
+* **Rank-based advantages by default** (``advantage="rank"``; ``preset="episodic"`` keeps the paper's
+  normalised return for the thesis's episodic experiments): the utilities of xNES
   (``max(0, ln(λ/2 + 1) − ln k)``, centred), standardised to unit variance. With the normalised
   return (``advantage="normalised"``, the paper's choice) the surrogate has no force that widens the
   distribution on a slope (for a linear return ``E[A (z² − 1)] = 0``), so σ only shrinks: PPO
@@ -67,6 +68,7 @@ from algos.xnes import check_hyper, decoupled_kl
 
 _DT = torch.float64
 ADVANTAGES = ("rank", "normalised")
+PRESETS = ("bbo", "episodic")
 
 
 @contextlib.contextmanager
@@ -87,8 +89,10 @@ def _one_thread():
 class BBRLParams:
     """Shared BBRL hyper-parameters (Table B.2; they do not depend on the dimension).
 
-    ``advantage``: ``"rank"`` (default, xNES utilities standardised) or ``"normalised"`` (the paper's
-    standardised return); see the module docstring.
+    ``preset``: ``"bbo"`` (default, as for the MORE family) or ``"episodic"`` (the thesis's episodic-RL
+    experiments). It only selects the default ``advantage``: ``"rank"`` (xNES utilities standardised)
+    under ``"bbo"``, ``"normalised"`` (the paper's standardised return) under ``"episodic"``; both can
+    be overridden. See the module docstring.
     """
 
     popsize: int = 64
@@ -99,11 +103,17 @@ class BBRLParams:
     tol_std: float = 1e-12
     tol_flat_iters: int = 10
     advantage: str = "rank"
+    preset: str = "bbo"
 
     @classmethod
     def for_dim(cls, dim: int, **overrides: Any):
-        """Defaults (Table B.2), overridden by ``overrides``; unknown names raise ``TypeError``."""
+        """Defaults (Table B.2; ``advantage`` from the preset), overridden by ``overrides``; unknown names
+        raise ``TypeError``."""
         check_hyper(cls, overrides)
+        preset = overrides.get("preset", "bbo")
+        if preset not in PRESETS:
+            raise ValueError(f"{cls.__name__}.preset must be one of {PRESETS}, got {preset!r}")
+        overrides.setdefault("advantage", "rank" if preset == "bbo" else "normalised")
         return cls(**overrides)
 
     def __post_init__(self) -> None:

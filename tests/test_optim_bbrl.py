@@ -131,6 +131,25 @@ def test_unknown_advantage_rejected():
 
 
 @pytest.mark.parametrize("name", ["bbrl_ppo", "bbrl_trpl"])
+def test_preset_selects_the_advantage(name):
+    # "bbo" (default): rank utilities; "episodic": the paper's normalised return; explicit values win
+    assert registry.make_optimizer(name, 3).hp.advantage == "rank"
+    episodic = registry.make_optimizer(name, 3, preset="episodic")
+    assert episodic.hp.advantage == "normalised" and episodic.hp.popsize == 64
+    assert registry.make_optimizer(name, 3, preset="episodic", advantage="rank").hp.advantage == "rank"
+    with pytest.raises(ValueError, match="preset"):
+        registry.make_optimizer(name, 3, preset="fast")
+    # the advantage really differs: same seed and samples, different first update
+    a, b = registry.make_optimizer(name, 3, seed=0), registry.make_optimizer(name, 3, seed=0, preset="episodic")
+    X = a.ask()
+    assert np.array_equal(X, b.ask())
+    f = -np.sum(X**2, axis=1)
+    a.tell(X, f)
+    b.tell(X, f)
+    assert not np.allclose(a.mean, b.mean)
+
+
+@pytest.mark.parametrize("name", ["bbrl_ppo", "bbrl_trpl"])
 def test_stops_on_tol_std_after_converging(name):
     opt = registry.make_optimizer(
         name, 2, x0=np.ones(2), sigma0=0.5, seed=0, popsize=16, epochs=20, lr=1e-2, tol_std=1e-5

@@ -29,5 +29,7 @@ algorithms:
     per_task: {hole_reacher: {hyper: {preset: episodic}}}
   bbrl_ppo:
     tasks: [hole_reacher]          # BBRL is an episodic-RL method; the thesis does not run it on BBOB
+    hyper: {preset: episodic}      # the paper's normalised-return advantages
   bbrl_trpl:
     tasks: [hole_reacher]
+    hyper: {preset: episodic}

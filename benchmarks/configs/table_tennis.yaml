@@ -22,5 +22,5 @@ algorithms:
   more_ls: {hyper: {preset: episodic}}
   cma_es: {}
   xnes: {}
-  bbrl_ppo: {}
-  bbrl_trpl: {}
+  bbrl_ppo: {hyper: {preset: episodic}}     # the paper's normalised-return advantages
+  bbrl_trpl: {hyper: {preset: episodic}}
