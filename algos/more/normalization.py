@@ -187,8 +187,8 @@ def robust_normalize(
     for depth in range(max_depth, -1, -1):
         sd = math.sqrt(var)
         # inside (−v_clip, v_clip) after standardising: a contiguous run of the sorted values
-        ilo = int(np.searchsorted(c, -v_clip * sd, side="right"))
-        ihi = int(np.searchsorted(c, v_clip * sd, side="left"))
+        # (one search: #(c ≤ a) is #(c < the next float above a))
+        ilo, ihi = c.searchsorted((math.nextafter(-v_clip * sd, math.inf), v_clip * sd)).tolist()
         k = ihi - ilo
         if k < 2:  # nothing meaningful inside: this level's plain standardisation (parents clip it)
             return (y - m) / sd if top else _standardize_clip(y, m, sd, c[0], c[-1])
@@ -212,5 +212,7 @@ def robust_normalize(
 
 def _standardize_clip(y: np.ndarray, m: float, sd: float, c_lo: float, c_hi: float) -> np.ndarray:
     """``(y − m)/sd`` clipped to ``[c_lo/sd, c_hi/sd]`` (centred end points of the clipping run)."""
-    out = (y - m) / sd
-    return np.clip(out, c_lo / sd, c_hi / sd, out=out)
+    out = y - m
+    out /= sd
+    np.maximum(out, c_lo / sd, out=out)
+    return np.minimum(out, c_hi / sd, out=out)

@@ -29,7 +29,6 @@ import numpy as np
 from scipy.linalg import lapack
 from scipy.linalg.blas import dgemm, dsyrk
 
-from .gaussian import solve_lower
 from .normalization import Whitening, robust_normalize, standardize_targets
 
 MODEL_KINDS = ("linear", "diag", "full", "block")
@@ -281,12 +280,14 @@ def _solve_ridge(
     Cholesky, raising the ridge until the system is positive definite. Dead (constant) columns get
     weight 0."""
     p = G.shape[0]
+    if not (G.flags.c_contiguous or G.flags.f_contiguous):
+        G = np.array(G, order="F")
     if not (live.all() if all_live is None else all_live):
         G[~live, :] = 0.0
         G[:, ~live] = 0.0
         G[~live, ~live] = 1.0
         rhs = np.where(live, rhs, 0.0)
-    diag = np.einsum("ii->i", G)  # a writeable view of the diagonal (any memory order)
+    diag = G.ravel(order="K")[:: p + 1]  # a writeable view of the diagonal (G is contiguous in C or F order)
     base = diag.copy()
     lam = ridge
     for _ in range(20):
@@ -338,7 +339,11 @@ class IncrementalSurrogate:
         t = self.wh.transform(mean[None])[0]
         if not float(np.max(np.abs(t))) <= self.drift:
             return True
-        M = solve_lower(self.wh.C, chol)
+        M = self.wh.inv() @ chol
+        absM = np.abs(M)
+        # ‖M‖₂ ≤ √(‖M‖₁‖M‖_∞): the cheap bound settles the usual case, the SVD only the borderline one
+        if math.sqrt(float(absM.sum(axis=0).max()) * float(absM.sum(axis=1).max())) <= self.scale_drift:
+            return False
         return not bool(np.linalg.norm(M, 2) <= self.scale_drift)
 
     def _features(self, X: np.ndarray) -> np.ndarray:
