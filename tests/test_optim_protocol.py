@@ -227,9 +227,10 @@ def test_xnes_keeps_unit_determinant_shape():
 def test_optim_bench_script_runs(capsys):
     from benchmarks.perf import optim_bench
 
-    rc = optim_bench.main(["--algos", "cma_es,xnes", "--dims", "3", "--seconds", "0.02", "--warmup", "1"])
+    rc = optim_bench.main(["--algos", "cma_es,xnes", "--dims", "3", "--seconds", "0.02", "--warmup", "1", "--floor"])
     out = capsys.readouterr().out
     assert rc == 0 and "| cma_es | 3 |" in out and "| xnes | 3 |" in out and "failed" not in out
+    assert "| 3 | 10 |" in out  # the surrogate-floor table: n = 3 has 1 + 3·6/2 = 10 model parameters
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -125,6 +125,35 @@ def compare(
     return 1e3 * float(np.median(mine)), 1e3 * float(np.median(base)), float(np.median(ratios)), total
 
 
+def surrogate_floor(dim: int, seconds: float = 1.0, seed: int = 0) -> tuple[float, int, int, int]:
+    """Milliseconds of the two products every exact update of CAS-MORE's full quadratic model needs.
+
+    With ``p = 1 + n(n+3)/2`` model parameters, the Table B.1 buffer ``Q = 1.5 p`` and population ``K``,
+    replacing ``K`` of the buffer's rows changes the normal equations by rank ``2K``; keeping their
+    inverse exact costs at least ``M⁻¹Zᵀ`` (``p × p`` by ``p × 2K``) and the rank-``2K`` correction
+    of ``M⁻¹`` (what :class:`algos.more.surrogate.IncrementalSurrogate` does). Timed here on random
+    data of those sizes. Returns (ms, p, Q, K).
+    """
+    from scipy.linalg.blas import dgemm
+
+    from algos.more.params import CASMOREParams
+
+    hp = CASMOREParams.create(dim)
+    p, q, k = 1 + dim * (dim + 3) // 2, int(hp.buffer_size), int(hp.popsize)
+    rng = np.random.default_rng(seed)
+    minv = np.asfortranarray(np.linalg.inv(np.cov(rng.standard_normal((p, q))) + np.eye(p)))
+    Z = rng.standard_normal((2 * k, p))
+    S = np.eye(2 * k) * 1e-9
+
+    def step() -> None:
+        Y = minv @ Z.T
+        dgemm(-1.0, Y, S @ Y.T, beta=1.0, c=minv, overwrite_c=1)
+
+    step()
+    sec, _ = _time_block(step, seconds, 3)
+    return 1e3 * sec, p, q, k
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--algos", default=None, help="comma-separated registered names (default: all black-box)")
@@ -133,6 +162,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--blocks", type=int, default=7, help="interleaved blocks (optimizer, pycma) per measurement")
     p.add_argument("--min-iters", type=int, default=3)
     p.add_argument("--warmup", type=int, default=100, help="at most this many warm-up iterations")
+    p.add_argument(
+        "--floor", action="store_true", help="also time the exact full-model update alone (see surrogate_floor)"
+    )
     args = p.parse_args(argv)
     names = args.algos.split(",") if args.algos else registry.list_algos("blackbox")
     dims = [int(d) for d in args.dims.split(",")]
@@ -148,6 +180,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"| {name} | {dim} | {pop} | {ms:.3f} | {base:.3f} | {ratio:.2f} | {n} |", flush=True)
             except Exception as exc:  # a broken or missing optimizer must not hide the others
                 print(f"| {name} | {dim} | – | failed: {type(exc).__name__}: {exc} | – | – | – |", flush=True)
+    if args.floor:
+        print("\n| n | model parameters p | buffer Q | K | M⁻¹Zᵀ + rank-2K update, ms | pycma ms / iteration |")
+        print("|---|---|---|---|---|---|")
+        for dim in dims:
+            ms, p_, q, k = surrogate_floor(dim, args.seconds / 2)
+            base, _ = _time_block(pycma_stepper(dim), args.seconds / 2, args.min_iters)
+            print(f"| {dim} | {p_} | {q} | {k} | {ms:.3f} | {1e3 * base:.3f} |", flush=True)
     return 0
 
 
