@@ -23,7 +23,9 @@ distribution and rank-based advantages (``algos/bbrl.py``). Measured evaluations
   are small by design (the mean moves at most ~0.03 standard deviations per coordinate and iteration
   with lr 3e-4 × 100 Adam steps, the covariance ≤ ε_Σ = 0.005 in KL), so on Rosenbrock it follows the
   valley slowly and does not reach 1e-8: f(mean) 4.1 after 32 000 and 0.083 after 470 000 evaluations
-  (seed 1; σ had shrunk to 4e-4 by then). The test states the progress in 32 000 evaluations (~20 s).
+  (seed 1; σ had shrunk to 4e-4 by then). Larger steps do not fix it (seed 0, 150 000 evaluations:
+  lr 3e-3 → f(mean) 0.82, lr 1e-2 → 0.83, lr 1e-2 with ε_μ 0.5 / ε_Σ 0.04 → 2.7). The test states the
+  progress in 32 000 evaluations (~20 s).
 """
 
 from __future__ import annotations
