@@ -54,17 +54,27 @@ def entropy_from_chol(chol: np.ndarray) -> float:
     return 0.5 * n * LOG_2PI_E + 0.5 * log_det_chol(chol)
 
 
-def kl_mean_part(mean_p: np.ndarray, mean_q: np.ndarray, chol_q: np.ndarray) -> float:
-    """Mean part of ``KL(p ‖ q)``: ``½ (μ_q − μ_p)ᵀ Σ_q⁻¹ (μ_q − μ_p)``."""
-    z = solve_lower(chol_q, np.asarray(mean_q) - np.asarray(mean_p))
+def kl_mean_part(
+    mean_p: np.ndarray, mean_q: np.ndarray, chol_q: np.ndarray, chol_q_inv: np.ndarray | None = None
+) -> float:
+    """Mean part of ``KL(p ‖ q)``: ``½ (μ_q − μ_p)ᵀ Σ_q⁻¹ (μ_q − μ_p)`` (``chol_q_inv``: ``L_q⁻¹`` if known)."""
+    d = np.asarray(mean_q) - np.asarray(mean_p)
+    z = solve_lower(chol_q, d) if chol_q_inv is None else chol_q_inv @ d
     return 0.5 * float(z @ z)
 
 
-def kl_cov_part(chol_p: np.ndarray, chol_q: np.ndarray) -> float:
-    """Covariance part of ``KL(p ‖ q)``: ``½ (tr(Σ_q⁻¹Σ_p) − n + log|Σ_q| − log|Σ_p|)``."""
+def kl_cov_part(chol_p: np.ndarray, chol_q: np.ndarray, chol_q_inv: np.ndarray | None = None) -> float:
+    """Covariance part of ``KL(p ‖ q)``: ``½ (tr(Σ_q⁻¹Σ_p) − n + log|Σ_q| − log|Σ_p|)`` (``chol_q_inv``:
+    ``L_q⁻¹`` if known)."""
     n = chol_p.shape[0]
-    M = solve_lower(chol_q, chol_p)  # L_q⁻¹ L_p
+    M = solve_lower(chol_q, chol_p) if chol_q_inv is None else chol_q_inv @ chol_p  # L_q⁻¹ L_p
     return 0.5 * (float(np.einsum("ij,ij->", M, M)) - n + log_det_chol(chol_q) - log_det_chol(chol_p))
+
+
+def lower_inverse(L: np.ndarray) -> np.ndarray | None:
+    """``L⁻¹`` of a lower-triangular factor (LAPACK ``dtrtri``), ``None`` if it is singular."""
+    Li, info = lapack.dtrtri(L, lower=1)
+    return Li if info == 0 else None
 
 
 def gaussian_kl(mean_p: np.ndarray, chol_p: np.ndarray, mean_q: np.ndarray, chol_q: np.ndarray) -> float:

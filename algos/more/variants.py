@@ -33,7 +33,7 @@ from scipy.linalg import lapack
 from ..base import BlackBoxOptimizer, StopStatus
 from .buffer import SampleBuffer
 from .duals import DualSolution, Spectrum, solve_cov, solve_joint, solve_mean
-from .gaussian import Gaussian, chol_from_sqrt, kl_cov_part, kl_mean_part
+from .gaussian import Gaussian, chol_from_sqrt, kl_cov_part, kl_mean_part, lower_inverse
 from .params import CAMOREParams, CASMOREParams, FactorizedMOREParams, MORELSParams, MOREParams, SurrogateParams
 from .stepsize import EvolutionPath
 from .surrogate import IncrementalSurrogate, SurrogateConfig, fit_surrogate, select_model_kind
@@ -86,7 +86,7 @@ class _MOREFamily(BlackBoxOptimizer):
 
     def _variances(self) -> np.ndarray:
         chol = self.dist.chol
-        return np.einsum("ij,ij->i", chol, chol)  # squared row norms of L: diag(L Lᵀ), NaN-propagating
+        return (chol * chol).sum(axis=1)  # squared row norms of L: diag(L Lᵀ), NaN-propagating
 
     def stop(self) -> StopStatus:
         base = super().stop()
@@ -224,10 +224,11 @@ class _DecoupledUpdate(_MOREFamily):
         out.update(lambda_mean=ms.multiplier, nu_cov=cs.multiplier)
         new_mean, new_chol = old.mean, old.chol
         step_z = np.zeros(self.dim)
+        old_inv = lower_inverse(old.chol)  # shared by the two KL checks
         if ms.success:
             cand = self._new_mean(ms.step, spec)
             if np.isfinite(cand).all():
-                kl_m = kl_mean_part(cand, old.mean, old.chol)
+                kl_m = kl_mean_part(cand, old.mean, old.chol, old_inv)
                 out["kl_mean"] = kl_m
                 if self._accept(ms, kl_m, hp.eps_mu):
                     new_mean, step_z = cand, spec.V @ ms.step
@@ -237,7 +238,7 @@ class _DecoupledUpdate(_MOREFamily):
             with np.errstate(all="ignore"):
                 cand_L = self._new_chol(cs.scale, spec)
             if np.isfinite(cand_L).all() and cand_L.diagonal().min() > 0:
-                kl_c = kl_cov_part(cand_L, old.chol)
+                kl_c = kl_cov_part(cand_L, old.chol, old_inv)
                 out["kl_cov"] = kl_c
                 if self._accept(cs, kl_c, hp.eps_sigma):
                     new_chol = cand_L
