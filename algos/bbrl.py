@@ -45,8 +45,10 @@ and normalised-return advantages:
   Rosenbrock, TRPL is slower on Rosenbrock. The truncated rank weights widen σ along a slope (the
   best samples lie far out), as in xNES/CMA-ES.
 
-TRPL with the Table B.2 steps reaches 1e-8 on the 10-D sphere but not on the 10-D Rosenbrock in a
-practical budget (its mean moves ≲ 0.03 standard deviations per coordinate and iteration).
+TRPL with the Table B.2 steps (``preset="episodic"``) reaches 1e-8 on the 10-D sphere but not on the
+10-D Rosenbrock in a practical budget (its mean moves ≲ 0.03 standard deviations per coordinate and
+iteration while 100 epochs on the same samples shrink σ at the full covariance bound); the ``bbo``
+preset therefore runs TRPL with 10 epochs at lr 1e-2, which reaches 1e-8 on both.
 
 torch is imported by this module only (``import algos`` stays torch-free); all computations are
 float64 on small tensors; sampling uses a ``torch.Generator`` seeded from the constructor seed.
@@ -113,8 +115,15 @@ class BBRLParams:
         preset = overrides.get("preset", "bbo")
         if preset not in PRESETS:
             raise ValueError(f"{cls.__name__}.preset must be one of {PRESETS}, got {preset!r}")
-        overrides.setdefault("advantage", "rank" if preset == "bbo" else "normalised")
+        for name, value in cls.preset_defaults(preset).items():
+            overrides.setdefault(name, value)
         return cls(**overrides)
+
+    @classmethod
+    def preset_defaults(cls, preset: str) -> dict[str, Any]:
+        """Fields a preset sets (explicit overrides win): the advantage (``bbo``: ranks; ``episodic``:
+        the paper's normalised return); the other fields keep their Table B.2 values."""
+        return {"advantage": "rank" if preset == "bbo" else "normalised"}
 
     def __post_init__(self) -> None:
         for name in ("popsize", "epochs", "minibatch"):
@@ -136,12 +145,28 @@ class BBRLPPOParams(BBRLParams):
 
 @dataclass(frozen=True)
 class BBRLTRPLParams(BBRLParams):
-    """BBRL-TRPL: ε_μ = 0.05, ε_Σ = 0.005, lr 3e-4, regression coefficient α = 1."""
+    """BBRL-TRPL: ε_μ = 0.05, ε_Σ = 0.005, lr 3e-4, regression coefficient α = 1 (``preset="bbo"``, the
+    default of :meth:`for_dim`: 10 epochs at lr 1e-2, see :meth:`preset_defaults`)."""
 
     lr: float = 3e-4
     eps_mean: float = 0.05
     eps_cov: float = 0.005
     trust_region_coeff: float = 1.0
+
+    @classmethod
+    def preset_defaults(cls, preset: str) -> dict[str, Any]:
+        """As for PPO, and under ``bbo`` also 10 epochs at lr 1e-2 instead of Table B.2's 100 at 3e-4.
+
+        With Table B.2's 100 epochs on the same 64 samples the surrogate is over-fitted: every
+        iteration uses the whole covariance bound to shrink σ while the mean, limited by lr 3e-4,
+        moves ≲ 0.03 standard deviations, and on the 10-D Rosenbrock σ collapses long before the
+        valley is followed (f(mean) 4.1 after 32 000 evaluations). With 10 epochs at lr 1e-2 the mean
+        keeps up and TRPL reaches 1e-8 (measured budgets in ``tests/test_optim_convergence.py``).
+        """
+        out = super().preset_defaults(preset)
+        if preset == "bbo":
+            out.update(epochs=10, lr=1e-2)
+        return out
 
     def __post_init__(self) -> None:
         super().__post_init__()

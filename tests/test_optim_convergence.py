@@ -10,22 +10,27 @@ f(mean) (the distribution mean, as the MORE tests do):
 | cma_es    | 3 000 evaluations   | 15 000 evaluations       |
 | xnes      | 12 000              | 25 000                   |
 | bbrl_ppo  | 20 000              | 100 000                  |
-| bbrl_trpl | 60 000              | not reached (see below)  |
+| bbrl_trpl | 50 000              | 85 000                   |
 
-BBRL with the Table B.2 settings (64 samples per iteration, 100 Adam epochs, PPO lr 1e-3 / clip 0.2,
-TRPL lr 3e-4 / ε_μ 0.05 / ε_Σ 0.005), the policy parametrised in the frame of the sampling
-distribution and rank-based advantages (``algos/bbrl.py``). Measured evaluations until f(mean) ≤ 1e-8
-(sphere from ``x0 = 1``, Rosenbrock from ``x0 = 0.5``, ``σ0 = 0.5``):
+BBRL with its default ``preset="bbo"``: the Table B.2 settings (64 samples per iteration, 100 Adam
+epochs, PPO lr 1e-3 / clip 0.2, TRPL ε_μ 0.05 / ε_Σ 0.005) except that TRPL takes 10 epochs at lr 1e-2,
+the policy parametrised in the frame of the sampling distribution and rank-based advantages
+(``algos/bbrl.py``). Measured evaluations until f(mean) ≤ 1e-8 (sphere from ``x0 = 1``, Rosenbrock
+from ``x0 = 0.5``, ``σ0 = 0.5``):
 
 * bbrl_ppo, sphere: 12 416 / 12 544 (``σ0 = 1``, seeds 0/1), 12 224 / 12 160 / 11 648 (``σ0 = 0.5``,
   seeds 0/1/2); Rosenbrock: 61 952 / 60 672 (seeds 0/1).
-* bbrl_trpl, sphere: 38 592 (``σ0 = 1``, seed 0), 33 728 / 34 496 (``σ0 = 0.5``, seeds 0/1). Its steps
-  are small by design (the mean moves at most ~0.03 standard deviations per coordinate and iteration
-  with lr 3e-4 × 100 Adam steps, the covariance ≤ ε_Σ = 0.005 in KL), so on Rosenbrock it follows the
-  valley slowly and does not reach 1e-8: f(mean) 4.1 after 32 000 and 0.083 after 470 000 evaluations
-  (seed 1; σ had shrunk to 4e-4 by then). Larger steps do not fix it (seed 0, 150 000 evaluations:
-  lr 3e-3 → f(mean) 0.82, lr 1e-2 → 0.83, lr 1e-2 with ε_μ 0.5 / ε_Σ 0.04 → 2.7). The test states the
-  progress in 32 000 evaluations (~20 s).
+* bbrl_trpl, sphere: 32 128 / 32 576 / 32 640 (``σ0 = 1``, seeds 0/1/2), 28 864 / 27 328 / 29 376
+  (``σ0 = 0.5``); Rosenbrock: 46 400 / 49 920 / 48 512 (seeds 0/1/2).
+* bbrl_trpl with Table B.2's 100 epochs at lr 3e-4 (the ``episodic`` preset's steps), sphere: 38 592
+  (``σ0 = 1``, seed 0), 33 728 / 34 496 (``σ0 = 0.5``, seeds 0/1). Those steps are small (the mean
+  moves at most ~0.03 standard deviations per coordinate and iteration with lr 3e-4 × 100 Adam steps)
+  while 100 epochs on the same samples shrink σ at the full covariance bound ε_Σ = 0.005 every
+  iteration, so on Rosenbrock σ collapses before the valley is followed: f(mean) 4.1 after 32 000 and
+  0.083 after 470 000 evaluations (seed 1; σ had shrunk to 4e-4 by then). A larger lr alone does not
+  fix it (seed 0, 150 000 evaluations: lr 3e-3 → f(mean) 0.82, lr 1e-2 → 0.83, lr 1e-2 with ε_μ 0.5 /
+  ε_Σ 0.04 → 2.7); fewer epochs do (10 epochs: lr 1e-2 → 1e-8 after 46 400, lr 3e-3 after 126 720),
+  hence the bbo preset. A test states the Table B.2 progress in 32 000 evaluations (~20 s).
 """
 
 from __future__ import annotations
@@ -96,7 +101,8 @@ def minimise_mean(name, f, x0, sigma0, budget, seed=0, target=1e-8, **hyper):
         ("bbrl_ppo", "sphere", 1.0, 1.0, 0, 20_000),
         ("bbrl_ppo", "sphere", 1.0, 0.5, 1, 20_000),
         ("bbrl_ppo", "rosenbrock", 0.5, 0.5, 0, 100_000),
-        ("bbrl_trpl", "sphere", 1.0, 0.5, 1, 60_000),
+        ("bbrl_trpl", "sphere", 1.0, 0.5, 1, 50_000),
+        ("bbrl_trpl", "rosenbrock", 0.5, 0.5, 0, 85_000),
     ],
 )
 def test_bbrl_mean_reaches_1e8_within_budget(name, fname, x0, sigma0, seed, budget):
@@ -107,10 +113,13 @@ def test_bbrl_mean_reaches_1e8_within_budget(name, fname, x0, sigma0, seed, budg
 
 
 @pytest.mark.slow
-def test_bbrl_trpl_rosenbrock_progress():
-    # TRPL's Table B.2 steps are small (see the module docstring): stated is the progress in 32 000
-    # evaluations (seeds 0/1 reach f(mean) 4.12 / 4.14 from f(x0) = 58.5)
-    fm, opt = minimise_mean("bbrl_trpl", rosenbrock, np.full(10, 0.5), 0.5, 32_000, seed=0)
+def test_bbrl_trpl_rosenbrock_progress_with_table_b2_steps():
+    # with Table B.2's 100 epochs at lr 3e-4 (the episodic preset's steps) TRPL is slow on Rosenbrock
+    # (see the module docstring): stated is the progress in 32 000 evaluations (seeds 0/1 reach
+    # f(mean) 4.12 / 4.14 from f(x0) = 58.5)
+    fm, opt = minimise_mean(
+        "bbrl_trpl", rosenbrock, np.full(10, 0.5), 0.5, 32_000, seed=0, epochs=100, lr=3e-4, advantage="rank"
+    )
     assert opt.evaluations >= 32_000 and fm < 6.0, f"f(mean) {fm:.3g} after {opt.evaluations} evaluations"
 
 
