@@ -66,7 +66,7 @@ import scipy.optimize
 import torch
 
 from algos.base import BlackBoxOptimizer, StopStatus
-from algos.xnes import check_hyper, decoupled_kl
+from algos.xnes import check_hyper, decoupled_kl, xnes_utilities
 
 _DT = torch.float64
 ADVANTAGES = ("rank", "normalised")
@@ -92,9 +92,10 @@ class BBRLParams:
     """Shared BBRL hyper-parameters (Table B.2; they do not depend on the dimension).
 
     ``preset``: ``"bbo"`` (default, as for the MORE family) or ``"episodic"`` (the thesis's episodic-RL
-    experiments). It only selects the default ``advantage``: ``"rank"`` (xNES utilities standardised)
-    under ``"bbo"``, ``"normalised"`` (the paper's standardised return) under ``"episodic"``; both can
-    be overridden. See the module docstring.
+    experiments). It selects the default ``advantage``: ``"rank"`` (xNES utilities standardised)
+    under ``"bbo"``, ``"normalised"`` (the paper's standardised return) under ``"episodic"``, and for
+    TRPL its steps (:meth:`BBRLTRPLParams.preset_defaults`); explicit values win. See the module
+    docstring.
     """
 
     popsize: int = 64
@@ -189,8 +190,7 @@ def rank_advantages(f: np.ndarray) -> np.ndarray:
     Tied values share the mean utility of their ranks.
     """
     lam = f.size
-    u = np.maximum(0.0, math.log(lam / 2.0 + 1.0) - np.log(np.arange(1, lam + 1)))
-    u = u / u.sum() - 1.0 / lam
+    u = xnes_utilities(lam)
     order = np.argsort(-f, kind="stable")
     _, group, counts = np.unique(-f[order], return_inverse=True, return_counts=True)
     u = (np.bincount(group, weights=u) / counts)[group]  # ties: the mean utility of the group
@@ -386,17 +386,19 @@ def _cov_projection_t(s: np.ndarray, eps: float) -> float:
     """
     a = 1.0 / s - 1.0
 
-    def kl(t: float) -> float:
+    def kl_and_q(t: float) -> tuple[float, np.ndarray]:
         q = 1.0 + t * a
-        return 0.5 * float(np.sum(1.0 / q - 1.0 + np.log(q)))
+        return 0.5 * float(np.sum(1.0 / q - 1.0 + np.log(q))), q
+
+    def kl(t: float) -> float:
+        return kl_and_q(t)[0]
 
     if kl(1.0) <= eps:
         return 1.0
     root = math.sqrt(eps)
     t = min(1.0, root / math.sqrt(0.25 * float(a @ a)))
     for _ in range(30):
-        q = 1.0 + t * a
-        k = 0.5 * float(np.sum(1.0 / q - 1.0 + np.log(q)))
+        k, q = kl_and_q(t)
         dk = 0.5 * t * float(np.sum((a / q) ** 2))
         if not (k > 0.0 and dk > 0.0):
             break

@@ -46,6 +46,13 @@ def decoupled_kl(mean_new: np.ndarray, cov_new: np.ndarray, mean_old: np.ndarray
     return kl_mean_part(mean_new, mean_old, L_old), max(kl_cov_part(L_new, L_old), 0.0)
 
 
+def xnes_utilities(lam: int) -> np.ndarray:
+    """Rank-based utilities of Wierstra et al. (2014) for ``lam`` samples, best first:
+    ``max(0, ln(λ/2 + 1) − ln k)`` normalised to sum 1, minus ``1/λ`` (so they sum to 0)."""
+    u = np.maximum(0.0, math.log(lam / 2.0 + 1.0) - np.log(np.arange(1, lam + 1)))
+    return u / u.sum() - 1.0 / lam
+
+
 def sym_expm(S: np.ndarray) -> np.ndarray:
     """Matrix exponential of a symmetric matrix, ``V diag(exp(w)) Vᵀ``."""
     w, V = np.linalg.eigh(0.5 * (S + S.T))
@@ -98,10 +105,7 @@ class XNES(BlackBoxOptimizer):
     def __init__(self, dim: int, x0: Any = None, sigma0: float = 1.0, seed: int | None = None, **hyper: Any) -> None:
         super().__init__(dim, x0, sigma0, seed)
         self.hp = XNESParams.for_dim(self.dim, **hyper)
-        lam = self.hp.popsize
-        ranks = np.arange(1, lam + 1)
-        u = np.maximum(0.0, math.log(lam / 2.0 + 1.0) - np.log(ranks))
-        self._utilities = u / u.sum() - 1.0 / lam
+        self._utilities = xnes_utilities(self.hp.popsize)
         self._m = self.x0.copy()
         self._sigma = self.sigma0
         self._B = np.eye(self.dim)
@@ -134,12 +138,8 @@ class XNES(BlackBoxOptimizer):
         # local coordinates of the told samples (equal to the asked z when X comes from ask)
         Z = np.linalg.solve(A, (X - self._m).T).T
         lam = X.shape[0]
-        if lam == hp.popsize:
-            u = self._utilities
-        else:  # a different number of samples: recompute the utilities for this batch
-            ranks = np.arange(1, lam + 1)
-            u = np.maximum(0.0, math.log(lam / 2.0 + 1.0) - np.log(ranks))
-            u = u / u.sum() - 1.0 / lam
+        # a different number of samples than popsize: the utilities of this batch size
+        u = self._utilities if lam == hp.popsize else xnes_utilities(lam)
         order = np.argsort(-f, kind="stable")  # best first (maximising)
         uz = np.empty(lam)
         uz[order] = u
