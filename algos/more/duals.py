@@ -136,9 +136,9 @@ def solve_multiplier(
                 if lo < _T_MIN:
                     return lower if lower == 0.0 or kl(lower) <= eps else x_of(_T_MIN)
         if kl_slope is not None:
-            t = _safeguarded_newton(kl_slope, x_of, lower, eps, lo, hi)
-            if t is not None:
-                return x_of(t)
+            x = _newton(kl_slope, lower, eps, 0.5 * (lo + hi), lo, hi, 1e-12)
+            if x is not None:
+                return x
         t = brentq(f, lo, hi, xtol=1e-13, rtol=4 * np.finfo(float).eps, maxiter=200)
     return x_of(t)
 
@@ -147,23 +147,41 @@ def _newton_from_warm_start(
     kl_slope: Callable[[float], tuple[float, float]],
     lower: float,
     eps: float,
-    warm: float | None,
+    start: float | None,
     try_zero: bool = True,
 ) -> float | None:
-    """Newton's method on ``φ(t) = log kl(lower + eᵗ) − log ε`` started at the warm start, no bracket needed.
+    """Newton's method on ``φ(t) = log kl(lower + eᵗ) − log ε`` from ``start``, no bracket needed.
 
-    ``φ`` is decreasing; the bracket ``φ(lo) > 0 ≥ φ(hi)`` is built from the iterates as they come, a step
-    that leaves it is replaced by bisection (or by a doubling step while one side is still open), so
-    the usual case costs 2–4 evaluations of ``kl_slope``. ``None`` means "no answer here" (an end of
-    the log-range was reached, or a value was not finite): the caller falls back to bracketing.
+    The multiplier 0 is tried first when ``try_zero`` (and ``lower = 0``); then :func:`_newton` runs
+    with both bracket sides open, so the usual case costs 2–4 evaluations of ``kl_slope``.
     """
     if try_zero and lower == 0.0:  # the unconstrained optimum is admissible: multiplier 0 if it meets the bound
         v0, _ = kl_slope(0.0)
         if v0 <= eps:
             return 0.0
+    t = 0.0 if start is None or not start > lower else math.log(start - lower)
+    return _newton(kl_slope, lower, eps, t, -math.inf, math.inf, _NEWTON_TOL)
+
+
+def _newton(
+    kl_slope: Callable[[float], tuple[float, float]],
+    lower: float,
+    eps: float,
+    t: float,
+    lo: float,
+    hi: float,
+    tol: float,
+) -> float | None:
+    """Safeguarded Newton's method on the decreasing ``φ(t) = log kl(lower + eᵗ) − log ε``; the multiplier.
+
+    ``[lo, hi]`` is a bracket ``φ(lo) > 0 ≥ φ(hi)`` (either side may be open, ``∓inf``); it is narrowed
+    by the iterates as they come. A step that leaves it is replaced by bisection, or by a doubling step
+    while one side is still open. Stops when ``|φ| < tol`` or the bracket is narrower than 1e-13.
+    ``None`` means "no answer here" (an end of the log-range was reached, a value was not finite, or
+    no convergence): the caller falls back to Brent's method.
+    """
     log_eps = math.log(eps)
-    t = 0.0 if warm is None or not warm > lower else math.log(warm - lower)
-    lo, hi, step = -math.inf, math.inf, 2.0
+    step = 2.0
     for _ in range(100):
         if not _T_MIN < t < _T_MAX:
             return None
@@ -172,7 +190,7 @@ def _newton_from_warm_start(
         if not (v > 0 and math.isfinite(v) and math.isfinite(dv)):
             return None
         phi = math.log(v) - log_eps
-        if abs(phi) < _NEWTON_TOL:
+        if abs(phi) < tol:
             return x
         if phi > 0:
             lo = t
@@ -189,32 +207,6 @@ def _newton_from_warm_start(
                 t_new = 0.5 * (lo + hi)
         if hi - lo < 1e-13:
             return lower + math.exp(t_new)
-        t = t_new
-    return None
-
-
-def _safeguarded_newton(kl_slope, x_of, lower: float, eps: float, lo: float, hi: float) -> float | None:
-    """Newton's method on ``φ(t) = log kl(lower + eᵗ) − log ε`` inside the bracket ``φ(lo) > 0 ≥ φ(hi)``."""
-    log_eps = math.log(eps)
-    t = 0.5 * (lo + hi)
-    for _ in range(60):
-        x = x_of(t)
-        v, dv = kl_slope(x)
-        if not (v > 0 and math.isfinite(v) and math.isfinite(dv)):
-            return None
-        phi = math.log(v) - log_eps
-        if abs(phi) < 1e-12:
-            return t
-        if phi > 0:
-            lo = t
-        else:
-            hi = t
-        slope = (x - lower) * dv / v  # dφ/dt
-        t_new = t - phi / slope if slope < 0 else 0.5 * (lo + hi)
-        if not lo < t_new < hi:
-            t_new = 0.5 * (lo + hi)
-        if hi - lo < 1e-13:
-            return t_new
         t = t_new
     return None
 

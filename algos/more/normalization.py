@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import lapack
 
+from .gaussian import lower_inverse
+
 STD_CLOSE_TO_ONE = 1e-3  # Algorithm 1, line 8: "σ ≠ 1" is tested as |σ − 1| > this tolerance
 
 
@@ -33,8 +35,8 @@ class Whitening:
     def inv(self) -> np.ndarray:
         """``C⁻¹`` (computed once; the small triangular inverse makes the frame changes plain products)."""
         if self.C_inv is None:
-            Ci, info = lapack.dtrtri(self.C, lower=1)
-            if info != 0:
+            Ci = lower_inverse(self.C)
+            if Ci is None:
                 raise np.linalg.LinAlgError("whitening: singular Cholesky factor")
             object.__setattr__(self, "C_inv", Ci)
         return self.C_inv
@@ -50,8 +52,8 @@ class Whitening:
     ) -> tuple[Whitening, np.ndarray]:
         """:meth:`fit` and the whitened rows of ``X`` (sharing the centring)."""
         wh, Xc = cls._fit_centred(X, structure, blocks)
-        if structure == "diag":
-            return wh, Xc / wh.C.diagonal()
+        if structure == "diag":  # x·(1/d): bitwise what transform's product with the diagonal C⁻¹ gives
+            return wh, Xc * (1.0 / wh.C.diagonal())
         return wh, Xc @ wh.inv().T
 
     @classmethod

@@ -209,7 +209,7 @@ def _whitening_for(
 ) -> tuple[Whitening, np.ndarray]:
     """The whitening matched to the model kind, and the whitened rows of ``X``."""
     if not cfg.whiten:
-        return Whitening.identity(X.shape[1]), np.array(X, dtype=np.float64)
+        return Whitening.identity(X.shape[1]), np.asarray(X, dtype=np.float64)
     structure = {"linear": "diag", "diag": "diag", "full": "full", "block": "block"}[kind]
     return Whitening.fit_transform(X, structure, blocks)
 
@@ -347,15 +347,20 @@ class IncrementalSurrogate:
         return not bool(np.linalg.norm(M, 2) <= self.scale_drift)
 
     def _features(self, X: np.ndarray) -> np.ndarray:
-        assert self.wh is not None and self.kind is not None
-        f = quadratic_features(self.wh.transform(X), self.kind, self.blocks)
-        return np.concatenate([np.ones((X.shape[0], 1)), f], axis=1)
+        """``[1, φ]`` rows of original-coordinate samples in the reference frame."""
+        assert self.wh is not None
+        return self._features_whitened(self.wh.transform(X))
+
+    def _features_whitened(self, Xw: np.ndarray) -> np.ndarray:
+        assert self.kind is not None
+        f = quadratic_features(Xw, self.kind, self.blocks)
+        return np.concatenate([np.ones((Xw.shape[0], 1)), f], axis=1)
 
     def _rebuild(self, X: np.ndarray, kind: str) -> None:
         n = self.dim
         self.kind = kind
-        self.wh = _whitening_for(X, kind, self.cfg, self.blocks)[0]
-        feats = self._features(X)
+        self.wh, Xw = _whitening_for(X, kind, self.cfg, self.blocks)
+        feats = self._features_whitened(Xw)
         Q, p = feats.shape
         self.Phi = np.zeros((self.capacity, p))
         self.Phi[:Q] = feats
@@ -366,8 +371,7 @@ class IncrementalSurrogate:
         self.ridge_diag = ridge
         self.w_prior = np.zeros(p)
         if self.cfg.prior_weight and kind != "linear":
-            I, J = _pairs(n, kind, self.blocks)
-            self.w_prior[1 + n + np.flatnonzero(I == J)] = -self.cfg.prior_weight / math.sqrt(2.0 * n)
+            self.w_prior[1 + n + _layout(n, kind, self.blocks)[3]] = -self.cfg.prior_weight / math.sqrt(2.0 * n)
         M = dsyrk(1.0, feats.T, trans=0)  # upper triangle of ΦᵀΦ (Fortran order)
         np.einsum("ii->i", M)[:] += ridge
         self.Minv = _spd_inverse(M)
