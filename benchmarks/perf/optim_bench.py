@@ -24,6 +24,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 if __name__ == "__main__":  # single-threaded BLAS (unless set): stable timings on a shared machine
     for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -58,6 +59,19 @@ def _time_block(step: Callable[[], None], seconds: float, min_iters: int) -> tup
     return (time.perf_counter() - t0) / n, n
 
 
+def _restarting(fresh: Callable[[], Any], tell: Callable[[Any, Any], None]) -> Callable[[], None]:
+    """One ask/evaluate/tell per call of the optimizer made by ``fresh``, remade when it stops."""
+    holder = [fresh()]
+
+    def step() -> None:
+        opt = holder[0]
+        if opt.stop():
+            holder[0] = opt = fresh()
+        tell(opt, opt.ask())
+
+    return step
+
+
 def pycma_stepper(dim: int, seed: int = 0) -> Callable[[], None]:
     """The baseline: one ask/evaluate/tell of pycma itself, minimising the sphere (restarted if it stops)."""
     import cma
@@ -71,35 +85,20 @@ def pycma_stepper(dim: int, seed: int = 0) -> Callable[[], None]:
         finally:
             np.random.set_state(state)
 
-    holder = [fresh()]
+    return _restarting(fresh, lambda es, X: es.tell(X, list(_sphere(np.asarray(X)))))
 
-    def step() -> None:
-        es = holder[0]
-        if es.stop():
-            holder[0] = es = fresh()
-        X = es.ask()
-        es.tell(X, list(_sphere(np.asarray(X))))
 
-    return step
+def _hyper(name: str, dim: int) -> dict[str, Any]:
+    """Settings the benchmark needs beyond the defaults (factorized MORE: two blocks)."""
+    return {"blocks": [dim // 2, dim - dim // 2]} if name == "factorized_more" else {}
 
 
 def zoo_stepper(name: str, dim: int, seed: int = 0) -> Callable[[], None]:
     """One ask/evaluate/tell of a registered optimizer (restarted from scratch if it stops)."""
-    hyper = {"blocks": [dim // 2, dim - dim // 2]} if name == "factorized_more" else {}
-
-    def fresh():
-        return registry.make_optimizer(name, dim, x0=np.ones(dim), sigma0=0.5, seed=seed, **hyper)
-
-    holder = [fresh()]
-
-    def step() -> None:
-        opt = holder[0]
-        if opt.stop():
-            holder[0] = opt = fresh()
-        X = opt.ask()
-        opt.tell(X, -_sphere(X))
-
-    return step
+    return _restarting(
+        lambda: registry.make_optimizer(name, dim, x0=np.ones(dim), sigma0=0.5, seed=seed, **_hyper(name, dim)),
+        lambda opt, X: opt.tell(X, -_sphere(X)),
+    )
 
 
 def compare(
@@ -174,9 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name in names:
             try:
                 ms, base, ratio, n = compare(name, dim, args.seconds, args.min_iters, args.warmup, args.blocks)
-                pop = registry.make_optimizer(
-                    name, dim, **({"blocks": [dim // 2, dim - dim // 2]} if name == "factorized_more" else {})
-                ).popsize
+                pop = registry.make_optimizer(name, dim, **_hyper(name, dim)).popsize
                 print(f"| {name} | {dim} | {pop} | {ms:.3f} | {base:.3f} | {ratio:.2f} | {n} |", flush=True)
             except Exception as exc:  # a broken or missing optimizer must not hide the others
                 print(f"| {name} | {dim} | – | failed: {type(exc).__name__}: {exc} | – | – | – |", flush=True)
