@@ -185,7 +185,9 @@ def make_vec(id: str, num_envs: int = 1, seed: int | None = None, **kwargs: Any)
         _check_kwargs(spec, load_entry_point(spec.entry_point), kwargs)
         return gym.make_vec(id, num_envs=num_envs, vectorization_mode=mode, **kwargs)
     task_cls, merged = _swarm_task_class(spec, kwargs)
-    return load_entry_point(_SWARM_BATCHED)(task_cls, num_envs=num_envs, seed=seed, **merged)
+    venv = load_entry_point(_SWARM_BATCHED)(task_cls, num_envs=num_envs, seed=seed, **merged)
+    venv.task_id, venv.task_kwargs = id, dict(kwargs)  # learners record these in checkpoints
+    return venv
 
 
 def make_agent_vec(id: str, num_envs: int = 1, seed: int | None = None, **kwargs: Any) -> Any:
@@ -259,6 +261,25 @@ def make_learner(name: str, **kwargs: Any) -> Any:
     if spec.kind != "learner":
         raise ValueError(f"{name!r} is a {spec.kind}, not a step-based learner")
     return load_entry_point(spec.entry_point)(**kwargs)
+
+
+def load_policy(path: Any, task: Any = None) -> Any:
+    """Load a trained swarm policy checkpoint (``learner.save(path)``).
+
+    Returns an object with ``act(obs, deterministic=True)`` for batched observations ``(E, N, ...)``
+    at any swarm size. ``task`` may be a task id (the checkpoint's observation settings are checked
+    against that task's defaults), a batched env or a swarm task; a mismatch, a corrupt file or a
+    file that is no checkpoint raises ``ValueError`` naming the file and what differs.
+    """
+    from algos.policies.checkpoint import load_checkpoint
+
+    if isinstance(task, str):
+        probe = make_vec(task, num_envs=1)
+        try:
+            return load_checkpoint(path, probe.task)
+        finally:
+            probe.close()
+    return load_checkpoint(path, task)
 
 
 # ------------------------------------------------------------------------ plug-ins
@@ -401,6 +422,9 @@ def _builtin_algos() -> None:
     ]
     for name, ep, desc in bb:
         register_algo(name, "blackbox", ep, desc)
+    register_algo(
+        "trpo", "learner", "algos.trpo:TRPO", "swarm TRPO with parameter sharing and mean embeddings (thesis 4.3.6)"
+    )
 
 
 _builtin_tasks()
@@ -413,6 +437,7 @@ __all__ = [
     "list_algos",
     "list_tasks",
     "load_entry_point",
+    "load_policy",
     "make",
     "make_agent_vec",
     "make_learner",

@@ -1,0 +1,79 @@
+"""Masked set embeddings: one feature layer applied to every row of a padded set, then pooled.
+
+Thesis 4.3.4 (mean embedding) and 4.3.5 (softmax and max pooling), App. A.6.1. A set of ``K`` padded
+rows ``x (B, K, F)`` with a validity mask ``m (B, K)`` is mapped row by row to
+``h = relu(W x + b) (B, K, H)`` and pooled over the valid rows only:
+
+* ``mean``: ``sum_j m_j h_j / max(sum_j m_j, 1)`` (the original code's division guard: an agent that
+  sees nobody gets zeros);
+* ``softmax``: per feature ``sum_j w_j h_j / sum_j w_j`` with ``w_j = m_j exp(alpha h_j)``
+  (``alpha = 1`` in the thesis; ``alpha = 0`` is the mean), zeros when no row is valid;
+* ``max``: per feature maximum over the valid rows, zeros when none (``h >= 0``).
+
+Masked rows have exactly zero effect for any finite content: they enter only multiplied by a zero
+mask entry (or through ``where``), never through a normaliser. The output does not depend on the row order (up to
+float summation order) nor on ``K``, so a policy trained with ``N`` agents runs with any ``N'``.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+POOLINGS: tuple[str, ...] = ("mean", "softmax", "max")
+
+
+def normc_(weight: torch.Tensor, gain: float, generator: torch.Generator | None = None) -> torch.Tensor:
+    """Column-normalised Gaussian init (OpenAI baselines' ``normc``): every output unit's weight
+    vector has Euclidean norm ``gain``."""
+    with torch.no_grad():
+        w = torch.randn(weight.shape, generator=generator, dtype=weight.dtype)
+        w *= gain / w.norm(dim=1, keepdim=True).clamp_min(1e-12)
+        weight.copy_(w)
+    return weight
+
+
+def linear(n_in: int, n_out: int, gain: float, generator: torch.Generator | None) -> nn.Linear:
+    """``nn.Linear`` with normc weights and zero bias."""
+    layer = nn.Linear(n_in, n_out)
+    normc_(layer.weight, gain, generator)
+    nn.init.zeros_(layer.bias)
+    return layer
+
+
+class SetEmbedding(nn.Module):
+    """``phi`` (one ReLU layer) over the rows of a padded set, pooled over the valid rows."""
+
+    def __init__(
+        self,
+        in_features: int,
+        features: int = 64,
+        pooling: str = "mean",
+        alpha: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> None:
+        super().__init__()
+        if pooling not in POOLINGS:
+            raise ValueError(f"pooling must be one of {POOLINGS}, got {pooling!r}")
+        if in_features < 1 or features < 1:
+            raise ValueError(f"in_features and features must be positive, got {in_features}, {features}")
+        self.in_features, self.features, self.pooling, self.alpha = in_features, features, pooling, float(alpha)
+        self.phi = linear(in_features, features, 1.0, generator)
+
+    def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """``rows (B, K, F)``, ``mask (B, K)`` (1 = valid) -> ``(B, features)``."""
+        if rows.shape[-1] != self.in_features:
+            raise ValueError(f"set rows have {rows.shape[-1]} features, this embedding expects {self.in_features}")
+        m = (mask > 0.5).to(rows.dtype)  # (B, K)
+        h = torch.relu(self.phi(rows))  # (B, K, H)
+        if self.pooling == "mean":  # masked sum as one batched product
+            total = torch.bmm(m.unsqueeze(1), h).squeeze(1)
+            return total / m.sum(dim=-1, keepdim=True).clamp_min(1.0)
+        if self.pooling == "max":  # h >= 0, so zeroed padding is neutral
+            return (h * m.unsqueeze(-1)).amax(dim=-2)
+        valid = m.unsqueeze(-1) > 0
+        z = self.alpha * h
+        top = torch.where(valid, z, -torch.inf).amax(dim=-2, keepdim=True)
+        top = torch.where(torch.isfinite(top), top, 0.0).detach()  # the softmax is shift invariant
+        w = torch.where(valid, torch.exp(torch.where(valid, z, top) - top), 0.0)
+        return (w * h).sum(dim=-2) / w.sum(dim=-2).clamp_min(torch.finfo(h.dtype).tiny)

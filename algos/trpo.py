@@ -1,0 +1,580 @@
+"""Swarm TRPO: parameter-shared TRPO over a batched swarm env (thesis 4.3.6).
+
+Schulman et al. (2015), *Trust region policy optimization*; Gupta, Egorov, Kochenderfer (2017),
+parameter sharing; Hüttenrauch, Šošić, Neumann (2019), *Deep reinforcement learning for swarm
+systems*, JMLR. Faithful to the thesis author's implementation (OpenAI baselines' ``trpo_mpi`` with
+10 MPI workers), with the env copies of one batched env taking the place of the workers:
+
+1. **Sampling.** ``num_envs`` copies run ``horizon`` steps each; every agent acts with the one
+   shared Gaussian policy (one batched torch forward pass per step for all ``E x N`` agents). The
+   transitions of ``sub_agents`` agents per copy, drawn once per run, are kept (163,840 agent
+   transitions per iteration with the thesis's 10 x 2048 x 8). Episodes that end are reset at once
+   (no wasted step); the iteration's finished episodes give the thesis's average return
+   ``G_bar`` (mean undiscounted return; every agent gets the same team reward, so an episode's
+   return is the mean over its agents' returns).
+2. **Advantages.** GAE(gamma, lambda) per agent segment; a time-limit truncation bootstraps from the
+   value of the final observation, a termination (capture) does not. Advantages are standardised.
+   No observation or reward normalisation.
+3. **Policy step.** Gradient of the surrogate ``mean(ratio * A)``; natural direction by 10
+   conjugate-gradient iterations on Fisher-vector products (Hessian of the mean KL, on every 5th
+   sample, damping 0.1); step scaled to ``KL = max_kl``; backtracking line search (up to 10
+   halvings) accepting the first step with a finite loss, ``KL <= 1.5 max_kl`` and an improved
+   surrogate, otherwise keeping the old parameters.
+4. **Value step.** Adam (lr 1e-3), 5 epochs over minibatches of 64 samples *per worker* — here
+   ``64 * num_envs`` samples averaged in one step, as the original's 10 workers averaged their
+   64-sample gradients — on the TD(lambda) returns; the partial last minibatch is dropped.
+
+Hyper-parameters are :class:`TRPOConfig` (defaults = the original's settings). Everything random
+comes from the learner's seed (torch and numpy generators); the same seed gives bitwise-identical
+training curves.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from algos.policies import SwarmPolicy, make_policy, obs_to_torch, select
+from algos.policies.checkpoint import observation_settings, save_checkpoint
+
+
+class TrainingDiverged(RuntimeError):
+    """A non-finite loss, gradient or advantage: the run stops, the last good parameters are kept."""
+
+
+@dataclass(frozen=True)
+class TRPOConfig:
+    """Swarm TRPO hyper-parameters (defaults: the thesis author's original settings)."""
+
+    policy: str = "nn_mean"  # see algos.policies.POLICY_KINDS
+    num_envs: int = 10  # env copies (the original's MPI workers)
+    horizon: int = 2048  # steps per copy per iteration
+    sub_agents: int | None = 8  # agents per copy whose transitions are used (None: all)
+    max_kl: float = 0.01
+    cg_iters: int = 10
+    cg_damping: float = 0.1
+    fvp_every: int = 5  # Fisher-vector products on every k-th sample
+    ls_steps: int = 10
+    ls_kl_factor: float = 1.5
+    gamma: float = 0.99
+    lam: float = 0.98
+    ent_coef: float = 0.0
+    vf_lr: float = 1e-3
+    vf_epochs: int = 5
+    vf_minibatch: int = 64  # per env copy (worker)
+    hidden: int = 64
+    alpha: float = 1.0  # softmax pooling temperature
+    chunk: int = 32768  # samples per forward pass in the update (memory, not maths)
+    torch_threads: int | None = 1  # torch.set_num_threads during learn (None: leave as is)
+
+    def __post_init__(self) -> None:
+        ints = ("num_envs", "horizon", "cg_iters", "fvp_every", "ls_steps", "vf_epochs", "vf_minibatch", "hidden",
+                "chunk")
+        for name in ints:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"TRPOConfig.{name} must be a positive int, got {v!r}")
+        if self.sub_agents is not None and (
+            isinstance(self.sub_agents, bool) or not isinstance(self.sub_agents, (int, np.integer)) or self.sub_agents < 1
+        ):
+            raise ValueError(f"TRPOConfig.sub_agents must be a positive int or None, got {self.sub_agents!r}")
+        for name in ("max_kl", "cg_damping", "ls_kl_factor", "vf_lr"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ValueError(f"TRPOConfig.{name} must be a positive finite number, got {v!r}")
+        for name in ("gamma", "lam"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
+                raise ValueError(f"TRPOConfig.{name} must lie in [0, 1], got {v!r}")
+        if self.torch_threads is not None and (not isinstance(self.torch_threads, int) or self.torch_threads < 1):
+            raise ValueError(f"TRPOConfig.torch_threads must be a positive int or None, got {self.torch_threads!r}")
+
+
+# --------------------------------------------------------------------------- maths
+def conjugate_gradient(
+    fvp: Callable[[torch.Tensor], torch.Tensor], b: torch.Tensor, iters: int, residual_tol: float = 1e-10
+) -> torch.Tensor:
+    """Approximately solve ``F x = b`` for SPD ``F`` given as a product ``fvp(p) = F p``."""
+    x = torch.zeros_like(b)
+    r, p = b.clone(), b.clone()
+    rdotr = torch.dot(r, r)
+    for _ in range(iters):
+        z = fvp(p)
+        v = rdotr / torch.dot(p, z)
+        x += v * p
+        r -= v * z
+        new = torch.dot(r, r)
+        p = r + (new / rdotr) * p
+        rdotr = new
+        if rdotr < residual_tol:
+            break
+    return x
+
+
+def gae(
+    rewards: np.ndarray,
+    values: np.ndarray,
+    next_values: np.ndarray,
+    terminated: np.ndarray,
+    ends: np.ndarray,
+    gamma: float,
+    lam: float,
+) -> np.ndarray:
+    """Generalised advantage estimates along axis 0 (time) for every column (agent segment).
+
+    ``values[t] = V(s_t)``; ``next_values[t] = V(s_{t+1})`` — the value of the final observation when
+    step ``t`` was truncated; ``terminated[t]``: step ``t`` ended the episode in a terminal state (no
+    bootstrap); ``ends[t]``: step ``t`` ended the episode (terminated or truncated; the recursion
+    restarts). The last row is bootstrapped from ``next_values[-1]`` unless it ended.
+    """
+    adv = np.zeros(rewards.shape, dtype=np.float64)
+    last = np.zeros(rewards.shape[1:], dtype=np.float64)
+    for t in range(rewards.shape[0] - 1, -1, -1):
+        delta = rewards[t] + gamma * next_values[t] * (1.0 - terminated[t]) - values[t]
+        last = delta + gamma * lam * (1.0 - ends[t]) * last
+        adv[t] = last
+    return adv
+
+
+def gaussian_kl(mu0: torch.Tensor, logstd0: torch.Tensor, mu1: torch.Tensor, logstd1: torch.Tensor) -> torch.Tensor:
+    """``KL(N(mu0, s0) || N(mu1, s1))`` per row, summed over the action dimensions."""
+    var0, var1 = torch.exp(2 * logstd0), torch.exp(2 * logstd1)
+    return (logstd1 - logstd0 + (var0 + (mu0 - mu1) ** 2) / (2 * var1) - 0.5).sum(dim=-1)
+
+
+def gaussian_logp(a: torch.Tensor, mu: torch.Tensor, logstd: torch.Tensor) -> torch.Tensor:
+    return (-0.5 * ((a - mu) / logstd.exp()) ** 2 - logstd - 0.5 * math.log(2 * math.pi)).sum(dim=-1)
+
+
+def _flat(tensors: list[torch.Tensor]) -> torch.Tensor:
+    return torch.cat([t.reshape(-1) for t in tensors])
+
+
+def _set_flat(params: list[torch.nn.Parameter], flat: torch.Tensor) -> None:
+    with torch.no_grad():
+        i = 0
+        for p in params:
+            n = p.numel()
+            p.copy_(flat[i : i + n].view_as(p))
+            i += n
+
+
+@contextlib.contextmanager
+def _torch_threads(n: int | None) -> Iterator[None]:
+    if n is None:
+        yield
+        return
+    old = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+# -------------------------------------------------------------------------- buffer
+@dataclass
+class Batch:
+    """One iteration's samples, flattened to ``B = horizon * E * S`` rows (time-major)."""
+
+    obs: dict[str, torch.Tensor] | torch.Tensor
+    actions: torch.Tensor
+    old_mean: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+    values: torch.Tensor
+
+    def __len__(self) -> int:
+        return int(self.actions.shape[0])
+
+
+class _Rollout:
+    """Preallocated arrays ``(T, E, S, ...)`` for the sampled agents of one iteration."""
+
+    def __init__(self, obs_example: Any, T: int, E: int, S: int, A: int) -> None:
+        def alloc(x: np.ndarray) -> np.ndarray:
+            return np.empty((T, E, S, *x.shape[2:]), dtype=np.float32)
+
+        self.is_dict = isinstance(obs_example, Mapping)
+        self.obs = {k: alloc(v) for k, v in obs_example.items()} if self.is_dict else alloc(obs_example)
+        self.actions = np.empty((T, E, S, A), np.float32)
+        self.mean = np.empty((T, E, S, A), np.float32)
+        self.values = np.empty((T, E, S), np.float64)
+        self.next_values = np.empty((T, E, S), np.float64)
+        self.rewards = np.empty((T, E, S), np.float64)
+        self.terminated = np.zeros((T, E), np.float64)
+        self.ends = np.zeros((T, E), np.float64)
+        #: step -> (truncated copies (E,), final observations of the sampled agents (E, S, ...))
+        self.final_obs: dict[int, tuple[np.ndarray, Any]] = {}
+        self.last_obs: Any = None
+
+    def store_obs(self, t: int, obs: Any, rows: tuple[np.ndarray, np.ndarray]) -> None:
+        if self.is_dict:
+            for k, buf in self.obs.items():
+                buf[t] = obs[k][rows]
+        else:
+            self.obs[t] = obs[rows]
+
+
+def _take(obs: Any, rows: tuple[np.ndarray, np.ndarray]) -> Any:
+    """The sampled agents' rows ``(E, S, ...)`` of batched observations ``(E, N, ...)`` (a copy)."""
+    if isinstance(obs, Mapping):
+        return {k: np.ascontiguousarray(v[rows]) for k, v in obs.items()}
+    return np.ascontiguousarray(obs[rows])
+
+
+# ------------------------------------------------------------------------- learner
+class TRPO:
+    """Parameter-shared swarm TRPO; the runner's ``Learner`` (``learn(env, total_steps, callback)``).
+
+    ``env`` is a batched swarm env (``registry.make_vec(id, num_envs=learner.num_envs)``): actions
+    ``(E, N, A)``, ``obs`` ``(E, N, ...)``. ``total_steps`` counts env steps (one step of one copy);
+    learning runs whole iterations of ``num_envs * horizon`` env steps until the budget is reached or
+    the callback returns ``False``. The callback gets one dict per iteration (see :meth:`learn`).
+    """
+
+    #: the runner builds a batched swarm env with ``num_envs`` copies for this learner
+    env_kind = "swarm_batched"
+
+    def __init__(self, seed: int = 0, **hyper: Any) -> None:
+        names = {f.name for f in fields(TRPOConfig)}
+        bad = sorted(set(hyper) - names)
+        if bad:
+            raise TypeError(f"TRPO: unknown hyper-parameter(s) {bad}; allowed: {sorted(names)}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise ValueError(f"seed must be an int, got {seed!r}")
+        self.config = TRPOConfig(**hyper)
+        from algos.policies import POLICY_KINDS
+
+        if self.config.policy not in POLICY_KINDS:
+            raise ValueError(f"unknown policy kind {self.config.policy!r}; expected one of {sorted(POLICY_KINDS)}")
+        self.seed = int(seed)
+        ss = np.random.SeedSequence(self.seed)
+        s_init, s_torch, s_np, s_env = (int(s.generate_state(1)[0]) for s in ss.spawn(4))
+        self._init_seed = s_init
+        self._torch_gen = torch.Generator().manual_seed(s_torch)
+        self._rng = np.random.default_rng(s_np)
+        self._env_seed = s_env % (2**31)
+        self.policy: SwarmPolicy | None = None
+        self._vf_opt: torch.optim.Optimizer | None = None
+        self._meta: dict[str, Any] = {}
+        self.iteration = 0
+        self.env_steps = 0
+        self.stop_reason: str | None = None
+
+    @property
+    def num_envs(self) -> int:
+        return self.config.num_envs
+
+    # ------------------------------------------------------------------ setup
+    def _setup(self, env: Any) -> None:
+        task = getattr(env, "task", None)
+        if task is None or not hasattr(env, "single_observation_space"):
+            raise TypeError(
+                f"TRPO needs a batched swarm env (registry.make_vec(id, num_envs=...)), got {type(env).__name__}"
+            )
+        if env.num_envs != self.config.num_envs:
+            raise ValueError(f"env has {env.num_envs} copies, TRPOConfig.num_envs is {self.config.num_envs}")
+        settings = observation_settings(task)
+        local_dim = len(settings["local"]) if task.obs_model.model != "set" else None
+        if self.policy is None:
+            self.policy = make_policy(
+                self.config.policy,
+                env.single_observation_space,
+                env.single_action_space,
+                local_dim=local_dim,
+                hidden=self.config.hidden,
+                alpha=self.config.alpha,
+                seed=self._init_seed,
+            )
+            self._vf_opt = torch.optim.Adam(self.policy.critic_parameters(), lr=self.config.vf_lr)
+            N = task.n_agents
+            S = N if self.config.sub_agents is None else min(self.config.sub_agents, N)
+            self._agents = np.stack([self._rng.choice(N, S, replace=False) for _ in range(env.num_envs)])
+            self._meta = {
+                "task_id": getattr(env, "task_id", None),
+                "task_kwargs": dict(getattr(env, "task_kwargs", {}) or {}),
+                "obs_settings": settings,
+                "n_agents_trained": N,
+            }
+        elif observation_settings(task) != self._meta["obs_settings"]:
+            raise ValueError("this learner was set up for another task or observation setting")
+
+    # ------------------------------------------------------------------ learn
+    def learn(
+        self, env: Any, total_steps: int, callback: Callable[[Mapping[str, Any]], bool] | None = None
+    ) -> TRPO:
+        """Train for ``total_steps`` env steps (whole iterations).
+
+        The callback receives per iteration: ``iteration``, ``steps`` (env steps so far),
+        ``agent_transitions`` (all agents' transitions so far), ``samples`` (transitions used by this
+        update), ``episode_returns`` / ``episode_lengths`` (episodes finished in this iteration),
+        ``kl``, ``entropy``, ``surrogate_gain``, ``line_search_steps``, ``value_loss``,
+        ``explained_variance``, ``sample_time``, ``update_time``, ``wall_time``. It returns
+        ``False`` to stop. A non-finite loss stops the run with :attr:`stop_reason` set (the last
+        iteration's dict has ``stop_reason``); the parameters stay at their last finite values.
+        """
+        if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
+            raise ValueError(f"total_steps must be a positive int, got {total_steps!r}")
+        with _torch_threads(self.config.torch_threads):
+            self._setup(env)
+            t0 = time.perf_counter()
+            obs, _ = env.reset(seed=self._env_seed)
+            ep_ret = np.zeros(env.num_envs)
+            ep_len = np.zeros(env.num_envs, dtype=np.int64)
+            start = self.env_steps
+            while self.env_steps - start < total_steps and self.stop_reason is None:
+                ts = time.perf_counter()
+                buf, obs, finished = self._sample(env, obs, ep_ret, ep_len)
+                tu = time.perf_counter()
+                stats = self._update(buf)
+                self.iteration += 1
+                info = {
+                    "iteration": self.iteration,
+                    "steps": self.env_steps,
+                    "agent_transitions": self.env_steps * env.n_agents,
+                    "samples": int(buf.actions.size // buf.actions.shape[-1]),
+                    "episode_returns": [r for r, _ in finished],
+                    "episode_lengths": [n for _, n in finished],
+                    "sample_time": tu - ts,
+                    "update_time": time.perf_counter() - tu,
+                    "wall_time": time.perf_counter() - t0,
+                    **stats,
+                }
+                if self.stop_reason is not None:
+                    info["stop_reason"] = self.stop_reason
+                if callback is not None and callback(info) is False:
+                    break
+        return self
+
+    def _sample(self, env: Any, obs: Any, ep_ret: np.ndarray, ep_len: np.ndarray):
+        """Run ``horizon`` steps of every copy; returns the buffer, the last obs and finished episodes.
+
+        Only the actor runs per step; the critic does not change while sampling, so the values of
+        the stored observations are computed afterwards in large batches (:meth:`_values`).
+        """
+        policy, cfg = self.policy, self.config
+        E, N, T = env.num_envs, env.n_agents, cfg.horizon
+        A = policy.action_dim
+        S = self._agents.shape[1]
+        rows = (np.arange(E)[:, None], self._agents)  # (E, S) index into (E, N)
+        buf = _Rollout(obs, T, E, S, A)
+        std = policy.log_std.detach().exp()
+        finished: list[tuple[float, int]] = []
+        with torch.inference_mode():
+            for t in range(T):
+                x, _ = obs_to_torch(obs, policy.layout)
+                mu = policy.mean(x)
+                a = mu + std * torch.randn(mu.shape, generator=self._torch_gen)
+                an = a.numpy().reshape(E, N, A)
+                if not np.isfinite(an).all():
+                    raise TrainingDiverged(f"the policy produced non-finite actions at iteration {self.iteration + 1}")
+                buf.store_obs(t, obs, rows)
+                buf.actions[t] = an[rows]
+                buf.mean[t] = mu.numpy().reshape(E, N, A)[rows]
+                obs, rew, term, trunc, info = env.step(an)
+                alive = info["alive"]
+                r_team = (rew * alive).sum(axis=1) / np.maximum(alive.sum(axis=1), 1)
+                buf.rewards[t] = rew[rows]
+                ep_ret += r_team
+                ep_len += 1
+                done_term, done_trunc = term[:, 0], trunc[:, 0]
+                done = done_term | done_trunc
+                if done.any():
+                    buf.terminated[t], buf.ends[t] = done_term, done
+                    if done_trunc.any():  # keep the final observation: the time limit bootstraps from it
+                        buf.final_obs[t] = (done_trunc, _take(obs, rows))
+                    for e in np.flatnonzero(done):
+                        finished.append((float(ep_ret[e]), int(ep_len[e])))
+                    ep_ret[done], ep_len[done] = 0.0, 0
+                    obs, _ = env.reset(options={"reset_mask": done})
+        buf.last_obs = _take(obs, rows)
+        self.env_steps += T * E
+        return buf, obs, finished
+
+    def _values(self, obs: Any) -> np.ndarray:
+        """Critic values of stored observations ``(..., S, ...)`` -> ``(...)`` in chunks."""
+        x, lead = obs_to_torch(obs, self.policy.layout)
+        n = int(np.prod(lead))
+        out = np.empty(n, np.float64)
+        with torch.inference_mode():
+            for sl in self._chunks(n):
+                out[sl] = self.policy.value(select(x, sl)).numpy()
+        return out.reshape(lead)
+
+    # ----------------------------------------------------------------- update
+    def _batch(self, buf: _Rollout) -> Batch:
+        cfg = self.config
+        T, E, S = buf.values.shape
+        buf.values[:] = self._values(buf.obs)
+        buf.next_values[:-1] = buf.values[1:]
+        buf.next_values[-1] = self._values(buf.last_obs)
+        for t, (mask, final) in buf.final_obs.items():
+            buf.next_values[t][mask] = self._values(final)[mask]
+        term = np.broadcast_to(buf.terminated[..., None], (T, E, S)).reshape(T, E * S)
+        ends = np.broadcast_to(buf.ends[..., None], (T, E, S)).reshape(T, E * S)
+        adv = gae(
+            buf.rewards.reshape(T, -1),
+            buf.values.reshape(T, -1),
+            buf.next_values.reshape(T, -1),
+            term,
+            ends,
+            cfg.gamma,
+            cfg.lam,
+        )
+        ret = adv + buf.values.reshape(T, -1)
+        if not (np.isfinite(adv).all() and np.isfinite(ret).all()):
+            raise TrainingDiverged("non-finite advantages (the value function diverged)")
+        flat_adv = adv.ravel()
+        std = flat_adv.std()
+        flat_adv = (flat_adv - flat_adv.mean()) / (std if std > 0 else 1.0)
+
+        def flat(x: np.ndarray) -> torch.Tensor:
+            return torch.from_numpy(np.ascontiguousarray(x.reshape(T * E * S, *x.shape[3:])))
+
+        obs = {k: flat(v) for k, v in buf.obs.items()} if buf.is_dict else flat(buf.obs)
+        return Batch(
+            obs=obs,
+            actions=flat(buf.actions),
+            old_mean=flat(buf.mean),
+            advantages=torch.from_numpy(flat_adv.astype(np.float32)),
+            returns=torch.from_numpy(ret.ravel().astype(np.float32)),
+            values=torch.from_numpy(buf.values.ravel().astype(np.float32)),
+        )
+
+    def _chunks(self, n: int, step: int = 1) -> Iterator[slice]:
+        size = self.config.chunk
+        for i in range(0, n, size * step):
+            yield slice(i, min(n, i + size * step), step)
+
+    def _losses(self, b: Batch, old_logstd: torch.Tensor, grad: bool = False) -> tuple[float, float, float]:
+        """Surrogate, mean KL(old || new) and entropy over the batch; with ``grad`` accumulates the
+        gradient of the objective (surrogate + entropy bonus) into the actor's ``.grad``."""
+        policy, n = self.policy, len(b)
+        logstd = policy.log_std
+        surr = kl = 0.0
+        for sl in self._chunks(n):
+            with torch.set_grad_enabled(grad):
+                mu = policy.mean(select(b.obs, sl))
+                ratio = torch.exp(
+                    gaussian_logp(b.actions[sl], mu, logstd) - gaussian_logp(b.actions[sl], b.old_mean[sl], old_logstd)
+                )
+                s = (ratio * b.advantages[sl]).sum() / n
+                if grad:
+                    s.backward()
+                surr += float(s.detach())
+                if not grad:
+                    kl += float(gaussian_kl(b.old_mean[sl], old_logstd, mu, logstd).sum()) / n
+        entropy = float((logstd + 0.5 * math.log(2 * math.pi * math.e)).sum())
+        return surr, kl, entropy
+
+    def _fvp_factory(self, b: Batch, old_logstd: torch.Tensor) -> Callable[[torch.Tensor], torch.Tensor]:
+        """``v -> (H_KL + damping I) v`` on every ``fvp_every``-th sample, one retained graph."""
+        policy, cfg = self.policy, self.config
+        params = policy.actor_parameters()
+        idx = slice(0, len(b), cfg.fvp_every)
+        obs = select(b.obs, idx)
+        mu = policy.mean(obs)
+        kl = gaussian_kl(mu.detach(), old_logstd, mu, policy.log_std).mean()
+        grads = _flat(list(torch.autograd.grad(kl, params, create_graph=True)))
+
+        def fvp(v: torch.Tensor) -> torch.Tensor:
+            hv = torch.autograd.grad(torch.dot(grads, v), params, retain_graph=True)
+            return _flat(list(hv)) + cfg.cg_damping * v
+
+        return fvp
+
+    def _update(self, buf: _Rollout) -> dict[str, Any]:
+        cfg, policy = self.config, self.policy
+        b = self._batch(buf)
+        params = policy.actor_parameters()
+        old_logstd = policy.log_std.detach().clone()
+        entropy_bonus = cfg.ent_coef  # the objective's entropy term is state independent
+
+        for p in params:
+            p.grad = None
+        surr_before, _, entropy = self._losses(b, old_logstd, grad=True)
+        g = _flat([p.grad if p.grad is not None else torch.zeros_like(p) for p in params])
+        if entropy_bonus:
+            g[-policy.action_dim :] += entropy_bonus
+        for p in params:
+            p.grad = None
+        stats: dict[str, Any] = {"surrogate_gain": 0.0, "line_search_steps": 0, "kl": 0.0, "entropy": entropy}
+        if not torch.isfinite(g).all():
+            self.stop_reason = f"diverged: non-finite policy gradient at iteration {self.iteration + 1}"
+        elif not torch.allclose(g, torch.zeros_like(g)):
+            fvp = self._fvp_factory(b, old_logstd)
+            step_dir = conjugate_gradient(fvp, g, cfg.cg_iters)
+            shs = 0.5 * torch.dot(step_dir, fvp(step_dir))
+            full = step_dir / torch.sqrt(shs / cfg.max_kl)
+            del fvp
+            before = _flat([p.detach() for p in params]).clone()
+            obj_before = surr_before + entropy_bonus * entropy
+            accepted = False
+            if torch.isfinite(full).all() and float(shs) > 0:
+                frac = 1.0
+                for k in range(cfg.ls_steps):
+                    _set_flat(params, before + frac * full)
+                    surr, kl, ent = self._losses(b, old_logstd)
+                    improve = surr + entropy_bonus * ent - obj_before
+                    if math.isfinite(surr) and math.isfinite(kl) and kl <= cfg.ls_kl_factor * cfg.max_kl and improve >= 0:
+                        stats.update(surrogate_gain=improve, line_search_steps=k + 1, kl=kl, entropy=ent)
+                        accepted = True
+                        break
+                    frac *= 0.5
+            if not accepted:
+                _set_flat(params, before)
+                if not torch.isfinite(full).all():
+                    self.stop_reason = f"diverged: non-finite natural gradient at iteration {self.iteration + 1}"
+        stats.update(self._fit_value(b))
+        if not math.isfinite(stats["value_loss"]):
+            self.stop_reason = f"diverged: non-finite value loss at iteration {self.iteration + 1}"
+        return stats
+
+    def _fit_value(self, b: Batch) -> dict[str, float]:
+        cfg, policy = self.config, self.policy
+        n = len(b)
+        ret = b.returns
+        var = float(ret.var())
+        ev = float("nan") if var == 0 else 1.0 - float((ret - b.values).var()) / var
+        mb = cfg.vf_minibatch * cfg.num_envs
+        losses = []
+        for _ in range(cfg.vf_epochs):
+            perm = torch.randperm(n, generator=self._torch_gen)
+            for i in range(0, n - mb + 1, mb):
+                idx = perm[i : i + mb]
+                loss = ((policy.value(select(b.obs, idx)) - ret[idx]) ** 2).mean()
+                self._vf_opt.zero_grad(set_to_none=True)
+                loss.backward()
+                self._vf_opt.step()
+                losses.append(float(loss))
+        return {"value_loss": float(np.mean(losses)) if losses else float("nan"), "explained_variance": ev}
+
+    # ------------------------------------------------------------- inference
+    def act(self, obs: Any, deterministic: bool = True) -> np.ndarray:
+        """Actions ``(E, N, A)`` for batched observations (the policy's mean when deterministic)."""
+        if self.policy is None:
+            raise RuntimeError("TRPO.act before learn(): the policy is built from the env's spaces")
+        return self.policy.act(obs, deterministic=deterministic, generator=self._torch_gen)
+
+    def save(self, path: str | Path) -> Path:
+        """Write a self-describing checkpoint (see :func:`algos.policies.checkpoint.save_checkpoint`)."""
+        if self.policy is None:
+            raise RuntimeError("TRPO.save before learn(): nothing trained yet")
+        return save_checkpoint(
+            path,
+            self.policy,
+            algo="trpo",
+            hyper=asdict(self.config),
+            iteration=self.iteration,
+            env_steps=self.env_steps,
+            **self._meta,
+        )
