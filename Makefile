@@ -8,19 +8,24 @@ STAMP := $(VENV)/.installed
 export OPENBLAS_NUM_THREADS ?= 1
 export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
-export MUJOCO_GL ?= osmesa
-export PYOPENGL_PLATFORM ?= osmesa
+# No MUJOCO_GL here: it makes `import mujoco` load that GL library. The backend is chosen when a
+# renderer is created (episodic_envs/mujoco_gl.py).
 
-.PHONY: venv bench test lint clean-venv
+.PHONY: sysdeps venv bench test lint clean-venv
 
-$(STAMP): pyproject.toml constraints.txt
+# Debian packages outside the venv (libosmesa6, chromium): installed as root with apt, else the
+# command is printed. Order-only, so it is checked on every run without forcing a reinstall.
+sysdeps:
+	@bash .ci/sysdeps.sh
+
+$(STAMP): pyproject.toml constraints.txt | sysdeps
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q torch==2.13.0
 	$(BIN)/pip install -q -c constraints.txt -e ".[all]"
 	touch $(STAMP)
 
-venv: $(STAMP)
+venv: $(STAMP) | sysdeps
 
 bench: $(STAMP)
 	$(BIN)/pszoo bench benchmarks/configs/quick.yaml

@@ -17,7 +17,8 @@ automatic reset after a bad acceleration (the simulation time jumps back), so ta
 episodes with a documented penalty instead of returning NaN.
 
 Rendering: :func:`render_states` replays recorded states in an off-screen :class:`mujoco.Renderer`
-(``MUJOCO_GL=osmesa`` is set by default before mujoco is imported) and closes it explicitly.
+(made by :func:`make_renderer`, which picks the OpenGL backend only then — see
+:mod:`episodic_envs.mujoco_gl`; simulation needs no GL library) and closes it explicitly.
 """
 
 from __future__ import annotations
@@ -27,12 +28,11 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-os.environ.setdefault("MUJOCO_GL", "osmesa")
-os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from mujoco import rollout as mj_rollout  # noqa: E402
+from episodic_envs.mujoco_gl import ensure_backend
 
 FULL_STATE = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 CTRL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL)
@@ -340,6 +340,15 @@ def first_true(mask: np.ndarray, axis: int = 1) -> np.ndarray:
     return np.where(mask.any(axis=axis), mask.argmax(axis=axis), n)
 
 
+def make_renderer(model: mujoco.MjModel, *, width: int, height: int) -> mujoco.Renderer:
+    """An off-screen :class:`mujoco.Renderer`; the OpenGL backend is chosen (once) here, not at import.
+
+    Raises :class:`RuntimeError` naming the Debian package when no backend is installed.
+    """
+    ensure_backend()
+    return mujoco.Renderer(model, height=height, width=width)
+
+
 def render_states(
     model: mujoco.MjModel,
     states: np.ndarray,
@@ -350,11 +359,11 @@ def render_states(
 ) -> list[np.ndarray]:
     """Off-screen RGB frames ``(H, W, 3) uint8`` of full-physics ``states (T, nstate)``.
 
-    Uses :class:`mujoco.Renderer` (OSMesa by default) and closes it before returning.
+    Uses :func:`make_renderer` (OSMesa when installed) and closes it before returning.
     """
     data = mujoco.MjData(model)
     frames: list[np.ndarray] = []
-    renderer = mujoco.Renderer(model, height=height, width=width)
+    renderer = make_renderer(model, width=width, height=height)
     try:
         for s in states:
             mujoco.mj_setState(model, data, s, FULL_STATE)
@@ -397,6 +406,7 @@ __all__ = [
     "pd_actuator",
     "pd_control",
     "python_loop_rollout",
+    "make_renderer",
     "render_states",
     "sensor_slices",
     "state_slices",

@@ -32,14 +32,11 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-# isort: off
-from episodic_envs import mujoco_core as mc  # first: it sets MUJOCO_GL=osmesa before mujoco is imported
-
-# isort: on
 import gymnasium as gym
 import mujoco
 import numpy as np
 
+from episodic_envs import mujoco_core as mc
 from episodic_envs.blackbox import BlackBoxEnv
 from episodic_envs.promp import ProMP
 
@@ -377,7 +374,7 @@ class MujocoStepEnv(gym.Env):
             return None
         if self._renderer is None:
             w, h = self.render_size
-            self._renderer = mujoco.Renderer(self._model, height=h, width=w)
+            self._renderer = mc.make_renderer(self._model, width=w, height=h)
         self._renderer.update_scene(self._data, camera=self.task.camera)
         return self._renderer.render().copy()
 

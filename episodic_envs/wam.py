@@ -16,10 +16,6 @@ limit, so forces are normalised torques in [-1, 1]).
 
 from __future__ import annotations
 
-# isort: off
-import episodic_envs.mujoco_core  # noqa: F401  (sets MUJOCO_GL=osmesa before mujoco is imported)
-
-# isort: on
 import mujoco
 import numpy as np
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from episodic_envs.blackbox import BlackBoxEnv
 from episodic_envs.controllers import Controller, PDController, PositionController, VelocityController
+from episodic_envs.mujoco_gl import ensure_backend
 from episodic_envs.promp import ProMP
 
 __all__ = ["ProMPWrapper", "make_reacher_promp"]
@@ -160,6 +161,7 @@ class ProMPWrapper(BlackBoxEnv):
         return out
 
     def _render_frames(self, params: np.ndarray, seed: int, every: int) -> list[np.ndarray]:
+        ensure_backend()  # Gymnasium's MuJoCo renderer reads MUJOCO_GL when it creates its context
         env = gym.make(self.env_id, render_mode="rgb_array", **self.env_kwargs)
         try:
             frames: list[np.ndarray] = []

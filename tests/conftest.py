@@ -1,10 +1,12 @@
-"""Test-wide settings: headless rendering back-ends before anything imports mujoco/pygame."""
+"""Test-wide settings: headless back-ends for pygame and matplotlib.
+
+MuJoCo's OpenGL backend is deliberately not set here: ``MUJOCO_GL`` makes ``import mujoco`` load
+that library, and tests that render ask for it through :func:`system_deps.require_gl`.
+"""
 
 from __future__ import annotations
 
 import os
 
-os.environ.setdefault("MUJOCO_GL", "osmesa")
-os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("MPLBACKEND", "Agg")

@@ -2,7 +2,8 @@
 
 Resolution order: ``$PSZOO_GOLDEN_DIR``, ``<repo>/../shared/golden``, ``/work/shared/golden``.
 Without any of them the golden tests are skipped with a reason — except under CI (``CI=true``),
-where missing golden data is an error, so a wrong path can never pass silently.
+where missing golden data is an error, so a wrong path can never pass silently
+(:func:`system_deps.missing`, shared with the system-package requirements).
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import pytest
+from system_deps import missing
 
 _CANDIDATES = [
     Path(os.environ["PSZOO_GOLDEN_DIR"]) if os.environ.get("PSZOO_GOLDEN_DIR") else None,
@@ -23,8 +24,5 @@ GOLDEN: Path = next((p for p in _CANDIDATES if p is not None and p.is_dir()), _C
 def require_golden() -> Path:
     """The golden folder; skips (or, under CI, fails) the calling test when it is missing."""
     if not GOLDEN.is_dir():
-        msg = f"golden data not found (looked in {[str(p) for p in _CANDIDATES if p]}); set PSZOO_GOLDEN_DIR"
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(msg)
-        pytest.skip(msg)
+        missing(f"golden data not found (looked in {[str(p) for p in _CANDIDATES if p]}); set PSZOO_GOLDEN_DIR")
     return GOLDEN

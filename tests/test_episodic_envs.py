@@ -6,18 +6,14 @@ Ids whose module has not landed yet are skipped with a reason; everything else m
 from __future__ import annotations
 
 import importlib.util
-import os
 import warnings
 
-os.environ.setdefault("MUJOCO_GL", "osmesa")
-os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
 
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from gymnasium.utils.env_checker import check_env  # noqa: E402
-
-import registry  # noqa: E402
+import registry
 
 EPISODIC = registry.list_tasks("episodic")
 BLACKBOX = [t for t in EPISODIC if "ProMP" in t]  # naming convention; asserted in the test

@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-import os
+import gymnasium as gym
+import numpy as np
+import pytest
+from system_deps import require_gl
 
-os.environ.setdefault("MUJOCO_GL", "osmesa")
-os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
-
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-import registry  # noqa: E402, F401
-from episodic_envs.wrappers import ProMPWrapper, make_reacher_promp  # noqa: E402
+import registry  # noqa: F401
+from episodic_envs.wrappers import ProMPWrapper, make_reacher_promp
 
 pytest.importorskip("mujoco")
 
@@ -43,6 +39,7 @@ def test_wrapper_rejects_bad_configuration() -> None:
 
 
 def test_reacher_render_frames() -> None:
+    require_gl()
     env = make_reacher_promp(env_kwargs=dict(width=64, height=64))
     frames = env.render_frames(np.zeros(10), seed=0, every=25)
     env.close()

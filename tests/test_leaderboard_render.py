@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from system_deps import require_chromium
 from test_runner_fakes import fake_config
 
 from benchmarks.leaderboard.cli import leaderboard_main
@@ -17,7 +18,6 @@ from benchmarks.runner.grid import expand
 from benchmarks.runner.runner import run_grid
 from benchmarks.runner.store import Store
 
-CHROMIUM = "/usr/bin/chromium"
 ALGOS = ("es", "es_big")
 
 
@@ -97,8 +97,7 @@ def test_render_without_bbob_and_empty_store(fixture_db: Path, tmp_path: Path) -
 @pytest.mark.browser
 def test_page_in_headless_chromium(fixture_db: Path, tmp_path: Path) -> None:
     sync_api = pytest.importorskip("playwright.sync_api")
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"{CHROMIUM} not installed")
+    chromium = require_chromium()
     out = tmp_path / "board"
     assert _render(fixture_db, out) == 0
     page_file = out / "index.html"
@@ -107,7 +106,7 @@ def test_page_in_headless_chromium(fixture_db: Path, tmp_path: Path) -> None:
     errors: list[str] = []
     with sync_api.sync_playwright() as pw:
         ctx = pw.chromium.launch_persistent_context(
-            str(tmp_path / "profile"), executable_path=CHROMIUM, headless=True, args=args
+            str(tmp_path / "profile"), executable_path=chromium, headless=True, args=args
         )
         try:
             page = ctx.new_page()
@@ -133,7 +132,7 @@ def test_page_in_headless_chromium(fixture_db: Path, tmp_path: Path) -> None:
     (out / "broken.html").write_text(page_file.read_text().replace("plots/curves-", "plots/missing-", 1))
     with sync_api.sync_playwright() as pw:
         ctx = pw.chromium.launch_persistent_context(
-            str(tmp_path / "profile2"), executable_path=CHROMIUM, headless=True, args=args
+            str(tmp_path / "profile2"), executable_path=chromium, headless=True, args=args
         )
         try:
             page = ctx.new_page()

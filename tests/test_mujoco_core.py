@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from system_deps import require_gl
 
 from episodic_envs import mujoco_core as mc
 from episodic_envs import wam
@@ -148,6 +149,7 @@ def test_wam_masses_and_limits() -> None:
 
 
 def test_render_states_offscreen(sim: mc.BatchedSim) -> None:
+    require_gl()
     init = np.repeat(sim.make_state()[None], 1, axis=0)
     rec = sim.run(init, _controls(1, 10))
     frames = mc.render_states(sim.model, rec.state[0, ::5], width=64, height=48)

@@ -10,6 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from system_deps import require_gl
 
 import registry  # noqa: F401  (registers the pszoo ids)
 
@@ -214,6 +215,7 @@ def test_table_tennis_twin_hands_over_at_the_hit() -> None:
 
 @pytest.mark.parametrize("task_id", sorted(PROMP))
 def test_render_frames(task_id: str) -> None:
+    require_gl()
     env = gym.make(task_id, n_threads=1, render_mode="rgb_array").unwrapped
     env.render_size = (96, 72)
     _, n_steps, _ = PROMP[task_id]

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-# isort: off
-from episodic_envs import mujoco_core as mc  # first: it sets MUJOCO_GL=osmesa before mujoco is imported
-
-# isort: on
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from episodic_envs import mujoco_core as mc
 from episodic_envs import wam
 from episodic_envs.mujoco_envs import Control, Episodes, MujocoProMPEnv, MujocoStepEnv, MujocoTask
 from episodic_envs.tasks.table_tennis import rho

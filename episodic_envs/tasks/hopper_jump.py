@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-# isort: off
-from episodic_envs import mujoco_core as mc  # first: it sets MUJOCO_GL=osmesa before mujoco is imported
-
-# isort: on
 import os
 from typing import Any
 
@@ -13,6 +9,7 @@ import gymnasium
 import mujoco
 import numpy as np
 
+from episodic_envs import mujoco_core as mc
 from episodic_envs.mujoco_envs import Control, Episodes, MujocoProMPEnv, MujocoStepEnv, MujocoTask
 
 #: Gymnasium's Hopper-v5 model, loaded with MjSpec and extended at run time
