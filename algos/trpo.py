@@ -82,9 +82,8 @@ class TRPOConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"TRPOConfig.{name} must be a positive int, got {v!r}")
-        if self.sub_agents is not None and (
-            isinstance(self.sub_agents, bool) or not isinstance(self.sub_agents, (int, np.integer)) or self.sub_agents < 1
-        ):
+        sub = self.sub_agents
+        if sub is not None and (isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 1):
             raise ValueError(f"TRPOConfig.sub_agents must be a positive int or None, got {self.sub_agents!r}")
         for name in ("max_kl", "cg_damping", "ls_kl_factor", "vf_lr"):
             v = getattr(self, name)
@@ -298,7 +297,10 @@ class TRPO:
             self._vf_opt = torch.optim.Adam(self.policy.critic_parameters(), lr=self.config.vf_lr)
             N = task.n_agents
             S = N if self.config.sub_agents is None else min(self.config.sub_agents, N)
-            self._agents = np.stack([self._rng.choice(N, S, replace=False) for _ in range(env.num_envs)])
+            if S == N:  # all agents, in order
+                self._agents = np.tile(np.arange(N), (env.num_envs, 1))
+            else:  # drawn once per run, per copy (the original's per-worker draw)
+                self._agents = np.stack([self._rng.choice(N, S, replace=False) for _ in range(env.num_envs)])
             self._meta = {
                 "task_id": getattr(env, "task_id", None),
                 "task_kwargs": dict(getattr(env, "task_kwargs", {}) or {}),
@@ -319,8 +321,9 @@ class TRPO:
         update), ``episode_returns`` / ``episode_lengths`` (episodes finished in this iteration),
         ``kl``, ``entropy``, ``surrogate_gain``, ``line_search_steps``, ``value_loss``,
         ``explained_variance``, ``sample_time``, ``update_time``, ``wall_time``. It returns
-        ``False`` to stop. A non-finite loss stops the run with :attr:`stop_reason` set (the last
-        iteration's dict has ``stop_reason``); the parameters stay at their last finite values.
+        ``False`` to stop. A non-finite action, advantage, loss or gradient stops the run: the
+        parameters are left at their last finite values, :attr:`stop_reason` says what happened and
+        the callback gets one last dict with ``steps`` and ``stop_reason``.
         """
         if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
             raise ValueError(f"total_steps must be a positive int, got {total_steps!r}")
@@ -333,9 +336,16 @@ class TRPO:
             start = self.env_steps
             while self.env_steps - start < total_steps and self.stop_reason is None:
                 ts = time.perf_counter()
-                buf, obs, finished = self._sample(env, obs, ep_ret, ep_len)
-                tu = time.perf_counter()
-                stats = self._update(buf)
+                try:
+                    buf, obs, finished = self._sample(env, obs, ep_ret, ep_len)
+                    tu = time.perf_counter()
+                    stats = self._update(buf)
+                except TrainingDiverged as exc:
+                    self.stop_reason = f"diverged at iteration {self.iteration + 1}: {exc}"
+                    if callback is not None:
+                        callback({"iteration": self.iteration, "steps": self.env_steps,
+                                  "stop_reason": self.stop_reason})
+                    break
                 self.iteration += 1
                 info = {
                     "iteration": self.iteration,
@@ -349,8 +359,6 @@ class TRPO:
                     "wall_time": time.perf_counter() - t0,
                     **stats,
                 }
-                if self.stop_reason is not None:
-                    info["stop_reason"] = self.stop_reason
                 if callback is not None and callback(info) is False:
                     break
         return self
@@ -473,7 +481,7 @@ class TRPO:
                 surr += float(s.detach())
                 if not grad:
                     kl += float(gaussian_kl(b.old_mean[sl], old_logstd, mu, logstd).sum()) / n
-        entropy = float((logstd + 0.5 * math.log(2 * math.pi * math.e)).sum())
+        entropy = float((logstd.detach() + 0.5 * math.log(2 * math.pi * math.e)).sum())
         return surr, kl, entropy
 
     def _fvp_factory(self, b: Batch, old_logstd: torch.Tensor) -> Callable[[torch.Tensor], torch.Tensor]:
@@ -508,9 +516,9 @@ class TRPO:
         for p in params:
             p.grad = None
         stats: dict[str, Any] = {"surrogate_gain": 0.0, "line_search_steps": 0, "kl": 0.0, "entropy": entropy}
-        if not torch.isfinite(g).all():
-            self.stop_reason = f"diverged: non-finite policy gradient at iteration {self.iteration + 1}"
-        elif not torch.allclose(g, torch.zeros_like(g)):
+        if not (math.isfinite(surr_before) and torch.isfinite(g).all()):
+            raise TrainingDiverged("non-finite surrogate loss or policy gradient")
+        if not torch.allclose(g, torch.zeros_like(g)):
             fvp = self._fvp_factory(b, old_logstd)
             step_dir = conjugate_gradient(fvp, g, cfg.cg_iters)
             shs = 0.5 * torch.dot(step_dir, fvp(step_dir))
@@ -525,7 +533,8 @@ class TRPO:
                     _set_flat(params, before + frac * full)
                     surr, kl, ent = self._losses(b, old_logstd)
                     improve = surr + entropy_bonus * ent - obj_before
-                    if math.isfinite(surr) and math.isfinite(kl) and kl <= cfg.ls_kl_factor * cfg.max_kl and improve >= 0:
+                    ok = math.isfinite(surr) and math.isfinite(kl)
+                    if ok and kl <= cfg.ls_kl_factor * cfg.max_kl and improve >= 0:
                         stats.update(surrogate_gain=improve, line_search_steps=k + 1, kl=kl, entropy=ent)
                         accepted = True
                         break
@@ -533,10 +542,12 @@ class TRPO:
             if not accepted:
                 _set_flat(params, before)
                 if not torch.isfinite(full).all():
-                    self.stop_reason = f"diverged: non-finite natural gradient at iteration {self.iteration + 1}"
+                    raise TrainingDiverged("non-finite natural-gradient step (conjugate gradient)")
+        critic_before = {k: v.clone() for k, v in policy.critic.state_dict().items()}
         stats.update(self._fit_value(b))
         if not math.isfinite(stats["value_loss"]):
-            self.stop_reason = f"diverged: non-finite value loss at iteration {self.iteration + 1}"
+            policy.critic.load_state_dict(critic_before)
+            raise TrainingDiverged("non-finite value loss")
         return stats
 
     def _fit_value(self, b: Batch) -> dict[str, float]:
@@ -545,7 +556,7 @@ class TRPO:
         ret = b.returns
         var = float(ret.var())
         ev = float("nan") if var == 0 else 1.0 - float((ret - b.values).var()) / var
-        mb = cfg.vf_minibatch * cfg.num_envs
+        mb = min(cfg.vf_minibatch * cfg.num_envs, n)  # the original's 64 per worker, averaged over workers
         losses = []
         for _ in range(cfg.vf_epochs):
             perm = torch.randperm(n, generator=self._torch_gen)
@@ -555,7 +566,7 @@ class TRPO:
                 self._vf_opt.zero_grad(set_to_none=True)
                 loss.backward()
                 self._vf_opt.step()
-                losses.append(float(loss))
+                losses.append(float(loss.detach()))
         return {"value_loss": float(np.mean(losses)) if losses else float("nan"), "explained_variance": ev}
 
     # ------------------------------------------------------------- inference

@@ -17,8 +17,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from gymnasium import spaces
 
 from algos.policies.networks import ObsLayout, SwarmPolicy, obs_to_torch, select
@@ -59,7 +57,9 @@ def layout_of(kind: str, observation_space: spaces.Space, local_dim: int | None 
             evader_features=int(sp["evaders"].shape[-1]) if has_ev else 0,
         )
     if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
-        raise ValueError(f"policy 'mlp' reads a flat Box observation (hist2d/rbf/concat/moments), got {observation_space}")
+        raise ValueError(
+            f"policy 'mlp' reads a flat Box observation (hist2d/rbf/concat/moments), got {observation_space}"
+        )
     if local_dim is None:
         raise ValueError("policy 'mlp' needs local_dim (the number of local features ending the flat observation)")
     dim = int(observation_space.shape[0])

@@ -64,7 +64,10 @@ def obs_to_torch(obs: Any, layout: ObsLayout) -> tuple[dict[str, torch.Tensor] |
                 f"obs['neighbors'] must have shape (..., K, {layout.pair_features}), got {tuple(nbr.shape)}"
             )
         lead = tuple(nbr.shape[:-2])
-        out = {"neighbors": nbr.reshape(-1, *nbr.shape[-2:]), "mask": _as_tensor(obs["mask"]).reshape(-1, nbr.shape[-2])}
+        out = {
+            "neighbors": nbr.reshape(-1, *nbr.shape[-2:]),
+            "mask": _as_tensor(obs["mask"]).reshape(-1, nbr.shape[-2]),
+        }
         if layout.evader_features:
             if "evaders" not in obs or "evader_mask" not in obs:
                 raise ValueError(f"this policy needs an evader set; observation keys: {sorted(obs)}")
