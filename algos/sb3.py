@@ -1,0 +1,210 @@
+"""Stable-Baselines3 adapters: the zoo's set embedding as an SB3 features extractor, and sb3-contrib's
+TRPO set up as close to the thesis's swarm TRPO (:mod:`algos.trpo`) as it allows — the cross-check.
+
+Both train on the SB3 ``VecEnv`` façade over (env copy, agent) pairs
+(:func:`swarm_envs.sb3.make_sb3_vec_env`), whose sub-env ``k`` is agent ``k % N`` of copy ``k // N``::
+
+    from swarm_envs.sb3 import make_sb3_vec_env
+    from algos.sb3 import make_sb3_trpo
+    venv = make_sb3_vec_env("pszoo/RendezvousGlobal-v0", num_envs=10, seed=0, feature_set="extended")
+    model = make_sb3_trpo(venv, horizon=512, seed=0)   # one rollout = 10 x 512 env steps
+    model.learn(total_timesteps=100 * 10 * 512 * venv.task.n_agents)   # SB3 counts agent transitions
+
+Requires ``stable-baselines3`` and ``sb3-contrib`` (extra ``[sb3]``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+from algos.policies.pooling import SetEmbedding, normc_
+
+
+class SetEmbeddingExtractor(BaseFeaturesExtractor):
+    """``[SetEmbedding(neighbors, mask), [SetEmbedding(evaders, evader_mask)], [local]]`` for SB3.
+
+    Reads the ``set`` observation model's Dict (keys ``neighbors``, ``mask``, optional ``local``,
+    optional ``evaders`` + ``evader_mask``); the embeddings are the very
+    :class:`~algos.policies.pooling.SetEmbedding` modules of the zoo's policies (``embed``,
+    ``embed_evaders``), so the output is the input of the thesis's ReLU layer (Fig. 4.1a).
+    ``features_dim = features * (1 or 2) + local``.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        features: int = 64,
+        pooling: str = "mean",
+        alpha: float = 1.0,
+        seed: int | None = None,
+    ) -> None:
+        if not isinstance(observation_space, spaces.Dict) or not {"neighbors", "mask"} <= set(observation_space.spaces):
+            raise ValueError(
+                f"SetEmbeddingExtractor reads the 'set' observation model (a Dict with 'neighbors' and 'mask'), "
+                f"got {observation_space}"
+            )
+        sp = observation_space.spaces
+        has_ev = "evaders" in sp
+        if has_ev and "evader_mask" not in sp:
+            raise ValueError("the observation has 'evaders' but no 'evader_mask'")
+        local = int(sp["local"].shape[-1]) if "local" in sp else 0
+        super().__init__(observation_space, features * (2 if has_ev else 1) + local)
+        g = torch.Generator().manual_seed(int(seed)) if seed is not None else None
+        self.embed = SetEmbedding(int(sp["neighbors"].shape[-1]), features, pooling, alpha, g)
+        self.embed_evaders = SetEmbedding(int(sp["evaders"].shape[-1]), features, pooling, alpha, g) if has_ev else None
+        self.has_local = local > 0
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        parts = [self.embed(observations["neighbors"], observations["mask"])]
+        if self.embed_evaders is not None:
+            parts.append(self.embed_evaders(observations["evaders"], observations["evader_mask"]))
+        if self.has_local:
+            parts.append(observations["local"])
+        return torch.cat(parts, dim=-1)
+
+
+def normc_init_(policy: nn.Module, seed: int = 0) -> None:
+    """Re-initialise an SB3 ``ActorCriticPolicy`` as the zoo's policies are (OpenAI baselines'
+    ``normc``): gain 1 for the embeddings, the hidden layers and the value output, 0.01 for the action
+    mean, zero biases. In place, so the optimizer built by SB3 keeps its parameters."""
+    g = torch.Generator().manual_seed(int(seed))
+    for name, module in policy.named_modules():
+        if isinstance(module, nn.Linear):
+            normc_(module.weight, 0.01 if name == "action_net" else 1.0, g)
+            nn.init.zeros_(module.bias)
+
+
+#: SB3 ``ActorCriticPolicy`` module -> :class:`~algos.policies.SwarmPolicy` module (set trunks)
+_SWARM_MODULES = {
+    "pi_features_extractor.embed": "actor.embed",
+    "pi_features_extractor.embed_evaders": "actor.embed_evaders",
+    "mlp_extractor.policy_net.0": "actor.fc",
+    "action_net": "actor.out",
+    "vf_features_extractor.embed": "critic.embed",
+    "vf_features_extractor.embed_evaders": "critic.embed_evaders",
+    "mlp_extractor.value_net.0": "critic.fc",
+    "value_net": "critic.out",
+}
+
+
+def load_swarm_policy_(sb3_policy: nn.Module, swarm_policy: nn.Module) -> None:
+    """Copy the weights of a set-observation :class:`~algos.policies.SwarmPolicy` into the SB3 policy
+    of :func:`make_sb3_trpo` (same architecture: both then compute the same action means, log-std
+    and values). In place; raises ``ValueError`` when the shapes differ."""
+    if getattr(sb3_policy, "share_features_extractor", True):
+        raise ValueError("the SB3 policy shares its features extractor; build it with share_features_extractor=False")
+
+    def get(root: nn.Module, path: str) -> nn.Module | None:
+        for part in path.split("."):
+            root = getattr(root, part, None)
+            if root is None:
+                return None
+        return root
+
+    with torch.no_grad():
+        for d_name, s_name in _SWARM_MODULES.items():
+            a, b = get(sb3_policy, d_name), get(swarm_policy, s_name)
+            if (a is None) != (b is None):
+                raise ValueError(f"{d_name} (SB3) and {s_name} (SwarmPolicy) do not both exist")
+            if a is None:
+                continue
+            for (pn, p), (qn, q) in zip(a.named_parameters(), b.named_parameters(), strict=True):
+                if pn != qn or p.shape != q.shape:
+                    raise ValueError(f"{d_name}.{pn} {tuple(p.shape)} != {s_name}.{qn} {tuple(q.shape)}")
+                p.copy_(q)
+        sb3_policy.log_std.copy_(swarm_policy.log_std)
+
+
+def make_sb3_trpo(
+    venv: Any,
+    horizon: int = 2048,
+    seed: int = 0,
+    *,
+    pooling: str = "mean",
+    hidden: int = 64,
+    alpha: float = 1.0,
+    thesis_init: bool = True,
+    **overrides: Any,
+):
+    """sb3-contrib ``TRPO`` with the thesis's network and settings on an SB3 swarm façade ``venv``.
+
+    Network (``MultiInputPolicy``): :class:`SetEmbeddingExtractor` (+ local features), one ``hidden``
+    ReLU layer, the output — for the actor and, with its *own* extractor
+    (``share_features_extractor=False``), for the critic, like the thesis's separate value net; a
+    state-independent log-std starting at 0; normc initialisation (``thesis_init``; else SB3's
+    orthogonal one). Settings: ``n_steps = horizon`` (one rollout = ``E * horizon`` env steps =
+    ``E * horizon * N`` agent transitions, one iteration of ``algos.trpo.TRPO(num_envs=E,
+    horizon=horizon)``), ``gamma 0.99``, ``gae_lambda 0.98``, ``target_kl 0.01``, ``cg_max_steps 10``,
+    ``cg_damping 0.1``, line search halving (``line_search_shrinking_factor 0.5``) up to 10 times,
+    critic: Adam lr 1e-3 (eps 1e-8, baselines' MpiAdam; SB3 would use 1e-5), ``n_critic_updates 5``
+    epochs of minibatches of ``batch_size = 64 * E`` (the thesis's 64 per worker, 10 workers averaged).
+    ``overrides`` go to ``TRPO(...)`` (e.g. ``verbose``, ``device``, ``sub_sampling_factor``).
+
+    Where sb3-contrib's TRPO differs from the thesis's (the author's ``trpo_mpi``; :mod:`algos.trpo`):
+
+    * **defaults** — sb3-contrib uses ``cg_max_steps 15``, ``line_search_shrinking_factor 0.8``,
+      ``gae_lambda 0.95``, ``n_critic_updates 10``, ``batch_size 128``, Adam eps 1e-5 and orthogonal
+      init (gain sqrt 2, also on the features extractor); all set to the thesis's values here.
+    * **sampling** — SB3's rollout uses *every* agent as a sub-env: all ``N`` agents' transitions go
+      into the gradient, the Fisher-vector products, the line search and the critic fit (2.5x the
+      thesis's samples at N = 20, so the critic makes 2.5x as many Adam steps per iteration). The
+      thesis keeps 8 agents per copy (drawn once per run) and takes the Fisher-vector products on
+      every 5th of those samples. sb3-contrib's ``sub_sampling_factor`` (1 here) is something else: it
+      thins the whole policy step (gradient, FVP, line search) by a stride, not the agents.
+    * **line search** — accepts the first step with ``KL(new || old) < target_kl`` (strict, reverse
+      KL) and a strictly better surrogate; the thesis accepts ``KL(old || new) <= 1.5 max_kl`` and a
+      non-worse surrogate. Both scale the full step to ``0.5 s^T F s = max_kl``, so sb3's strict bound
+      rejects more full steps (each rejection halves the step).
+    * **values** — SB3 evaluates the critic at every rollout step and bootstraps a time-limit
+      truncation by adding ``gamma V(terminal_observation)`` to the reward, one forward pass per
+      truncated sub-env (all ``E * N`` at once here, since a copy's agents end together); the thesis
+      computes the values after the rollout in large batches, the same bootstrap in GAE.
+    * **critic minibatches** — SB3 keeps the partial last minibatch, the thesis drops it.
+    * **action clipping** — SB3 clips sampled actions to the action box before stepping (the
+      env clips them too, so the dynamics are the same); it stores the unclipped ones.
+    """
+    from sb3_contrib import TRPO
+
+    n_copies = int(venv.task.num_envs) if hasattr(venv, "task") else 1
+    policy_kwargs = dict(
+        features_extractor_class=SetEmbeddingExtractor,
+        features_extractor_kwargs=dict(features=hidden, pooling=pooling, alpha=alpha),
+        share_features_extractor=False,
+        net_arch=dict(pi=[hidden], vf=[hidden]),
+        activation_fn=nn.ReLU,
+        log_std_init=0.0,
+        ortho_init=not thesis_init,
+        optimizer_kwargs=dict(eps=1e-8),
+    )
+    settings: dict[str, Any] = dict(
+        learning_rate=1e-3,
+        n_steps=int(horizon),
+        batch_size=64 * n_copies,
+        gamma=0.99,
+        gae_lambda=0.98,
+        target_kl=0.01,
+        cg_max_steps=10,
+        cg_damping=0.1,
+        line_search_shrinking_factor=0.5,
+        line_search_max_iter=10,
+        n_critic_updates=5,
+        normalize_advantage=True,
+        sub_sampling_factor=1,
+        seed=int(seed),
+        device="cpu",
+        verbose=0,
+    )
+    policy_kwargs.update(overrides.pop("policy_kwargs", {}) or {})
+    settings.update(overrides)
+    model = TRPO("MultiInputPolicy", venv, policy_kwargs=policy_kwargs, **settings)
+    if thesis_init:
+        normc_init_(model.policy, seed)
+    return model
+
+
+__all__ = ["SetEmbeddingExtractor", "load_swarm_policy_", "make_sb3_trpo", "normc_init_"]
