@@ -67,7 +67,12 @@ def bench_main(argv: Sequence[str]) -> int:
     p.add_argument("--db", default=None, help=f"results database (default: the config's db or {DEFAULT_DB})")
     p.add_argument("--tasks", nargs="+", default=None, help="only these task labels")
     p.add_argument("--algos", nargs="+", default=None, help="only these algorithm labels")
-    p.add_argument("--rerun", action="store_true", help="run finished runs again too (e.g. after a code change)")
+    p.add_argument(
+        "--rerun",
+        action="store_true",
+        help="run finished runs again too (e.g. after a code change); each keeps its result until the new one is"
+        " complete, and an interrupted rerun is finished by the same command without --rerun",
+    )
     p.add_argument("--dry-run", action="store_true", help="validate and list the grid, run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
@@ -95,6 +100,11 @@ def bench_main(argv: Sequence[str]) -> int:
             report = run_grid(specs, store, executor, progress=not args.no_progress, rerun=args.rerun)
         except KeyboardInterrupt:
             msg = "interrupted; finished runs are stored, rerun the same command to resume"
+            if args.rerun:
+                msg = (
+                    "interrupted; runs not re-run yet keep their previous results; "
+                    "run the command again without --rerun to finish the rerun"
+                )
             print(f"\npszoo bench: {msg}", file=sys.stderr)
             return 130
     print(summarize(report))

@@ -1,4 +1,9 @@
-"""Run a grid of trials: skip what the store has done, claim the rest, execute, record, show progress."""
+"""Run a grid of trials: skip what the store has done, claim the rest, execute, record, show progress.
+
+``rerun`` claims finished runs too, without touching their results: each one is replaced only when
+its new attempt is complete (:meth:`Store.record`). An interrupted rerun leaves its unfinished runs
+claimed; a later call without ``rerun`` finishes exactly those.
+"""
 
 from __future__ import annotations
 
@@ -22,7 +27,8 @@ class GridReport:
     total: int
     skipped: int = 0
     done: int = 0
-    failed: list[tuple[str, str]] = field(default_factory=list)  # (label, first line of the error)
+    failed: list[tuple[str, str]] = field(default_factory=list)  # (label, last line of the error)
+    resumed_reruns: int = 0  # finished runs with a claimed, unrecorded rerun that this call ran again
 
 
 def _label(spec: TrialSpec) -> str:
@@ -36,24 +42,24 @@ def run_grid(
     progress: bool = True,
     rerun: bool = False,
 ) -> GridReport:
-    """Run every spec whose run is not ``done`` in ``store`` (``rerun``: every spec); counts and failures."""
+    """Run every spec whose run is not ``done`` or has a pending claim (``rerun``: every spec); counts and failures."""
     ids = [s.run_id for s in specs]
     if len(set(ids)) != len(ids):
         raise ValueError("the grid contains duplicate trials (same experiment, task, algorithm, seed and settings)")
-    status = store.statuses(ids)
-    todo = list(specs) if rerun else [s for s in specs if status.get(s.run_id) != "done"]
+    status, pending = store.statuses(ids), store.pending(ids)
+    todo = list(specs) if rerun else [s for s in specs if status.get(s.run_id) != "done" or s.run_id in pending]
     report = GridReport(total=len(specs), skipped=len(specs) - len(todo))
+    if not rerun:
+        report.resumed_reruns = sum(status.get(s.run_id) == "done" for s in todo)
     if not todo:
         return report
-    sha, versions = git_sha(), package_versions()
-    for s in todo:
-        store.claim(s, sha, versions)
+    store.claim_many(todo, git_sha(), package_versions())  # one transaction: all claimed or none
     best: dict[str, tuple[float, str]] = {}
     bar = tqdm(total=len(specs), initial=report.skipped, desc="runs", unit="run", disable=not progress, smoothing=0)
     try:
         for i, result in executor.run(execute_trial, [asdict(s) for s in todo]):
             spec = todo[i]
-            store.record(spec.run_id, result)
+            replaced = store.record(spec.run_id, result)
             if result["status"] == "done":
                 report.done += 1
                 rows = result["iterations"]
@@ -64,7 +70,8 @@ def run_grid(
                 bar.set_postfix_str(f"best {spec.task}: {value:.4g} ({algo})", refresh=False)
             else:
                 err = (result.get("error") or "").strip().splitlines()
-                report.failed.append((_label(spec), err[-1] if err else "unknown error"))
+                msg = err[-1] if err else "unknown error"
+                report.failed.append((_label(spec), msg if replaced else f"{msg} (the previous result is kept)"))
                 bar.set_postfix_str(f"FAILED {_label(spec)}", refresh=False)
             bar.update(1)
     finally:
@@ -75,5 +82,7 @@ def run_grid(
 def summarize(report: GridReport) -> str:
     """One-paragraph text summary of a :class:`GridReport`."""
     lines = [f"{report.total} runs: {report.done} run now, {report.skipped} already done, {len(report.failed)} failed"]
+    if report.resumed_reruns:
+        lines[0] += f"; resumed the interrupted rerun of {report.resumed_reruns} finished run(s)"
     lines += [f"  FAILED {label}: {err}" for label, err in report.failed]
     return "\n".join(lines)

@@ -1,14 +1,22 @@
 """The results store: one SQLite file in WAL mode, one row per run plus per-iteration metrics.
 
-Crash safety: every state change is one transaction (``BEGIN IMMEDIATE`` … ``COMMIT``). A run is
-claimed with status ``running``; its iterations and its ``done`` status are written together in a
-single transaction when the trial has finished, after deleting whatever an earlier, interrupted
-attempt may have left. A SIGKILL therefore leaves either the old state or the new one — never a
-duplicate run (``run_id`` is the primary key) nor a half-written run. On rerun ``done`` runs are
-skipped and ``running`` (interrupted) or ``failed`` runs are run again.
+Crash safety: every state change is one transaction (``BEGIN IMMEDIATE`` … ``COMMIT``).
+
+* :meth:`Store.claim` registers an attempt in ``claims`` (attempt number, git SHA, versions). A
+  run that has no finished result yet gets status ``running``; a ``done`` run that is re-run
+  (``--rerun``) keeps its status, totals and iterations untouched while the attempt is pending.
+* :meth:`Store.record` swaps the attempt's result in, in one transaction: the old iteration rows
+  are deleted, the new ones inserted, the totals and provenance updated and the claim dropped. A
+  failed attempt never replaces a ``done`` result: it only notes its error and its claim stays,
+  so the rerun is tried again on resume.
+
+A SIGKILL at any moment therefore leaves every run as it was or with its new complete result —
+never a duplicate run (``run_id`` is the primary key), a half-written run, or a finished run lost.
+On resume ``done`` runs without a pending claim are skipped; ``running`` (interrupted), ``failed``
+and claimed (interrupted rerun) runs are run again.
 
 The store is single-writer: the runner's parent process does all writes; workers only compute.
-Schema: see ``benchmarks/README.md``.
+Schema: see ``benchmarks/README.md``. Version 1 stores (no ``claims`` table) are migrated on open.
 """
 
 from __future__ import annotations
@@ -21,7 +29,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: versions :meth:`Store.__init__` upgrades in place (2 only added the ``claims`` table)
+MIGRATABLE_VERSIONS = (1,)
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -84,6 +94,13 @@ CREATE TABLE IF NOT EXISTS experiments (
     commands_json TEXT NOT NULL,
     updated_at REAL NOT NULL
 );
+CREATE TABLE IF NOT EXISTS claims (
+    run_id TEXT PRIMARY KEY REFERENCES runs (run_id) ON DELETE CASCADE,
+    attempt INTEGER NOT NULL,
+    git_sha TEXT,
+    versions_json TEXT,
+    claimed_at REAL NOT NULL
+);
 CREATE INDEX IF NOT EXISTS runs_by_group ON runs (experiment, task, algo, status);
 """
 
@@ -117,13 +134,15 @@ class Store:
             raise RuntimeError(f"{self.path}: could not switch SQLite to WAL mode (got {mode!r})")
         self.conn.execute("PRAGMA synchronous=NORMAL")
         self.conn.execute("PRAGMA foreign_keys=ON")
-        with self.transaction():
+        with self.transaction():  # DDL is transactional in SQLite: a refused newer store is left as it was
             for stmt in SCHEMA.split(";"):
                 if stmt.strip():
                     self.conn.execute(stmt)
             row = self.conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
             if row is None:
                 self.conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+            elif int(row[0]) in MIGRATABLE_VERSIONS:  # v1 -> v2: the CREATE ... IF NOT EXISTS above added `claims`
+                self.conn.execute("UPDATE meta SET value=? WHERE key='schema_version'", (str(SCHEMA_VERSION),))
             elif int(row[0]) != SCHEMA_VERSION:
                 raise RuntimeError(f"{self.path}: schema version {row[0]}, this code writes {SCHEMA_VERSION}")
 
@@ -158,44 +177,94 @@ class Store:
             out.update({r["run_id"]: r["status"] for r in self.conn.execute(q, chunk)})
         return out
 
-    def claim(self, spec: Any, git_sha: str | None, versions: dict[str, str]) -> None:
-        """Insert (or reset) the run of ``spec`` with status ``running`` and no iterations."""
-        now = time.time()
-        with self.transaction() as c:
-            c.execute("DELETE FROM iterations WHERE run_id=?", (spec.run_id,))
-            c.execute(
-                """INSERT INTO runs (run_id, experiment, task, task_id, algo, algo_name, kind, seed, budget,
-                       budget_unit, config_hash, config_json, status, attempts, git_sha, versions_json, claimed_at)
-                   VALUES (?,?,?,?,?,?,?,?,?,?,?,?,'running',1,?,?,?)
-                   ON CONFLICT (run_id) DO UPDATE SET status='running', attempts=attempts+1, git_sha=excluded.git_sha,
-                       versions_json=excluded.versions_json, claimed_at=excluded.claimed_at, error=NULL,
-                       started_at=NULL, finished_at=NULL""",
-                (
-                    spec.run_id,
-                    spec.experiment,
-                    spec.task,
-                    spec.task_id,
-                    spec.algo,
-                    spec.algo_name,
-                    spec.kind,
-                    spec.seed,
-                    spec.budget,
-                    spec.budget_unit,
-                    spec.config_hash,
-                    spec.to_json(),
-                    git_sha,
-                    json.dumps(versions, sort_keys=True),
-                    now,
-                ),
-            )
+    def pending(self, run_ids: Iterable[str]) -> set[str]:
+        """The given ids with a claimed attempt that has not been recorded (interrupted, or a failed rerun)."""
+        ids = list(run_ids)
+        out: set[str] = set()
+        for i in range(0, len(ids), 500):
+            chunk = ids[i : i + 500]
+            q = f"SELECT run_id FROM claims WHERE run_id IN ({','.join('?' * len(chunk))})"
+            out.update(r["run_id"] for r in self.conn.execute(q, chunk))
+        return out
 
-    def record(self, run_id: str, result: dict[str, Any]) -> None:
-        """Write a finished trial (``done`` with all iterations, or ``failed``) in one transaction."""
+    def claim(self, spec: Any, git_sha: str | None, versions: dict[str, str]) -> None:
+        """Claim a new attempt of the run of ``spec`` (see :meth:`claim_many`)."""
+        self.claim_many([spec], git_sha, versions)
+
+    def claim_many(self, specs: Sequence[Any], git_sha: str | None, versions: dict[str, str]) -> None:
+        """Claim a new attempt of each spec's run, all in one transaction.
+
+        A new run is inserted with status ``running``; an unfinished or failed one is set back to
+        ``running``. A ``done`` run keeps its status, totals, provenance and iterations until
+        :meth:`record` swaps a complete new result in. Every claimed run gets ``attempts + 1`` and a
+        row in ``claims`` with the attempt's provenance.
+        """
+        now = time.time()
+        versions_json = json.dumps(versions, sort_keys=True)
+        with self.transaction() as c:
+            for spec in specs:
+                row = c.execute("SELECT status, attempts FROM runs WHERE run_id=?", (spec.run_id,)).fetchone()
+                if row is None:
+                    attempt = 1
+                    c.execute(
+                        """INSERT INTO runs (run_id, experiment, task, task_id, algo, algo_name, kind, seed, budget,
+                               budget_unit, config_hash, config_json, status, attempts, git_sha, versions_json,
+                               claimed_at)
+                           VALUES (?,?,?,?,?,?,?,?,?,?,?,?,'running',1,?,?,?)""",
+                        (
+                            spec.run_id,
+                            spec.experiment,
+                            spec.task,
+                            spec.task_id,
+                            spec.algo,
+                            spec.algo_name,
+                            spec.kind,
+                            spec.seed,
+                            spec.budget,
+                            spec.budget_unit,
+                            spec.config_hash,
+                            spec.to_json(),
+                            git_sha,
+                            versions_json,
+                            now,
+                        ),
+                    )
+                elif row["status"] == "done":  # a rerun: the finished result stays until the new one is complete
+                    attempt = row["attempts"] + 1
+                    c.execute("UPDATE runs SET attempts=? WHERE run_id=?", (attempt, spec.run_id))
+                else:
+                    attempt = row["attempts"] + 1
+                    c.execute(
+                        """UPDATE runs SET status='running', attempts=?, git_sha=?, versions_json=?, claimed_at=?,
+                               error=NULL, started_at=NULL, finished_at=NULL WHERE run_id=?""",
+                        (attempt, git_sha, versions_json, now, spec.run_id),
+                    )
+                c.execute(
+                    """INSERT INTO claims (run_id, attempt, git_sha, versions_json, claimed_at) VALUES (?,?,?,?,?)
+                       ON CONFLICT (run_id) DO UPDATE SET attempt=excluded.attempt, git_sha=excluded.git_sha,
+                           versions_json=excluded.versions_json, claimed_at=excluded.claimed_at""",
+                    (spec.run_id, attempt, git_sha, versions_json, now),
+                )
+
+    def record(self, run_id: str, result: dict[str, Any]) -> bool:
+        """Write a finished attempt in one transaction; ``False`` if a ``done`` result was kept instead.
+
+        A ``done`` result (or any result of a run that has none) replaces the run's totals and all
+        its iterations and drops its claim. A failed attempt of a ``done`` run leaves the finished
+        result in place: only ``error`` notes the failure, and the claim stays (resume retries it).
+        """
         rows = result["iterations"]
         last = rows[-1] if rows else {}
         final_mean = next((r for r in reversed(rows) if r.get("mean_return") is not None), {})
         with self.transaction() as c:
-            cur = c.execute(
+            run = c.execute("SELECT status FROM runs WHERE run_id=?", (run_id,)).fetchone()
+            if run is None:
+                raise KeyError(f"run {run_id!r} was not claimed in {self.path}")
+            if run["status"] == "done" and result["status"] != "done":
+                c.execute("UPDATE runs SET error=? WHERE run_id=?", (result.get("error"), run_id))
+                return False
+            claim = c.execute("SELECT * FROM claims WHERE run_id=?", (run_id,)).fetchone()
+            c.execute(
                 """UPDATE runs SET status=?, error=?, stop_reason=?, host=?, started_at=?, finished_at=?,
                        wall_time=?, opt_time=?, n_iterations=?, evaluations=?, has_collision=?,
                        final_mean_return=?, final_mean_success=?, final_mean_collision=?,
@@ -222,8 +291,12 @@ class Store:
                     run_id,
                 ),
             )
-            if cur.rowcount != 1:
-                raise KeyError(f"run {run_id!r} was not claimed in {self.path}")
+            if claim is not None:  # the provenance of the result is that of the attempt that produced it
+                c.execute(
+                    "UPDATE runs SET git_sha=?, versions_json=?, claimed_at=? WHERE run_id=?",
+                    (claim["git_sha"], claim["versions_json"], claim["claimed_at"], run_id),
+                )
+                c.execute("DELETE FROM claims WHERE run_id=?", (run_id,))
             c.execute("DELETE FROM iterations WHERE run_id=?", (run_id,))
             if result["status"] == "done":
                 c.executemany(
@@ -234,6 +307,7 @@ class Store:
                         for r in rows
                     ],
                 )
+        return True
 
     def note_experiment(self, name: str, source: str, description: str, command: str) -> None:
         """Remember an experiment's config file, description and every distinct command that ran it."""
