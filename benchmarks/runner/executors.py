@@ -1,7 +1,10 @@
 """Executors: run :func:`~benchmarks.runner.trial.execute_trial` over many specs, yield results as they finish.
 
-* ``local`` — a process pool (``spawn`` start method, one trial per worker process at a time);
-  ``workers=1`` runs the trials in the calling process.
+* ``local`` — ``workers`` worker processes (``spawn`` start method), each running one trial at a
+  time and reused for the next; ``workers=1`` runs the trials in the calling process. Every worker
+  has its own pipe, so the parent knows which trial each one runs: a worker that dies mid-trial
+  (segfault, ``os._exit``, the OOM killer's SIGKILL) fails only that trial — named, with its exit
+  code or signal — and is replaced; the other trials go on.
 * ``ray`` — one Ray task per trial (``num_cpus=1``) on the cluster at ``address`` or, without an
   address, on a local Ray instance with ``workers`` CPUs that is shut down afterwards.
 
@@ -12,9 +15,13 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import traceback
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
+from multiprocessing.connection import Connection
+from multiprocessing.connection import wait as wait_ready
 from typing import Any
 
 from benchmarks.runner.trial import failure
@@ -24,10 +31,6 @@ TrialFn = Callable[[dict[str, Any]], Result]
 
 #: keep numerical libraries to one thread per worker (the workers are the parallelism)
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-
-
-def _init_worker() -> None:
-    os.environ.update(THREAD_ENV)
 
 
 @contextmanager
@@ -45,8 +48,91 @@ def _single_threaded_children() -> Iterator[None]:
                 os.environ[k] = v
 
 
+def _worker_main(conn: Connection, fn: TrialFn) -> None:
+    """A worker: run ``(index, spec)`` messages until ``None`` or EOF (parent gone)."""
+    os.environ.update(THREAD_ENV)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it stops the workers
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:
+            return
+        i, spec = msg
+        try:
+            result = fn(spec)
+        except BaseException:  # execute_trial never raises; any other fn still must not kill the worker
+            result = failure(traceback.format_exc())
+        try:
+            conn.send((i, result))
+        except OSError:
+            return
+
+
+def trial_label(spec: dict[str, Any], index: int) -> str:
+    """``algo@task#s<seed>`` of a trial spec dict (``trial #<index>`` if it has no such keys)."""
+    try:
+        return f"{spec['algo']}@{spec['task']}#s{spec['seed']}"
+    except (KeyError, TypeError):
+        return f"trial #{index}"
+
+
+def describe_exit(exitcode: int | None) -> str:
+    """``exit code 3`` / ``killed by signal SIGKILL`` for a :attr:`multiprocessing.Process.exitcode`."""
+    if exitcode is None:
+        return "still running"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = str(-exitcode)
+        hint = " (e.g. the out-of-memory killer)" if -exitcode == signal.SIGKILL else ""
+        return f"killed by signal {name}{hint}"
+    return f"exit code {exitcode}"
+
+
+class _Worker:
+    """One worker process and the parent's end of its pipe."""
+
+    def __init__(self, ctx: Any, fn: TrialFn) -> None:
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_worker_main, args=(child, fn), name="pszoo-worker")
+        with _single_threaded_children():
+            self.proc.start()
+        child.close()
+
+    def send(self, i: int, spec: dict[str, Any]) -> bool:
+        try:
+            self.conn.send((i, spec))
+            return True
+        except OSError:  # it died while idle
+            return False
+
+    def receive(self) -> tuple[int, Result] | None:
+        """The finished ``(index, result)``, or ``None`` if the worker died before sending it whole."""
+        try:
+            return self.conn.recv() if self.conn.poll() else None
+        except (EOFError, OSError):
+            return None
+
+    def stop(self, kill: bool = False, timeout: float = 5.0) -> None:
+        if kill:
+            self.proc.kill()
+        else:
+            try:
+                self.conn.send(None)
+            except OSError:
+                pass
+        self.proc.join(timeout)
+        if self.proc.exitcode is None:
+            self.proc.kill()
+            self.proc.join()
+        self.conn.close()
+
+
 class LocalExecutor:
-    """A process pool of ``workers`` processes (``1``: in-process, no pool)."""
+    """``workers`` reusable worker processes, one trial each at a time (``1``: in-process)."""
 
     name = "local"
 
@@ -56,28 +142,45 @@ class LocalExecutor:
         self.workers = workers
 
     def run(self, fn: TrialFn, specs: Sequence[dict[str, Any]]) -> Iterator[tuple[int, Result]]:
-        """Yield ``(index into specs, result)`` in completion order."""
-        if self.workers == 1 or len(specs) <= 1:
+        """Yield ``(index into specs, result)`` in completion order.
+
+        A worker that dies mid-trial yields a failed result for that trial only (error ``worker
+        failed: ...`` naming the trial and the exit code or signal); a new worker takes its place.
+        """
+        if self.workers == 1:
             for i, s in enumerate(specs):
                 yield i, fn(s)
             return
         ctx = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_init_worker)
-        pending: dict[Any, int] = {}
+        queue = deque(range(len(specs)))
+        idle: list[_Worker] = []
+        busy: dict[_Worker, int] = {}
         try:
-            with _single_threaded_children():  # workers are spawned during the submits
-                pending = {pool.submit(fn, s): i for i, s in enumerate(specs)}
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    i = pending.pop(fut)
-                    try:
-                        result = fut.result()
-                    except Exception as exc:  # the worker died (segfault, OOM kill) or the pool broke
-                        result = failure(f"worker failed: {exc!r}")
-                    yield i, result
-        finally:  # on Ctrl-C or an error in the caller: drop queued trials, do not wait for running ones
-            pool.shutdown(wait=not pending, cancel_futures=True)
+            while queue or busy:
+                while queue and (idle or len(busy) < self.workers):
+                    w = idle.pop() if idle else _Worker(ctx, fn)
+                    if w.send(queue[0], specs[queue[0]]):
+                        busy[w] = queue.popleft()
+                    else:
+                        w.stop(kill=True)
+                ready = set(wait_ready([w.conn for w in busy] + [w.proc.sentinel for w in busy]))
+                for w in [w for w in busy if w.conn in ready or w.proc.sentinel in ready]:
+                    i = busy.pop(w)
+                    got = w.receive()
+                    if got is not None and got[0] == i:
+                        idle.append(w)  # if it died right after sending, the next send notices
+                        yield i, got[1]
+                        continue
+                    w.proc.join(5.0)
+                    pid, how = w.proc.pid, describe_exit(w.proc.exitcode)
+                    w.stop(kill=True)
+                    label = trial_label(specs[i], i)
+                    yield i, failure(f"worker failed: the worker process (pid {pid}) running {label} died ({how})")
+        finally:  # done, Ctrl-C or an error in the caller: stop idle workers, kill the ones still running a trial
+            for w in idle:
+                w.stop()
+            for w in busy:
+                w.stop(kill=True)
 
 
 class RayExecutor:
