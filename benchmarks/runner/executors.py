@@ -4,7 +4,9 @@
   time and reused for the next; ``workers=1`` runs the trials in the calling process. Every worker
   has its own pipe, so the parent knows which trial each one runs: a worker that dies mid-trial
   (segfault, ``os._exit``, the OOM killer's SIGKILL) fails only that trial — named, with its exit
-  code or signal — and is replaced; the other trials go on.
+  code or signal — and is replaced; the other trials go on. Workers exit when their parent is gone
+  (Linux ``PR_SET_PDEATHSIG`` plus a thread that watches the parent pid), so a SIGKILL of the runner
+  leaves no orphans behind.
 * ``ray`` — one Ray task per trial (``num_cpus=1``) on the cluster at ``address`` or, without an
   address, on a local Ray instance with ``workers`` CPUs that is shut down afterwards.
 
@@ -13,9 +15,13 @@ Both give identical results: a trial is a pure function of its spec.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
 import signal
+import sys
+import threading
+import time
 import traceback
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -31,6 +37,9 @@ TrialFn = Callable[[dict[str, Any]], Result]
 
 #: keep numerical libraries to one thread per worker (the workers are the parallelism)
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+#: how often (seconds) a worker checks that its parent is still alive (where PR_SET_PDEATHSIG is missing)
+PARENT_POLL = 0.5
+_PR_SET_PDEATHSIG = 1
 
 
 @contextmanager
@@ -48,8 +57,27 @@ def _single_threaded_children() -> Iterator[None]:
                 os.environ[k] = v
 
 
-def _worker_main(conn: Connection, fn: TrialFn) -> None:
-    """A worker: run ``(index, spec)`` messages until ``None`` or EOF (parent gone)."""
+def _exit_with_parent(parent_pid: int) -> None:
+    """End this process when ``parent_pid`` (its parent) is gone: SIGKILL on Linux, a watcher thread anywhere."""
+    if sys.platform.startswith("linux"):
+        try:  # the kernel signals us when the parent (strictly: the thread that started us) exits
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:  # the parent died before the line above
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(PARENT_POLL)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
+def _worker_main(conn: Connection, fn: TrialFn, parent_pid: int) -> None:
+    """A worker: run ``(index, spec)`` messages until ``None``, EOF (parent gone) or the parent's death."""
+    _exit_with_parent(parent_pid)
     os.environ.update(THREAD_ENV)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it stops the workers
     while True:
@@ -97,7 +125,7 @@ class _Worker:
 
     def __init__(self, ctx: Any, fn: TrialFn) -> None:
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_worker_main, args=(child, fn), name="pszoo-worker")
+        self.proc = ctx.Process(target=_worker_main, args=(child, fn, os.getpid()), name="pszoo-worker")
         with _single_threaded_children():
             self.proc.start()
         child.close()
