@@ -72,7 +72,7 @@ class TRPOConfig:
     vf_minibatch: int = 64  # per env copy (worker)
     hidden: int = 64
     alpha: float = 1.0  # softmax pooling temperature
-    chunk: int = 32768  # samples per forward pass in the update (memory, not maths)
+    chunk: int = 256  # samples per forward pass in the update (cache-sized; speed, not maths)
     torch_threads: int | None = 1  # torch.set_num_threads during learn (None: leave as is)
 
     def __post_init__(self) -> None:
@@ -485,18 +485,26 @@ class TRPO:
         return surr, kl, entropy
 
     def _fvp_factory(self, b: Batch, old_logstd: torch.Tensor) -> Callable[[torch.Tensor], torch.Tensor]:
-        """``v -> (H_KL + damping I) v`` on every ``fvp_every``-th sample, one retained graph."""
+        """``v -> (H_KL + damping I) v`` on every ``fvp_every``-th sample.
+
+        ``H_KL`` is the Hessian of the mean KL(old || new) at the current (= old) parameters, the
+        Fisher matrix. The KL gradients are built once per chunk with their graphs kept, so every
+        product is one backward pass per chunk."""
         policy, cfg = self.policy, self.config
         params = policy.actor_parameters()
-        idx = slice(0, len(b), cfg.fvp_every)
-        obs = select(b.obs, idx)
-        mu = policy.mean(obs)
-        kl = gaussian_kl(mu.detach(), old_logstd, mu, policy.log_std).mean()
-        grads = _flat(list(torch.autograd.grad(kl, params, create_graph=True)))
+        n = len(range(0, len(b), cfg.fvp_every))
+        obs, _ = select(b.obs, slice(0, len(b), cfg.fvp_every)), None
+        grads = []
+        for sl in self._chunks(n):
+            mu = policy.mean(select(obs, sl))
+            kl = gaussian_kl(mu.detach(), old_logstd, mu, policy.log_std).sum() / n
+            grads.append(_flat(list(torch.autograd.grad(kl, params, create_graph=True))))
 
         def fvp(v: torch.Tensor) -> torch.Tensor:
-            hv = torch.autograd.grad(torch.dot(grads, v), params, retain_graph=True)
-            return _flat(list(hv)) + cfg.cg_damping * v
+            out = cfg.cg_damping * v
+            for g in grads:
+                out = out + _flat(list(torch.autograd.grad(torch.dot(g, v), params, retain_graph=True)))
+            return out
 
         return fvp
 
@@ -561,12 +569,15 @@ class TRPO:
         for _ in range(cfg.vf_epochs):
             perm = torch.randperm(n, generator=self._torch_gen)
             for i in range(0, n - mb + 1, mb):
-                idx = perm[i : i + mb]
-                loss = ((policy.value(select(b.obs, idx)) - ret[idx]) ** 2).mean()
                 self._vf_opt.zero_grad(set_to_none=True)
-                loss.backward()
+                total = 0.0
+                for sl in self._chunks(mb):  # the minibatch's mean squared error, in cache-sized parts
+                    idx = perm[i + sl.start : i + sl.stop]
+                    loss = ((policy.value(select(b.obs, idx)) - ret[idx]) ** 2).sum() / mb
+                    loss.backward()
+                    total += float(loss.detach())
                 self._vf_opt.step()
-                losses.append(float(loss.detach()))
+                losses.append(total)
         return {"value_loss": float(np.mean(losses)) if losses else float("nan"), "explained_variance": ev}
 
     # ------------------------------------------------------------- inference

@@ -29,7 +29,7 @@ def test_pooling_matches_its_formula(pooling):
     rows, mask = _set(1, 32, 7, 4)
     out = emb(rows, mask)
     for b in range(rows.shape[0]):
-        h = torch.relu(emb.phi(rows[b][mask[b] > 0]))
+        h = torch.relu(rows[b][mask[b] > 0] @ emb.weight + emb.bias)
         if h.shape[0] == 0:
             want = torch.zeros(16)
         elif pooling == "mean":

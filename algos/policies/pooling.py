@@ -58,22 +58,31 @@ class SetEmbedding(nn.Module):
         if in_features < 1 or features < 1:
             raise ValueError(f"in_features and features must be positive, got {in_features}, {features}")
         self.in_features, self.features, self.pooling, self.alpha = in_features, features, pooling, float(alpha)
-        self.phi = linear(in_features, features, 1.0, generator)
+        # phi's weight is stored (in, out): x @ W runs as one 2-D GEMM whose backward is cheap
+        self.weight = nn.Parameter(torch.empty(in_features, features))
+        self.bias = nn.Parameter(torch.zeros(features))
+        with torch.no_grad():
+            self.weight.copy_(normc_(torch.empty(features, in_features), 1.0, generator).t())
+
+    def features_of(self, rows: torch.Tensor) -> torch.Tensor:
+        """``phi(o) = relu(W o + b)`` of every row: ``(B, K, F) -> (B, K, H)``."""
+        B, K, F = rows.shape
+        return torch.relu(torch.addmm(self.bias, rows.reshape(B * K, F), self.weight)).view(B, K, self.features)
 
     def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """``rows (B, K, F)``, ``mask (B, K)`` (1 = valid) -> ``(B, features)``."""
-        if rows.shape[-1] != self.in_features:
-            raise ValueError(f"set rows have {rows.shape[-1]} features, this embedding expects {self.in_features}")
+        if rows.ndim != 3 or rows.shape[-1] != self.in_features:
+            raise ValueError(f"set rows must have shape (B, K, {self.in_features}), got {tuple(rows.shape)}")
         m = (mask > 0.5).to(rows.dtype)  # (B, K)
-        h = torch.relu(self.phi(rows))  # (B, K, H)
-        if self.pooling == "mean":  # masked sum as one batched product
-            total = torch.bmm(m.unsqueeze(1), h).squeeze(1)
-            return total / m.sum(dim=-1, keepdim=True).clamp_min(1.0)
+        h = self.features_of(rows)
+        if self.pooling == "mean":
+            w = m / m.sum(dim=-1, keepdim=True).clamp_min(1.0)
+            return (h * w.unsqueeze(-1)).sum(dim=-2)
         if self.pooling == "max":  # h >= 0, so zeroed padding is neutral
             return (h * m.unsqueeze(-1)).amax(dim=-2)
         valid = m.unsqueeze(-1) > 0
         z = self.alpha * h
         top = torch.where(valid, z, -torch.inf).amax(dim=-2, keepdim=True)
         top = torch.where(torch.isfinite(top), top, 0.0).detach()  # the softmax is shift invariant
-        w = torch.where(valid, torch.exp(torch.where(valid, z, top) - top), 0.0)
-        return (w * h).sum(dim=-2) / w.sum(dim=-2).clamp_min(torch.finfo(h.dtype).tiny)
+        e = torch.where(valid, torch.exp(torch.where(valid, z, top) - top), 0.0)
+        return (e * h).sum(dim=-2) / e.sum(dim=-2).clamp_min(torch.finfo(h.dtype).tiny)
