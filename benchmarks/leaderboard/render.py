@@ -120,7 +120,14 @@ def build(
     experiments: dict[str, dict[str, Any]] | None = None,
     command: str = "",
 ) -> list[Section]:
-    """All sections of the page; writes the figures under ``out_dir/plots``."""
+    """All sections of the page; writes the figures under ``out_dir/plots``.
+
+    Groups on swarm tasks get the swarm subsections of :mod:`benchmarks.leaderboard.swarm`
+    (thesis-style curves and a final-return table per experiment and task id) instead of one
+    table per task label.
+    """
+    from benchmarks.leaderboard.swarm import is_swarm_group, swarm_sections
+
     plot_dir = out_dir / PLOTS_DIR
     plot_dir.mkdir(parents=True, exist_ok=True)
     for old in plot_dir.glob("*.png"):
@@ -145,7 +152,10 @@ def build(
                 head.paragraphs.append(str(info["description"]))
             head.paragraphs.append(f"Config: {info.get('source')}. Run with: " + " ; ".join(info["commands"]))
         sections.append(head)
-        for g in (g for g in groups if g.experiment == exp):
+        swarm = [g for g in groups if g.experiment == exp and is_swarm_group(g)]
+        if swarm:
+            sections.extend(swarm_sections(swarm, plot_dir, reps=reps, curve_reps=curve_reps, seed=seed))
+        for g in (g for g in groups if g.experiment == exp and not is_swarm_group(g)):
             s = Section(f"{g.task} — {g.task_id}", level=3)
             s.paragraphs.append(f"{g.label()}.")
             s.tables.append(group_table(g, reps, seed))

@@ -17,7 +17,7 @@ from benchmarks.runner.executors import make_executor
 from benchmarks.runner.grid import expand
 from benchmarks.runner.runner import run_grid, summarize
 from benchmarks.runner.store import Store
-from benchmarks.runner.trial import execute_trial
+from benchmarks.runner.trial import execute_trial, trial_payload
 
 DEFAULT_DB = "results/bench.sqlite"
 
@@ -143,7 +143,7 @@ def run_main(argv: Sequence[str]) -> int:
     """``pszoo run --algo NAME --task ID --seed S --budget B`` — one run, its curve printed."""
     p = argparse.ArgumentParser(prog="pszoo run", description="run one algorithm on one task and print its curve")
     p.add_argument("--algo", required=True, help="registered algorithm name, e.g. cas_more")
-    p.add_argument("--task", required=True, help="episodic task id (pszoo/...) or bbob/f<f>-d<dim>-i<inst>")
+    p.add_argument("--task", required=True, help="task id (pszoo/...) or bbob/f<f>-d<dim>-i<inst>")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--budget", type=_positive, required=True, help="evaluations (black-box) or env steps (learner)")
     p.add_argument("--sigma0", type=float, default=None, help="initial std (default: the task's)")
@@ -178,7 +178,7 @@ def run_main(argv: Sequence[str]) -> int:
             from benchmarks.runner.provenance import git_sha, package_versions
 
             store.claim(spec, git_sha(), package_versions())
-            result = execute_trial(asdict(spec))
+            result = execute_trial(trial_payload(spec, args.db))
             store.record(spec.run_id, result)
     else:
         result = execute_trial(asdict(spec))

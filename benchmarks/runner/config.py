@@ -173,12 +173,12 @@ def _task(source: str, label: str, v: Any) -> TaskEntry:
         except ValueError as exc:
             raise _err(source, f"{key}.id", str(exc)) from None
     else:
-        known = registry.list_tasks("episodic")
+        known = registry.list_tasks()
         if tid not in known:
             raise _err(
                 source,
                 f"{key}.id",
-                f"unknown task {tid!r}; allowed: registered episodic tasks {known} or bbob/f<1-24>-d<dim>-i<inst>",
+                f"unknown task {tid!r}; allowed: registered tasks {known} or bbob/f<1-24>-d<dim>-i<inst>",
             )
     return TaskEntry(
         label=label,
@@ -285,13 +285,52 @@ def load_config(path: str | Path) -> Experiment:
     return parse_config(raw, source=str(path), base=path.parent)
 
 
+def is_swarm_task(task_id: str) -> bool:
+    """Whether ``task_id`` is a registered swarm task (trained on the batched swarm env)."""
+    return not task_adapters.is_bbob_id(task_id) and registry.task_spec(task_id).kind == "swarm"
+
+
+def check_swarm_policy(learner: Any, env: Any) -> None:
+    """Raise ``ValueError`` unless ``learner``'s policy can read the batched swarm ``env``'s observations.
+
+    A learner with ``check_env(env)`` is asked; otherwise the policy kind in ``learner.config.policy``
+    is checked with :func:`algos.policies.layout_of` (e.g. ``nn_mean`` needs the ``set`` model and
+    ``mlp`` a flat one), with the local features counted as the learner counts them.
+    """
+    check = getattr(learner, "check_env", None)
+    if callable(check):
+        check(env)
+        return
+    kind = getattr(getattr(learner, "config", None), "policy", None)
+    if kind is None:
+        return
+    from algos.policies import layout_of
+    from algos.policies.checkpoint import observation_settings
+
+    task = env.task
+    local_dim = None if task.obs_model.model == "set" else len(observation_settings(task)["local"])
+    layout_of(kind, env.single_observation_space, local_dim)
+
+
 def check_buildable(exp: Experiment) -> None:
-    """Build every task once and every optimizer/learner once; raise :class:`ConfigError` on failure."""
+    """Build every task once and every optimizer/learner once; raise :class:`ConfigError` on failure.
+
+    Swarm tasks are built as a batched env (``registry.make_vec``, one copy); a black-box optimizer
+    on a swarm task, a learner that cannot drive the batched env (no ``act``) or whose policy cannot
+    read the task's observation model is an error naming the task and the algorithm.
+    """
     from benchmarks.runner.grid import trial_settings
 
     built: dict[str, Any] = {}
+    swarm: dict[str, Any] = {}
     try:
         for t in exp.tasks:
+            if is_swarm_task(t.id):
+                try:
+                    swarm[t.label] = registry.make_vec(t.id, num_envs=1, **t.kwargs)
+                except Exception as exc:
+                    raise _err(exp.source, f"tasks.{t.label}", f"cannot build task {t.id!r}: {exc}") from None
+                continue
             if any(a.kind == "blackbox" and (a.tasks is None or t.label in a.tasks) for a in exp.algorithms):
                 try:
                     built[t.label] = task_adapters.make_task(t.id, t.kwargs)
@@ -311,6 +350,9 @@ def check_buildable(exp: Experiment) -> None:
                 if a.tasks is not None and t.label not in a.tasks:
                     continue
                 s = trial_settings(exp, t, a)
+                if t.label in swarm:
+                    _check_swarm_pair(exp, t, a, s, swarm[t.label])
+                    continue
                 try:
                     if a.kind == "blackbox":
                         task = built[t.label]
@@ -325,3 +367,29 @@ def check_buildable(exp: Experiment) -> None:
     finally:
         for task in built.values():
             task.close()
+        for env in swarm.values():
+            env.close()
+
+
+def _check_swarm_pair(exp: Experiment, t: TaskEntry, a: AlgoEntry, s: Mapping[str, Any], env: Any) -> None:
+    where = f"algorithms.{a.label}"
+    what = f"task {t.label!r} ({t.id}, kwargs {dict(t.kwargs)})"
+    if a.kind != "learner":
+        raise _err(
+            exp.source,
+            where,
+            f"{a.algo!r} is a black-box optimizer; swarm {what} needs a step-based swarm learner "
+            f"(e.g. 'trpo'; learners: {registry.list_algos('learner')})",
+        )
+    try:
+        learner = registry.make_learner(a.algo, seed=1, **s["hyper"])
+    except Exception as exc:
+        raise _err(exp.source, where, f"cannot build {a.algo!r} for task {t.label!r}: {exc!r}") from None
+    if not hasattr(learner, "act") or getattr(learner, "env_kind", None) != "swarm_batched":
+        raise _err(
+            exp.source, where, f"{a.algo!r} does not train on batched swarm envs (env_kind 'swarm_batched'); {what}"
+        )
+    try:
+        check_swarm_policy(learner, env)
+    except Exception as exc:
+        raise _err(exp.source, where, f"{a.algo!r} cannot read the observations of {what}: {exc}") from None

@@ -10,6 +10,13 @@
   ``episode_collisions`` of the episodes finished since the last call; it returns ``False`` to ask
   the learner to stop. If the learner has ``predict(obs, deterministic=True)``, the runner rolls out
   the deterministic policy on a separate env (the step-based "return of the mean").
+* :func:`run_swarm_learner` — the same for swarm learners (``env_kind == "swarm_batched"``, e.g.
+  swarm TRPO) on swarm tasks: the learner trains on ``registry.make_vec(task_id,
+  num_envs=learner.num_envs, **kwargs)`` (it seeds that env itself); every iteration logs the
+  thesis's average return G_bar (``sample_return``: mean undiscounted team return of the episodes
+  finished in the iteration) and the update's statistics (``extra``: KL, entropy, ...); on the
+  evaluation schedule the deterministic policy runs one episode in each of ``eval_episodes`` copies
+  of a batched env with fixed seeds. The trained policy is saved to a checkpoint at the end.
 
 Seeds: every random stream derives from the trial seed through ``numpy.random.SeedSequence``
 (optimizer / learner seed, per-iteration task seeds, evaluation seeds), so a trial is a pure
@@ -209,4 +216,205 @@ def run_learner(
         env.close()
         if eval_env is not None:
             eval_env.close()
+    return "budget" if state["steps"] >= budget else "learner returned"
+
+
+# ------------------------------------------------------------------------ swarm learners
+#: per-iteration statistics of a swarm learner's callback kept in the row's ``extra``
+SWARM_EXTRAS = (
+    "kl",
+    "entropy",
+    "surrogate_gain",
+    "line_search_steps",
+    "value_loss",
+    "explained_variance",
+    "agent_transitions",
+    "samples",
+    "sample_time",
+    "update_time",
+)
+
+
+def uses_swarm_env(task_id: str, learner: Any) -> bool:
+    """Whether ``learner`` trains on a batched swarm env: it says so, or ``task_id`` is a swarm task."""
+    import registry
+
+    if getattr(learner, "env_kind", None) == "swarm_batched":
+        return True
+    try:
+        return registry.task_spec(task_id).kind == "swarm"
+    except KeyError:  # not a registered task (e.g. bbob/...)
+        return False
+
+
+def _can_terminate(task: Any) -> bool:
+    """Whether a swarm task ends episodes before the time limit (pursuit: capture)."""
+    from swarm_envs.core import SwarmTask
+
+    return type(task)._terminated is not SwarmTask._terminated
+
+
+def team_reward(rewards: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """Per-copy team reward ``(E,)``: the mean over the alive agents of the per-agent rewards ``(E, N)``."""
+    return (rewards * alive).sum(axis=1) / np.maximum(alive.sum(axis=1), 1)
+
+
+def evaluate_swarm_policy(env: Any, policy: Any, seed: int) -> dict[str, Any]:
+    """One deterministic episode in every copy of the batched swarm env ``env`` (reset with ``seed``).
+
+    Steps all copies with ``policy.act(obs, deterministic=True)`` until each has ended its first
+    episode (terminated or truncated). ``mean_return``: mean over copies of the undiscounted team
+    return (:func:`team_reward` summed over the episode); ``mean_success``: for tasks that can
+    terminate (pursuit), the fraction of copies that terminated (captured) before the time limit,
+    else ``None``; ``extra``: the mean episode length.
+    """
+    obs, info = env.reset(seed=seed)
+    E = env.num_envs
+    ret, length = np.zeros(E), np.zeros(E, dtype=np.int64)
+    done, ended_early = np.zeros(E, dtype=bool), np.zeros(E, dtype=bool)
+    limit = int(getattr(env.task, "max_steps", 10**6)) + 1
+    while not done.all():
+        if int(length.max()) > limit:
+            raise RuntimeError(f"evaluation episodes did not end within {limit} steps")
+        obs, rew, term, trunc, info = env.step(policy.act(obs, deterministic=True))
+        live = ~done
+        ret[live] += team_reward(np.asarray(rew, dtype=np.float64), np.asarray(info["alive"]))[live]
+        length[live] += 1
+        t, tr = np.asarray(term)[:, 0], np.asarray(trunc)[:, 0]
+        ended_early |= live & t
+        done |= t | tr
+    return {
+        "mean_return": float(np.mean(ret)),
+        "mean_success": float(np.mean(ended_early)) if _can_terminate(env.task) else None,
+        "mean_collision": None,
+        "extra": {"mean_length": float(np.mean(length))},
+    }
+
+
+def _swarm_extras(info: Mapping[str, Any]) -> dict[str, float]:
+    extra: dict[str, float] = {}
+    for k in SWARM_EXTRAS:
+        v = info.get(k)
+        if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):
+            extra[k] = float(v)
+    lengths = info.get("episode_lengths")
+    if lengths is not None:
+        extra["episodes"] = float(len(lengths))
+        if len(lengths):
+            extra["episode_length"] = float(np.mean(lengths))
+    return extra
+
+
+def _divergence_errors() -> tuple[type[BaseException], ...]:
+    """Exceptions a swarm learner raises when its training diverged (the rows so far are kept)."""
+    try:
+        from algos.trpo import TrainingDiverged
+    except ImportError:  # pragma: no cover - algos is part of the package
+        return ()
+    return (TrainingDiverged,)
+
+
+def run_swarm_learner(
+    task_id: str,
+    task_kwargs: Mapping[str, Any],
+    learner: Any,
+    *,
+    seed: int,
+    budget: int,
+    eval_every: int,
+    eval_episodes: int,
+    log: Callable[[dict[str, Any]], None],
+    checkpoint: Any = None,
+) -> str:
+    """Train a swarm learner for ``budget`` env steps on a batched swarm env; returns the stop reason.
+
+    The learner trains on ``registry.make_vec(task_id, num_envs=learner.num_envs, **task_kwargs)``
+    and seeds it itself (from its own seed). Rows: ``evaluations`` = env steps (one step of one
+    copy); ``sample_return`` = G_bar, the mean undiscounted team return of the episodes that ended
+    in the iteration (``None`` if none ended; the team reward is the mean over the alive agents'
+    rewards, which is every agent's reward on the shared-reward tasks, so an episode's return is
+    each agent's return and their mean); ``extra`` = :data:`SWARM_EXTRAS` of the callback, the number
+    and mean length of those episodes. Every ``eval_every`` iterations and after the last one,
+    :func:`evaluate_swarm_policy` on ``eval_episodes`` copies with fixed seeds fills
+    ``mean_return`` / ``mean_success``. A learner that sets ``stop_reason`` (divergence) or raises
+    its divergence error keeps its rows and returns that reason. With ``checkpoint`` (a path) the
+    trained policy is saved there at the end (``learner.save``) and the path is noted in the last
+    row's ``extra["checkpoint"]``.
+    """
+    import registry
+
+    if not isinstance(learner, Learner) or not hasattr(learner, "act"):
+        raise TypeError(f"{type(learner).__name__} needs learn(env, total_steps, callback) and act(obs, deterministic)")
+    kwargs = dict(task_kwargs)
+    env = registry.make_vec(task_id, num_envs=int(getattr(learner, "num_envs", 1)), **kwargs)
+    eval_env = registry.make_vec(task_id, num_envs=eval_episodes, **kwargs)
+    eval_seed = derived_seed(seed, _EVAL_STREAM)
+    t0 = time.perf_counter()
+    state: dict[str, Any] = {"it": 0, "steps": 0, "eval_time": 0.0}
+    rows: list[dict[str, Any]] = []
+
+    def evaluate(row: dict[str, Any]) -> None:
+        te = time.perf_counter()
+        ev = evaluate_swarm_policy(eval_env, learner, eval_seed)
+        row["extra"].update(ev.pop("extra"))
+        row.update(ev)
+        state["eval_time"] += time.perf_counter() - te
+
+    def callback(info: Mapping[str, Any]) -> bool:
+        if "steps" not in info:
+            raise KeyError("learner callback info must contain 'steps' (env steps so far)")
+        steps = int(info["steps"])
+        if steps < state["steps"]:
+            raise ValueError(f"learner callback: 'steps' went backwards ({state['steps']} -> {steps})")
+        state["steps"] = steps
+        rets = info.get("episode_returns")
+        row: dict[str, Any] = {
+            "iteration": state["it"],
+            "evaluations": steps,
+            "sample_return": _reduce(np.mean, rets),
+            "sample_return_max": _reduce(np.max, rets),
+            "success_rate": _reduce(np.mean, info.get("episode_successes")),
+            "collision_rate": _reduce(np.mean, info.get("episode_collisions")),
+            "mean_return": None,
+            "mean_success": None,
+            "mean_collision": None,
+            "extra": _swarm_extras(info),
+        }
+        last = steps >= budget or bool(info.get("stop_reason"))
+        if state["it"] % eval_every == 0 and not last:  # the last row is evaluated after learn returns
+            evaluate(row)
+        row["wall_time"] = time.perf_counter() - t0
+        row["opt_time"] = row["wall_time"] - state["eval_time"]
+        rows.append(row)
+        log(row)
+        state["it"] += 1
+        return not last
+
+    reason, raised = None, False
+    try:
+        try:
+            learner.learn(env, total_steps=budget, callback=callback)
+        except _divergence_errors() as exc:
+            if not rows:
+                raise
+            reason, raised = f"diverged: {exc}", True
+        if not rows:
+            raise RuntimeError(f"{type(learner).__name__}.learn returned without calling the callback once")
+        reason = reason or getattr(learner, "stop_reason", None)
+        if rows[-1]["mean_return"] is None:
+            try:  # the final policy is always evaluated
+                evaluate(rows[-1])
+            except ValueError as exc:  # a diverged policy may act non-finitely; keep the rows
+                if reason is None:
+                    raise
+                rows[-1]["extra"]["eval_error"] = str(exc)
+            rows[-1]["wall_time"] = time.perf_counter() - t0
+            rows[-1]["opt_time"] = rows[-1]["wall_time"] - state["eval_time"]
+        if checkpoint is not None and hasattr(learner, "save") and not raised:  # the saved policy = the evaluated one
+            rows[-1]["extra"]["checkpoint"] = str(learner.save(checkpoint) or checkpoint)
+    finally:
+        env.close()
+        eval_env.close()
+    if reason:
+        return str(reason)
     return "budget" if state["steps"] >= budget else "learner returned"

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 from tqdm.auto import tqdm
 
@@ -17,7 +17,7 @@ from benchmarks.runner.executors import LocalExecutor, RayExecutor
 from benchmarks.runner.grid import TrialSpec
 from benchmarks.runner.provenance import git_sha, package_versions
 from benchmarks.runner.store import Store
-from benchmarks.runner.trial import execute_trial
+from benchmarks.runner.trial import execute_trial, trial_payload
 
 
 @dataclass
@@ -57,7 +57,7 @@ def run_grid(
     best: dict[str, tuple[float, str]] = {}
     bar = tqdm(total=len(specs), initial=report.skipped, desc="runs", unit="run", disable=not progress, smoothing=0)
     try:
-        for i, result in executor.run(execute_trial, [asdict(s) for s in todo]):
+        for i, result in executor.run(execute_trial, [trial_payload(s, store.path) for s in todo]):
             spec = todo[i]
             replaced = store.record(spec.run_id, result)
             if result["status"] == "done":

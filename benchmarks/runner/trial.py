@@ -4,6 +4,12 @@
 raises: failures come back as ``{"status": "failed", "error": <traceback>}`` so the parent records
 them identically whatever the executor. It never touches the results store — only the parent
 process writes, which keeps the store single-writer and every write one transaction.
+
+The one file a worker writes is the checkpoint of a trained swarm policy: :func:`trial_payload`
+adds the run id and the store's checkpoint folder (:func:`checkpoint_dir`, ``checkpoints/`` beside
+the database) to the spec, and the trial saves ``<checkpoint_dir>/<run_id>.pt`` at its end (an
+atomic replace, so a rerun overwrites it only with a complete file); the path is noted in the last
+iteration's ``extra["checkpoint"]``.
 """
 
 from __future__ import annotations
@@ -12,7 +18,27 @@ import os
 import socket
 import time
 import traceback
+from dataclasses import asdict
+from pathlib import Path
 from typing import Any
+
+#: folder of the trained-policy checkpoints, beside the results database
+CHECKPOINT_DIR = "checkpoints"
+
+
+def checkpoint_dir(store_path: str | Path) -> Path:
+    """Where the checkpoints of the runs in the database ``store_path`` are kept."""
+    return Path(store_path).resolve().parent / CHECKPOINT_DIR
+
+
+def trial_payload(spec: Any, store_path: str | Path | None = None) -> dict[str, Any]:
+    """What a worker gets for ``spec`` (a :class:`~benchmarks.runner.grid.TrialSpec`): its fields,
+    its ``run_id`` and, with ``store_path``, the ``checkpoint_dir`` of that database."""
+    payload = asdict(spec)
+    payload["run_id"] = spec.run_id
+    if store_path is not None:
+        payload["checkpoint_dir"] = str(checkpoint_dir(store_path))
+    return payload
 
 
 def execute_trial(spec: dict[str, Any]) -> dict[str, Any]:
@@ -56,7 +82,14 @@ def _run(spec: dict[str, Any], rows: list[dict[str, Any]]) -> tuple[str, bool]:
     """Build the task and algorithm, run the protocol, append rows; (stop reason, has collision)."""
     import registry
     from benchmarks.runner.plugins import import_plugins
-    from benchmarks.runner.protocols import OPTIMIZER_STREAM, derived_seed, run_blackbox, run_learner
+    from benchmarks.runner.protocols import (
+        OPTIMIZER_STREAM,
+        derived_seed,
+        run_blackbox,
+        run_learner,
+        run_swarm_learner,
+        uses_swarm_env,
+    )
     from benchmarks.runner.tasks import initial_distribution, make_task
 
     import_plugins(spec.get("imports", ()))
@@ -80,6 +113,14 @@ def _run(spec: dict[str, Any], rows: list[dict[str, Any]]) -> tuple[str, bool]:
         finally:
             task.close()
     learner = registry.make_learner(spec["algo_name"], seed=derived_seed(seed, OPTIMIZER_STREAM), **spec["hyper"])
+    if uses_swarm_env(spec["task_id"], learner):
+        ckpt = None
+        if spec.get("checkpoint_dir") and spec.get("run_id"):
+            ckpt = Path(spec["checkpoint_dir"]) / f"{spec['run_id']}.pt"
+        reason = run_swarm_learner(
+            spec["task_id"], spec["task_kwargs"], learner, log=rows.append, checkpoint=ckpt, **common
+        )
+        return reason, False
     reason = run_learner(
         lambda: registry.make(spec["task_id"], **spec["task_kwargs"]), learner, log=rows.append, **common
     )
