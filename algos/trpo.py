@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from algos.policies import SwarmPolicy, make_policy, obs_to_torch, select
+from algos.policies import SwarmPolicy, layout_of, make_policy, obs_to_torch, select
 from algos.policies.checkpoint import observation_settings, save_checkpoint
 
 
@@ -274,16 +274,25 @@ class TRPO:
         return self.config.num_envs
 
     # ------------------------------------------------------------------ setup
-    def _setup(self, env: Any) -> None:
+    def check_env(self, env: Any) -> int | None:
+        """Raise unless ``env`` is a batched swarm env (any number of copies) whose observations this
+        learner's policy can read; returns the number of local features of a flat observation
+        (``None`` for ``set``)."""
         task = getattr(env, "task", None)
         if task is None or not hasattr(env, "single_observation_space"):
             raise TypeError(
                 f"TRPO needs a batched swarm env (registry.make_vec(id, num_envs=...)), got {type(env).__name__}"
             )
+        local_dim = task.obs_model.local.size if task.obs_model.model != "set" else None
+        layout_of(self.config.policy, env.single_observation_space, local_dim)
+        return local_dim
+
+    def _setup(self, env: Any) -> None:
+        local_dim = self.check_env(env)
         if env.num_envs != self.config.num_envs:
             raise ValueError(f"env has {env.num_envs} copies, TRPOConfig.num_envs is {self.config.num_envs}")
+        task = env.task
         settings = observation_settings(task)
-        local_dim = len(settings["local"]) if task.obs_model.model != "set" else None
         if self.policy is None:
             self.policy = make_policy(
                 self.config.policy,
@@ -318,7 +327,8 @@ class TRPO:
 
         The callback receives per iteration: ``iteration``, ``steps`` (env steps so far),
         ``agent_transitions`` (all agents' transitions so far), ``samples`` (transitions used by this
-        update), ``episode_returns`` / ``episode_lengths`` (episodes finished in this iteration),
+        update), ``episode_returns`` / ``episode_lengths`` (episodes finished in this iteration; for
+        tasks that can terminate also ``episode_successes``: ended before the time limit = capture),
         ``kl``, ``entropy``, ``surrogate_gain``, ``line_search_steps``, ``value_loss``,
         ``explained_variance``, ``sample_time``, ``update_time``, ``wall_time``. It returns
         ``False`` to stop. A non-finite action, advantage, loss or gradient stops the run: the
@@ -352,13 +362,15 @@ class TRPO:
                     "steps": self.env_steps,
                     "agent_transitions": self.env_steps * env.n_agents,
                     "samples": int(buf.actions.size // buf.actions.shape[-1]),
-                    "episode_returns": [r for r, _ in finished],
-                    "episode_lengths": [n for _, n in finished],
+                    "episode_returns": [r for r, _, _ in finished],
+                    "episode_lengths": [n for _, n, _ in finished],
                     "sample_time": tu - ts,
                     "update_time": time.perf_counter() - tu,
                     "wall_time": time.perf_counter() - t0,
                     **stats,
                 }
+                if env.task.can_terminate:  # pursuit: an episode that ended before the time limit caught the evader
+                    info["episode_successes"] = [c for _, _, c in finished]
                 if callback is not None and callback(info) is False:
                     break
         return self
@@ -376,7 +388,7 @@ class TRPO:
         rows = (np.arange(E)[:, None], self._agents)  # (E, S) index into (E, N)
         buf = _Rollout(obs, T, E, S, A)
         std = policy.log_std.detach().exp()
-        finished: list[tuple[float, int]] = []
+        finished: list[tuple[float, int, bool]] = []
         with torch.inference_mode():
             for t in range(T):
                 x, _ = obs_to_torch(obs, policy.layout)
@@ -401,7 +413,7 @@ class TRPO:
                     if done_trunc.any():  # keep the final observation: the time limit bootstraps from it
                         buf.final_obs[t] = (done_trunc, _take(obs, rows))
                     for e in np.flatnonzero(done):
-                        finished.append((float(ep_ret[e]), int(ep_len[e])))
+                        finished.append((float(ep_ret[e]), int(ep_len[e]), bool(done_term[e])))
                     ep_ret[done], ep_len[done] = 0.0, 0
                     obs, _ = env.reset(options={"reset_mask": done})
         buf.last_obs = _take(obs, rows)

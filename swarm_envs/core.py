@@ -207,6 +207,11 @@ class SwarmTask:
 
     # ------------------------------------------------------------- batched API
     @property
+    def can_terminate(self) -> bool:
+        """Whether episodes can end before the time limit (the task overrides ``_terminated``)."""
+        return type(self)._terminated is not SwarmTask._terminated
+
+    @property
     def observation_space(self) -> spaces.Space:
         """Per-agent observation space."""
         return self.obs_model.space

@@ -101,7 +101,7 @@ def test_time_limit_bootstraps_from_the_final_observation_and_only_there():
     learner._batch(buf)
     ends = np.flatnonzero(buf.ends[:, 0])
     assert list(ends) == [4, 9] and not buf.terminated.any()  # max_steps = 5, rendezvous never terminates
-    assert [n for _, n in finished] == [5, 5, 5, 5]
+    assert [n for _, n, _ in finished] == [5, 5, 5, 5] and not any(c for _, _, c in finished)
     # replay the stored actions in a second env: the stored final observation is the real one
     replay = _env(2)
     replay.reset(seed=learner._env_seed)

@@ -293,23 +293,12 @@ def is_swarm_task(task_id: str) -> bool:
 def check_swarm_policy(learner: Any, env: Any) -> None:
     """Raise ``ValueError`` unless ``learner``'s policy can read the batched swarm ``env``'s observations.
 
-    A learner with ``check_env(env)`` is asked; otherwise the policy kind in ``learner.config.policy``
-    is checked with :func:`algos.policies.layout_of` (e.g. ``nn_mean`` needs the ``set`` model and
-    ``mlp`` a flat one), with the local features counted as the learner counts them.
+    The learner's ``check_env(env)`` decides (e.g. TRPO: ``nn_mean`` needs the ``set`` model and
+    ``mlp`` a flat one); a learner without it is not checked here.
     """
     check = getattr(learner, "check_env", None)
     if callable(check):
         check(env)
-        return
-    kind = getattr(getattr(learner, "config", None), "policy", None)
-    if kind is None:
-        return
-    from algos.policies import layout_of
-    from algos.policies.checkpoint import observation_settings
-
-    task = env.task
-    local_dim = None if task.obs_model.model == "set" else len(observation_settings(task)["local"])
-    layout_of(kind, env.single_observation_space, local_dim)
 
 
 def check_buildable(exp: Experiment) -> None:

@@ -249,9 +249,7 @@ def uses_swarm_env(task_id: str, learner: Any) -> bool:
 
 def _can_terminate(task: Any) -> bool:
     """Whether a swarm task ends episodes before the time limit (pursuit: capture)."""
-    from swarm_envs.core import SwarmTask
-
-    return type(task)._terminated is not SwarmTask._terminated
+    return bool(getattr(task, "can_terminate", False))
 
 
 def team_reward(rewards: np.ndarray, alive: np.ndarray) -> np.ndarray:
