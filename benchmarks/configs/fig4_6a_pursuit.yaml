@@ -1,20 +1,22 @@
 # Thesis Fig. 4.6a: pursuit of one evader by 10 pursuers on a torus with global observations
 # (thesis 4.4.3, pszoo/PursuitGlobal-v0), swarm TRPO with parameter sharing, one curve per
 # observation representation: NN+ (mean embedding of the extended pair features), RBF and HIST
-# (histogram) summaries and CONCAT (basic pair features concatenated), the last three read by the
+# (histogram) summaries and CONCAT+ (extended pair features concatenated), the last three read by the
 # flat MLP policy. An episode ends at capture; the deterministic evaluation reports the capture rate.
 # REDUCED for 2 cores: the thesis runs 1e7 env steps per trial with 10 x 2048 steps per iteration
-# (163 840 agent transitions of 8 sampled agents per copy); here num_envs 10, horizon 512 (40 960
-# agent transitions per iteration) and `budget` env steps per trial; 3 seeds.
+# (163 840 agent transitions of 8 sampled agents per copy); here 4 copies x 1024 steps per iteration
+# (32 768 agent transitions, one whole episode per copy) and 50 iterations = 204 800 env steps per
+# trial (1.9 % of the thesis's budget); 3 seeds. The other TRPO settings are the thesis's.
 # Run: pszoo bench benchmarks/configs/fig4_6a_pursuit.yaml --workers 2 --no-progress
 name: fig4_6a_pursuit
 description: >-
   thesis Fig. 4.6a — pursuit (10 pursuers, 1 evader, global observations), swarm TRPO, observation
-  representations NN+ / RBF / HIST / CONCAT. REDUCED budget: 204 800 env steps per trial (thesis
-  1e7), 10 copies x 512 steps per iteration (thesis 10 x 2048), 3 seeds.
+  representations NN+ / RBF / HIST / CONCAT+. REDUCED budget (2-core machine): 204 800 env steps per trial
+  (50 iterations; thesis 1e7, about 490 iterations), 4 copies x 1024 steps per iteration (thesis
+  10 x 2048), 3 seeds.
 seeds: 3
-budget: 204800                     # env steps per trial (thesis: 1e7) -- placeholder, to tune
-eval: {every: 5, episodes: 10}     # deterministic policy, one episode in each of 10 copies (fixed seeds)
+budget: 204800                     # env steps per trial (thesis: 1e7)
+eval: {every: 10, episodes: 10}     # deterministic policy, one episode in each of 10 copies (fixed seeds)
 tasks:
   nn_plus:
     id: pszoo/PursuitGlobal-v0
@@ -25,15 +27,15 @@ tasks:
   hist:
     id: pszoo/PursuitGlobal-v0
     kwargs: {obs_model: hist2d}
-  concat:
+  concat_plus:                     # the thesis's Fig. 4.6 legend: CONCAT+ (extended set)
     id: pszoo/PursuitGlobal-v0
-    kwargs: {obs_model: concat, feature_set: basic}
+    kwargs: {obs_model: concat, feature_set: extended}
 algorithms:
   trpo_nn:                         # mean-embedding policy (thesis Fig. 4.1a) on the set observations
     algo: trpo
-    hyper: {policy: nn_mean, num_envs: 10, horizon: 512}
+    hyper: {policy: nn_mean, num_envs: 4, horizon: 1024}
     tasks: [nn_plus]
   trpo_mlp:                        # flat MLP policy (Fig. 4.1b/c, App. A.6.4) on the summaries
     algo: trpo
-    hyper: {policy: mlp, num_envs: 10, horizon: 512}
-    tasks: [rbf, hist, concat]
+    hyper: {policy: mlp, num_envs: 4, horizon: 1024}
+    tasks: [rbf, hist, concat_plus]
