@@ -12,7 +12,6 @@ import pytest
 import yaml
 
 import registry
-from algos.trpo import TrainingDiverged
 from benchmarks.runner.cli import bench_main
 from benchmarks.runner.config import ConfigError, check_buildable, load_config, parse_config
 from benchmarks.runner.grid import expand
@@ -140,22 +139,21 @@ class FakeSwarmLearner:
             info: dict[str, Any] = {"steps": steps, "episode_returns": [], "kl": 0.01, "entropy": 1.0}
             if it == self.fail_at:
                 if self.mode == "raise":
-                    raise TrainingDiverged("non-finite advantages (the value function diverged)")
+                    raise RuntimeError("a learner bug")
                 self.stop_reason = info["stop_reason"] = f"diverged: non-finite value loss at iteration {it}"
             if callback(info) is False or self.stop_reason:
                 break
         return self
 
 
-@pytest.mark.parametrize("mode", ["flag", "nan", "raise"])
+@pytest.mark.parametrize("mode", ["flag", "nan"])
 def test_divergence_keeps_the_rows_and_names_the_reason(mode: str) -> None:
     rows: list[dict[str, Any]] = []
     learner = FakeSwarmLearner(fail_at=3, mode=mode)
     common = dict(seed=0, budget=10_000, eval_every=2, eval_episodes=2, log=rows.append)
     reason = run_swarm_learner(RDV, TINY, learner, **common)
     assert reason.startswith("diverged: ")
-    n = 2 if mode == "raise" else 3
-    assert len(rows) == n and all(r["sample_return"] is None for r in rows)  # no episode ended: G_bar None
+    assert len(rows) == 3 and all(r["sample_return"] is None for r in rows)  # no episode ended: G_bar None
     assert rows[0]["mean_return"] is not None and rows[0]["extra"]["kl"] == 0.01
     if mode == "nan":  # the final evaluation fails on non-finite actions; the rows stay
         assert rows[-1]["mean_return"] is None and "non-finite" in rows[-1]["extra"]["eval_error"]
@@ -163,10 +161,31 @@ def test_divergence_keeps_the_rows_and_names_the_reason(mode: str) -> None:
         assert rows[-1]["mean_return"] is not None
 
 
-def test_divergence_in_the_first_iteration_fails_the_trial() -> None:
-    with pytest.raises(TrainingDiverged):
-        run_swarm_learner(RDV, TINY, FakeSwarmLearner(fail_at=1, mode="raise"), seed=0, budget=64, eval_every=1,
+def test_a_learner_that_raises_fails_the_trial() -> None:
+    """TRPO reports divergence through ``stop_reason``; any exception out of ``learn`` is a failure."""
+    with pytest.raises(RuntimeError, match="a learner bug"):
+        run_swarm_learner(RDV, TINY, FakeSwarmLearner(fail_at=2, mode="raise"), seed=0, budget=64, eval_every=1,
                           eval_episodes=1, log=lambda r: None)  # fmt: skip
+
+
+def test_trpo_divergence_is_recorded_with_its_rows(monkeypatch) -> None:
+    import algos.trpo as trpo_mod
+    import registry
+
+    real = trpo_mod.gae
+    calls = {"n": 0}
+
+    def flaky(r, *a):
+        calls["n"] += 1
+        return real(r, *a) if calls["n"] < 3 else np.full(r.shape, np.nan)
+
+    monkeypatch.setattr(trpo_mod, "gae", flaky)
+    rows: list[dict[str, Any]] = []
+    learner = registry.make_learner("trpo", seed=0, num_envs=2, horizon=8)
+    reason = run_swarm_learner(RDV, TINY, learner, seed=0, budget=10_000, eval_every=1, eval_episodes=2,
+                               log=rows.append)  # fmt: skip
+    assert reason.startswith("diverged at iteration 3") and "non-finite advantages" in reason
+    assert len(rows) == 3 and rows[-1]["mean_return"] is not None  # the last finite policy is evaluated
 
 
 @pytest.mark.parametrize(

@@ -153,6 +153,54 @@ def _evaluate_policy(env: Any, learner: Any, seed: int, episodes: int) -> dict[s
     }
 
 
+class _LearnerRows:
+    """The runner's side of a learner callback: checks ``steps``, builds and logs one row per call."""
+
+    def __init__(self, log: Callable[[dict[str, Any]], None], budget: int) -> None:
+        self.log, self.budget = log, budget
+        self.t0 = time.perf_counter()
+        self.it, self.steps, self.eval_time = 0, 0, 0.0
+        self.rows: list[dict[str, Any]] = []
+
+    def start(self, info: Mapping[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+        """A new row from the callback's ``info`` (``steps`` required, never decreasing)."""
+        if "steps" not in info:
+            raise KeyError("learner callback info must contain 'steps' (env steps so far)")
+        steps = int(info["steps"])
+        if steps < self.steps:
+            raise ValueError(f"learner callback: 'steps' went backwards ({self.steps} -> {steps})")
+        self.steps = steps
+        rets = info.get("episode_returns")
+        return {
+            "iteration": self.it,
+            "evaluations": steps,
+            "sample_return": _reduce(np.mean, rets),
+            "sample_return_max": _reduce(np.max, rets),
+            "success_rate": _reduce(np.mean, info.get("episode_successes")),
+            "collision_rate": _reduce(np.mean, info.get("episode_collisions")),
+            "mean_return": None,
+            "mean_success": None,
+            "mean_collision": None,
+            "extra": extra,
+        }
+
+    def timed_eval(self, fn: Callable[[], Any]) -> None:
+        te = time.perf_counter()
+        fn()
+        self.eval_time += time.perf_counter() - te
+
+    def stamp(self, row: dict[str, Any]) -> None:
+        row["wall_time"] = time.perf_counter() - self.t0
+        row["opt_time"] = row["wall_time"] - self.eval_time
+
+    def finish(self, row: dict[str, Any]) -> None:
+        """Stamp the wall/optimisation time, store and log ``row``."""
+        self.stamp(row)
+        self.rows.append(row)
+        self.log(row)
+        self.it += 1
+
+
 def run_learner(
     make_env: Callable[[], Any],
     learner: Any,
@@ -170,53 +218,27 @@ def run_learner(
     env.reset(seed=derived_seed(seed, _ITER_STREAM))
     env.action_space.seed(derived_seed(seed, _ITER_STREAM, 1))
     eval_env = make_env() if hasattr(learner, "predict") else None
-    t0 = time.perf_counter()
-    state = {"it": 0, "steps": 0, "eval_time": 0.0}
-    rows: list[dict[str, Any]] = []
+    book = _LearnerRows(log, budget)
 
     def callback(info: Mapping[str, Any]) -> bool:
-        if "steps" not in info:
-            raise KeyError("learner callback info must contain 'steps' (env steps so far)")
-        steps = int(info["steps"])
-        if steps < state["steps"]:
-            raise ValueError(f"learner callback: 'steps' went backwards ({state['steps']} -> {steps})")
-        state["steps"] = steps
-        rets = info.get("episode_returns")
-        row: dict[str, Any] = {
-            "iteration": state["it"],
-            "evaluations": steps,
-            "sample_return": _reduce(np.mean, rets),
-            "sample_return_max": _reduce(np.max, rets),
-            "success_rate": _reduce(np.mean, info.get("episode_successes")),
-            "collision_rate": _reduce(np.mean, info.get("episode_collisions")),
-            "mean_return": None,
-            "mean_success": None,
-            "mean_collision": None,
-            "extra": {},
-        }
-        last = steps >= budget
-        if eval_env is not None and (state["it"] % eval_every == 0 or last):
-            te = time.perf_counter()
-            row.update(_evaluate_policy(eval_env, learner, seed, eval_episodes))
-            state["eval_time"] += time.perf_counter() - te
-        row["wall_time"] = time.perf_counter() - t0
-        row["opt_time"] = row["wall_time"] - state["eval_time"]
-        rows.append(row)
-        log(row)
-        state["it"] += 1
+        row = book.start(info, {})
+        last = book.steps >= budget
+        if eval_env is not None and (book.it % eval_every == 0 or last):
+            book.timed_eval(lambda: row.update(_evaluate_policy(eval_env, learner, seed, eval_episodes)))
+        book.finish(row)
         return not last
 
     try:
         learner.learn(env, total_steps=budget, callback=callback)
-        if not rows:
+        if not book.rows:
             raise RuntimeError(f"{type(learner).__name__}.learn returned without calling the callback once")
-        if eval_env is not None and rows[-1]["mean_return"] is None:  # the final policy is always evaluated
-            rows[-1].update(_evaluate_policy(eval_env, learner, seed, eval_episodes))
+        if eval_env is not None and book.rows[-1]["mean_return"] is None:  # the final policy is always evaluated
+            book.rows[-1].update(_evaluate_policy(eval_env, learner, seed, eval_episodes))
     finally:
         env.close()
         if eval_env is not None:
             eval_env.close()
-    return "budget" if state["steps"] >= budget else "learner returned"
+    return "budget" if book.steps >= budget else "learner returned"
 
 
 # ------------------------------------------------------------------------ swarm learners
@@ -303,15 +325,6 @@ def _swarm_extras(info: Mapping[str, Any]) -> dict[str, float]:
     return extra
 
 
-def _divergence_errors() -> tuple[type[BaseException], ...]:
-    """Exceptions a swarm learner raises when its training diverged (the rows so far are kept)."""
-    try:
-        from algos.trpo import TrainingDiverged
-    except ImportError:  # pragma: no cover - algos is part of the package
-        return ()
-    return (TrainingDiverged,)
-
-
 def run_swarm_learner(
     task_id: str,
     task_kwargs: Mapping[str, Any],
@@ -334,8 +347,8 @@ def run_swarm_learner(
     each agent's return and their mean); ``extra`` = :data:`SWARM_EXTRAS` of the callback, the number
     and mean length of those episodes. Every ``eval_every`` iterations and after the last one,
     :func:`evaluate_swarm_policy` on ``eval_episodes`` copies with fixed seeds fills
-    ``mean_return`` / ``mean_success``. A learner that sets ``stop_reason`` (divergence) or raises
-    its divergence error keeps its rows and returns that reason. With ``checkpoint`` (a path) the
+    ``mean_return`` / ``mean_success``. A learner that sets ``stop_reason`` (divergence) keeps its
+    rows and returns that reason. With ``checkpoint`` (a path) the
     trained policy is saved there at the end (``learner.save``) and the path is noted in the last
     row's ``extra["checkpoint"]``.
     """
@@ -347,58 +360,31 @@ def run_swarm_learner(
     env = registry.make_vec(task_id, num_envs=int(getattr(learner, "num_envs", 1)), **kwargs)
     eval_env = registry.make_vec(task_id, num_envs=eval_episodes, **kwargs)
     eval_seed = derived_seed(seed, _EVAL_STREAM)
-    t0 = time.perf_counter()
-    state: dict[str, Any] = {"it": 0, "steps": 0, "eval_time": 0.0}
-    rows: list[dict[str, Any]] = []
+    book = _LearnerRows(log, budget)
 
     def evaluate(row: dict[str, Any]) -> None:
-        te = time.perf_counter()
-        ev = evaluate_swarm_policy(eval_env, learner, eval_seed)
-        row["extra"].update(ev.pop("extra"))
-        row.update(ev)
-        state["eval_time"] += time.perf_counter() - te
+        def run() -> None:
+            ev = evaluate_swarm_policy(eval_env, learner, eval_seed)
+            row["extra"].update(ev.pop("extra"))
+            row.update(ev)
+
+        book.timed_eval(run)
 
     def callback(info: Mapping[str, Any]) -> bool:
-        if "steps" not in info:
-            raise KeyError("learner callback info must contain 'steps' (env steps so far)")
-        steps = int(info["steps"])
-        if steps < state["steps"]:
-            raise ValueError(f"learner callback: 'steps' went backwards ({state['steps']} -> {steps})")
-        state["steps"] = steps
-        rets = info.get("episode_returns")
-        row: dict[str, Any] = {
-            "iteration": state["it"],
-            "evaluations": steps,
-            "sample_return": _reduce(np.mean, rets),
-            "sample_return_max": _reduce(np.max, rets),
-            "success_rate": _reduce(np.mean, info.get("episode_successes")),
-            "collision_rate": _reduce(np.mean, info.get("episode_collisions")),
-            "mean_return": None,
-            "mean_success": None,
-            "mean_collision": None,
-            "extra": _swarm_extras(info),
-        }
-        last = steps >= budget or bool(info.get("stop_reason"))
-        if state["it"] % eval_every == 0 and not last:  # the last row is evaluated after learn returns
+        row = book.start(info, _swarm_extras(info))
+        last = book.steps >= budget or bool(info.get("stop_reason"))
+        if book.it % eval_every == 0 and not last:  # the last row is evaluated after learn returns
             evaluate(row)
-        row["wall_time"] = time.perf_counter() - t0
-        row["opt_time"] = row["wall_time"] - state["eval_time"]
-        rows.append(row)
-        log(row)
-        state["it"] += 1
+        book.finish(row)
         return not last
 
-    reason, raised = None, False
+    reason = None
     try:
-        try:
-            learner.learn(env, total_steps=budget, callback=callback)
-        except _divergence_errors() as exc:
-            if not rows:
-                raise
-            reason, raised = f"diverged: {exc}", True
+        learner.learn(env, total_steps=budget, callback=callback)
+        rows = book.rows
         if not rows:
             raise RuntimeError(f"{type(learner).__name__}.learn returned without calling the callback once")
-        reason = reason or getattr(learner, "stop_reason", None)
+        reason = getattr(learner, "stop_reason", None)
         if rows[-1]["mean_return"] is None:
             try:  # the final policy is always evaluated
                 evaluate(rows[-1])
@@ -406,13 +392,12 @@ def run_swarm_learner(
                 if reason is None:
                     raise
                 rows[-1]["extra"]["eval_error"] = str(exc)
-            rows[-1]["wall_time"] = time.perf_counter() - t0
-            rows[-1]["opt_time"] = rows[-1]["wall_time"] - state["eval_time"]
-        if checkpoint is not None and hasattr(learner, "save") and not raised:  # the saved policy = the evaluated one
+            book.stamp(rows[-1])
+        if checkpoint is not None and hasattr(learner, "save"):  # the saved policy = the evaluated one
             rows[-1]["extra"]["checkpoint"] = str(learner.save(checkpoint) or checkpoint)
     finally:
         env.close()
         eval_env.close()
     if reason:
         return str(reason)
-    return "budget" if state["steps"] >= budget else "learner returned"
+    return "budget" if book.steps >= budget else "learner returned"
