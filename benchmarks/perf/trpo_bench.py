@@ -1,0 +1,251 @@
+"""Swarm TRPO speed (issue 9): vs sb3-contrib's TRPO, rollout overhead, one thesis-sized iteration.
+
+Not a timed test. Three measurements on RendezvousGlobal (N = 20, ``feature_set="extended"``, the
+``set`` observation, policy ``nn_mean``), each against a baseline timed in the same process:
+
+* **(a) agent transitions/s, ours vs sb3-contrib TRPO** — whole iterations (sampling + update) of
+  ``algos.trpo.TRPO(num_envs=E, horizon=T)`` and of sb3-contrib's ``TRPO`` with the same network
+  (``algos.sb3.make_sb3_trpo``: the same ``SetEmbedding`` extractor, separate critic, one 64 ReLU
+  layer) on the SB3 façade with ``E`` copies and ``n_steps = T``: both run ``E * T`` env steps =
+  ``E * T * N`` agent transitions per iteration. Blocks alternate (one iteration of each per block,
+  after one warm-up iteration each); the ratio is the median of the per-block ratios, so each one
+  compares timings taken under the same machine load. Target: >= 5x.
+* **(b) rollout overhead** — env-steps/s of our TRPO's sampling phase (``TRPO._sample``: policy
+  forward pass, Gaussian noise, storing the sampled agents) vs the bare batched env stepped with
+  random actions, N = 20, E = 32, alternating blocks of ``T`` steps. Target: >= 0.5.
+* **(c) one thesis-sized iteration** — ``TRPO(num_envs=10, horizon=2048, sub_agents=8)``: 20,480 env
+  steps, 163,840 samples in the update; sampling and update seconds. Target: <= 15 s.
+
+torch runs one thread for both learners (``TRPOConfig.torch_threads = 1``; set globally here for
+SB3), and run as a script or with ``-m`` the module sets ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=
+MKL_NUM_THREADS=1`` unless they are set: on a busy 2-core machine several threads on these batches
+are many times slower than one. Wall and CPU (process) seconds are both reported; the CPU time
+excludes waiting for a core, so it stays meaningful on a loaded shared machine. Run::
+
+    python -m benchmarks.perf.trpo_bench            # E=10, T=128 for (a); a few minutes
+    python -m benchmarks.perf.trpo_bench --quick    # small sizes, (c) with horizon 256
+    python benchmarks/perf/trpo_bench.py --only a --num-envs 10 --horizon 512 --blocks 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+if __name__ == "__main__":  # single-threaded BLAS (unless set): stable timings on a shared machine
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
+
+if __package__ in (None, ""):  # run as a plain script: make the repository importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+import numpy as np
+
+import registry
+
+TASK = "pszoo/RendezvousGlobal-v0"
+FEATURES = dict(feature_set="extended")
+TARGETS = {"a": ">= 5x", "b": ">= 0.5", "c": "<= 15 s"}
+
+
+def _timed(fn: Callable[[], object]) -> tuple[float, float]:
+    """Wall and CPU (process) seconds of one call."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def _torch_one_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+# ----------------------------------------------------------------- (a) vs SB3
+def bench_vs_sb3(num_envs: int, horizon: int, blocks: int, seed: int = 0) -> dict:
+    from algos.sb3 import make_sb3_trpo
+    from swarm_envs.sb3 import make_sb3_vec_env
+
+    _torch_one_thread()
+    E, T = num_envs, horizon
+    env = registry.make_vec(TASK, num_envs=E, **FEATURES)
+    ours = registry.make_learner("trpo", seed=seed, policy="nn_mean", num_envs=E, horizon=T)
+    venv = make_sb3_vec_env(TASK, num_envs=E, seed=seed, **FEATURES)
+    N = venv.task.n_agents
+    sb3 = make_sb3_trpo(venv, horizon=T, seed=seed)
+    phases: dict[str, list[float]] = {"sample": [], "update": []}
+
+    def our_iteration() -> None:
+        def cb(info):
+            phases["sample"].append(info["sample_time"])
+            phases["update"].append(info["update_time"])
+
+        ours.learn(env, E * T, cb)
+
+    def sb3_iteration() -> None:
+        sb3.learn(E * T * N, reset_num_timesteps=False)
+
+    our_iteration(), sb3_iteration()  # warm-up (and SB3's first env reset)
+    phases["sample"].clear(), phases["update"].clear()
+    rows = []
+    for _ in range(blocks):
+        w0, c0 = _timed(our_iteration)
+        w1, c1 = _timed(sb3_iteration)
+        rows.append((w0, c0, w1, c1))
+    r = np.array(rows)
+    n_tr = E * T * N
+    return dict(
+        E=E,
+        T=T,
+        N=N,
+        transitions=n_tr,
+        blocks=blocks,
+        ours_wall=float(np.median(r[:, 0])),
+        ours_cpu=float(np.median(r[:, 1])),
+        sb3_wall=float(np.median(r[:, 2])),
+        sb3_cpu=float(np.median(r[:, 3])),
+        ratio_wall=float(np.median(r[:, 2] / r[:, 0])),
+        ratio_cpu=float(np.median(r[:, 3] / r[:, 1])),
+        ours_sample=float(np.median(phases["sample"])),
+        ours_update=float(np.median(phases["update"])),
+    )
+
+
+# --------------------------------------------------------- (b) rollout overhead
+def bench_rollout(num_envs: int, horizon: int, blocks: int, seed: int = 0) -> dict:
+    from algos.trpo import _torch_threads
+
+    E, T = num_envs, horizon
+    env = registry.make_vec(TASK, num_envs=E, **FEATURES)
+    raw = registry.make_vec(TASK, num_envs=E, **FEATURES)
+    learner = registry.make_learner("trpo", seed=seed, policy="nn_mean", num_envs=E, horizon=T)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1, 1, (16, *raw.task.action_shape))
+    with _torch_threads(learner.config.torch_threads):
+        learner._setup(env)
+        state = {"obs": env.reset(seed=seed)[0]}
+        ep_ret, ep_len = np.zeros(E), np.zeros(E, dtype=np.int64)
+        raw.reset(seed=seed)
+
+        def sample() -> None:
+            _, state["obs"], _ = learner._sample(env, state["obs"], ep_ret, ep_len)
+
+        def step_raw() -> None:
+            for t in range(T):
+                raw.step(actions[t % 16])
+
+        sample(), step_raw()  # warm-up
+        rows = []
+        for _ in range(blocks):
+            w0, c0 = _timed(sample)
+            w1, c1 = _timed(step_raw)
+            rows.append((w0, c0, w1, c1))
+    r = np.array(rows)
+    return dict(
+        E=E,
+        T=T,
+        N=env.n_agents,
+        blocks=blocks,
+        sample_steps=E * T / float(np.median(r[:, 0])),
+        sample_steps_cpu=E * T / float(np.median(r[:, 1])),
+        raw_steps=E * T / float(np.median(r[:, 2])),
+        raw_steps_cpu=E * T / float(np.median(r[:, 3])),
+        ratio_wall=float(np.median(r[:, 2] / r[:, 0])),
+        ratio_cpu=float(np.median(r[:, 3] / r[:, 1])),
+    )
+
+
+# ------------------------------------------------------- (c) thesis iteration
+def bench_thesis_iteration(num_envs: int, horizon: int, sub_agents: int = 8, seed: int = 0) -> dict:
+    E, T = num_envs, horizon
+    env = registry.make_vec(TASK, num_envs=E, **FEATURES)
+    learner = registry.make_learner("trpo", seed=seed, policy="nn_mean", num_envs=E, horizon=T, sub_agents=sub_agents)
+    infos: list[dict] = []
+    wall, cpu = _timed(lambda: learner.learn(env, E * T, infos.append))
+    info = infos[-1]
+    return dict(
+        E=E,
+        T=T,
+        S=sub_agents,
+        samples=info["samples"],
+        wall=wall,
+        cpu=cpu,
+        sample_time=info["sample_time"],
+        update_time=info["update_time"],
+        line_search_steps=info["line_search_steps"],
+    )
+
+
+# ---------------------------------------------------------------------- output
+def format_a(r: dict) -> str:
+    per = r["transitions"]
+    return "\n".join(
+        [
+            f"(a) agent transitions/s, whole iterations (N={r['N']}, E={r['E']}, T={r['T']}: {per:,} agent "
+            f"transitions per iteration), median of {r['blocks']} alternating blocks",
+            "",
+            "| learner | s/iteration (wall / CPU) | agent transitions/s (wall / CPU) | sampling / update s (wall) |",
+            "|---|---:|---:|---|",
+            f"| algos.trpo | {r['ours_wall']:.2f} / {r['ours_cpu']:.2f} | {per / r['ours_wall']:,.0f} / "
+            f"{per / r['ours_cpu']:,.0f} | {r['ours_sample']:.2f} / {r['ours_update']:.2f} |",
+            f"| sb3-contrib TRPO | {r['sb3_wall']:.2f} / {r['sb3_cpu']:.2f} | {per / r['sb3_wall']:,.0f} / "
+            f"{per / r['sb3_cpu']:,.0f} | |",
+            "",
+            f"ratio (ours / sb3-contrib): {r['ratio_wall']:.1f}x wall, {r['ratio_cpu']:.1f}x CPU "
+            f"(target {TARGETS['a']})",
+        ]
+    )
+
+
+def format_b(r: dict) -> str:
+    return "\n".join(
+        [
+            f"(b) rollout overhead (N={r['N']}, E={r['E']}, blocks of T={r['T']} steps, median of {r['blocks']})",
+            "",
+            "| phase | env-steps/s (wall) | env-steps/s (CPU) |",
+            "|---|---:|---:|",
+            f"| TRPO._sample | {r['sample_steps']:,.0f} | {r['sample_steps_cpu']:,.0f} |",
+            f"| batched env, random actions | {r['raw_steps']:,.0f} | {r['raw_steps_cpu']:,.0f} |",
+            "",
+            f"ratio (sampling / raw env): {r['ratio_wall']:.2f} wall, {r['ratio_cpu']:.2f} CPU (target {TARGETS['b']})",
+        ]
+    )
+
+
+def format_c(r: dict) -> str:
+    return (
+        f"(c) one iteration, num_envs={r['E']}, horizon={r['T']}, sub_agents={r['S']} ({r['samples']:,} samples): "
+        f"{r['wall']:.1f} s wall / {r['cpu']:.1f} s CPU (sampling {r['sample_time']:.1f} s, update "
+        f"{r['update_time']:.1f} s, line search steps {r['line_search_steps']}; target {TARGETS['c']} at horizon 2048)"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="small sizes: (a) E=4, T=64; (b) T=64; (c) horizon 256")
+    p.add_argument("--only", default="abc", help="which measurements, e.g. 'a' or 'bc' (default: abc)")
+    p.add_argument("--num-envs", type=int, default=None, help="(a): env copies (default 10, quick 4)")
+    p.add_argument("--horizon", type=int, default=None, help="(a): steps per copy (default 128, quick 64)")
+    p.add_argument("--blocks", type=int, default=None, help="alternating blocks for (a) and (b) (default 3 / 7)")
+    p.add_argument("--thesis-horizon", type=int, default=None, help="(c): horizon (default 2048, quick 256)")
+    args = p.parse_args(argv)
+    q = args.quick
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"# {os.cpu_count()} CPUs, load average {load:.1f} at start; torch and BLAS on one thread\n")
+    if "a" in args.only:
+        E = args.num_envs or (4 if q else 10)
+        T = args.horizon or (64 if q else 128)
+        print(format_a(bench_vs_sb3(E, T, args.blocks or (2 if q else 3))), "\n", flush=True)
+    if "b" in args.only:
+        print(format_b(bench_rollout(32, 64 if q else 128, args.blocks or (3 if q else 7))), "\n", flush=True)
+    if "c" in args.only:
+        print(format_c(bench_thesis_iteration(10, args.thesis_horizon or (256 if q else 2048))), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
