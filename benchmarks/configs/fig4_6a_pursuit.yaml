@@ -5,17 +5,17 @@
 # flat MLP policy. An episode ends at capture; the deterministic evaluation reports the capture rate.
 # REDUCED for 2 cores: the thesis runs 1e7 env steps per trial with 10 x 2048 steps per iteration
 # (163 840 agent transitions of 8 sampled agents per copy); here 4 copies x 1024 steps per iteration
-# (32 768 agent transitions, one whole episode per copy) and 50 iterations = 204 800 env steps per
-# trial (1.9 % of the thesis's budget); 3 seeds. The other TRPO settings are the thesis's.
+# (32 768 agent transitions, one whole episode per copy) and 40 iterations = 163 840 env steps per
+# trial (1.6 % of the thesis's budget); 3 seeds. The other TRPO settings are the thesis's.
 # Run: pszoo bench benchmarks/configs/fig4_6a_pursuit.yaml --workers 2 --no-progress
 name: fig4_6a_pursuit
 description: >-
   thesis Fig. 4.6a — pursuit (10 pursuers, 1 evader, global observations), swarm TRPO, observation
-  representations NN+ / RBF / HIST / CONCAT+. REDUCED budget (2-core machine): 204 800 env steps per trial
-  (50 iterations; thesis 1e7, about 490 iterations), 4 copies x 1024 steps per iteration (thesis
+  representations NN+ / RBF / HIST / CONCAT+. REDUCED budget (2-core machine): 163 840 env steps per trial
+  (40 iterations; thesis 1e7, about 490 iterations), 4 copies x 1024 steps per iteration (thesis
   10 x 2048), 3 seeds.
 seeds: 3
-budget: 204800                     # env steps per trial (thesis: 1e7)
+budget: 163840                     # env steps per trial (thesis: 1e7)
 eval: {every: 10, episodes: 10}     # deterministic policy, one episode in each of 10 copies (fixed seeds)
 tasks:
   nn_plus:
