@@ -73,10 +73,14 @@ def normc_init_(policy: nn.Module, seed: int = 0) -> None:
     ``normc``): gain 1 for the embeddings, the hidden layers and the value output, 0.01 for the action
     mean, zero biases. In place, so the optimizer built by SB3 keeps its parameters."""
     g = torch.Generator().manual_seed(int(seed))
-    for name, module in policy.named_modules():
-        if isinstance(module, nn.Linear):
-            normc_(module.weight, 0.01 if name == "action_net" else 1.0, g)
-            nn.init.zeros_(module.bias)
+    with torch.no_grad():
+        for name, module in policy.named_modules():
+            if isinstance(module, nn.Linear):
+                normc_(module.weight, 0.01 if name == "action_net" else 1.0, g)
+                nn.init.zeros_(module.bias)
+            elif isinstance(module, SetEmbedding):  # weight stored (in, out)
+                module.weight.copy_(normc_(torch.empty(module.features, module.in_features), 1.0, g).t())
+                nn.init.zeros_(module.bias)
 
 
 #: SB3 ``ActorCriticPolicy`` module -> :class:`~algos.policies.SwarmPolicy` module (set trunks)

@@ -91,7 +91,9 @@ def test_settings_follow_the_thesis():
     assert float(m.policy.log_std.detach().abs().max()) == 0.0
     # normc: every output unit's weights have norm 1 (0.01 for the action mean), biases zero
     torch.testing.assert_close(m.policy.action_net.weight.detach().norm(dim=1), torch.full((2,), 0.01))
-    torch.testing.assert_close(m.policy.pi_features_extractor.embed.phi.weight.detach().norm(dim=1), torch.ones(64))
+    embed = m.policy.pi_features_extractor.embed
+    torch.testing.assert_close(embed.weight.detach().norm(dim=0), torch.ones(64))  # stored (in, out)
+    assert float(embed.bias.detach().abs().max()) == 0.0
     assert float(m.policy.value_net.bias.detach().abs().max()) == 0.0
 
 
