@@ -133,16 +133,17 @@ def swarm_curves(
     g_bar = _curves(reps, "sample_return", n_points)
     det = _curves(reps, "mean_return", n_points)
     capture = _curves(reps, "mean_success", n_points)
-    panels: list[tuple[str, dict[str, tuple[np.ndarray, np.ndarray]], bool]] = [
-        (f"G_bar — median of the top {TOP_K} trials", g_bar, False),
-        ("G_bar — IQM, 95 % CI, all seeds", g_bar, True),
-        ("deterministic return — IQM, 95 % CI", det, True),
+    # (title, curves, IQM panel?, symmetric-log y axis?); the thesis plots G_bar on a log scale
+    panels: list[tuple[str, dict[str, tuple[np.ndarray, np.ndarray]], bool, bool]] = [
+        (f"G_bar — median of the top {TOP_K} trials (symlog)", g_bar, False, True),
+        ("G_bar — IQM, 95 % CI, all seeds", g_bar, True, False),
+        ("deterministic return — IQM, 95 % CI", det, True, False),
     ]
     if capture:
-        panels.append(("capture rate (deterministic) — IQM, 95 % CI", capture, True))
+        panels.append(("capture rate (deterministic) — IQM, 95 % CI", capture, True, False))
     fig, axes = plots.plt.subplots(1, len(panels), figsize=(4.4 * len(panels), 3.5), squeeze=False)
     colors = plots._colors([r.label for r in reps])
-    for ax, (name, curves, iqm) in zip(axes[0], panels):
+    for ax, (name, curves, iqm, symlog) in zip(axes[0], panels):
         if iqm:
             est = iqm_curve({k: v for k, (_, v) in curves.items()}, reps=reps_boot, seed=seed)
             for label, (mid, lo, hi) in est.items():
@@ -156,6 +157,9 @@ def swarm_curves(
                 ax.plot(grid, top_k_median(values), color=colors[label], lw=1.6, marker=_marker(grid), label=top)
         ax.set_title(name, fontsize=10)
         ax.set_xlabel("env steps")
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
+        if symlog:
+            ax.set_yscale("symlog", linthresh=1.0)
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="best")
