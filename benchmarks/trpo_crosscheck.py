@@ -17,7 +17,7 @@ façade with ``E`` copies and ``n_steps = T``. Reported per learner and seed:
 
 Both run torch on one thread. Budget note: sb3-contrib's TRPO costs about 1 ms CPU per agent
 transition on the 2-core reference machine (its Fisher-vector products run on the whole batch of
-all agents), so one seed at the default budget takes ~15-20 minutes there. Run::
+all agents), so at the default budget one seed took 12-14 minutes there (ours 1-5 minutes). Run::
 
     python -m benchmarks.trpo_crosscheck                              # seeds 0 1, 8 x (10 x 512) env steps
     python -m benchmarks.trpo_crosscheck --seeds 0 --iterations 2 --num-envs 2 --horizon 64   # smoke
