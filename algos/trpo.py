@@ -581,15 +581,12 @@ class TRPO:
         for _ in range(cfg.vf_epochs):
             perm = torch.randperm(n, generator=self._torch_gen)
             for i in range(0, n - mb + 1, mb):
+                idx = perm[i : i + mb]
+                loss = ((policy.value(select(b.obs, idx)) - ret[idx]) ** 2).mean()
                 self._vf_opt.zero_grad(set_to_none=True)
-                total = 0.0
-                for sl in self._chunks(mb):  # the minibatch's mean squared error, in cache-sized parts
-                    idx = perm[i + sl.start : i + sl.stop]
-                    loss = ((policy.value(select(b.obs, idx)) - ret[idx]) ** 2).sum() / mb
-                    loss.backward()
-                    total += float(loss.detach())
+                loss.backward()
                 self._vf_opt.step()
-                losses.append(total)
+                losses.append(float(loss.detach()))
         return {"value_loss": float(np.mean(losses)) if losses else float("nan"), "explained_variance": ev}
 
     # ------------------------------------------------------------- inference

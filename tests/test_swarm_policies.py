@@ -237,3 +237,34 @@ def test_corrupt_or_foreign_checkpoint_raises(tmp_path):
     truncated.write_bytes(good.read_bytes()[:200])
     with pytest.raises(CheckpointError, match="corrupt"):
         load_checkpoint(truncated)
+
+
+@pytest.mark.parametrize("pooling", POOL)
+def test_inference_path_equals_the_differentiable_path(pooling):
+    emb = SetEmbedding(4, 16, pooling, generator=torch.Generator().manual_seed(0))
+    rows, mask = _set(3, 40, 9, 4)
+    with torch.no_grad():
+        fast = emb(rows, mask)
+    torch.testing.assert_close(fast, emb(rows, mask), rtol=1e-5, atol=1e-6)
+
+
+def test_first_order_mean_embedding_has_the_autograd_gradient_and_refuses_a_second():
+    g = torch.Generator().manual_seed(1)
+    plain = SetEmbedding(5, 8, "mean", generator=g).double()
+    fused = SetEmbedding(5, 8, "mean", first_order=True).double()
+    fused.load_state_dict(plain.state_dict())
+    rows, mask = _set(4, 30, 7, 5)
+    rows = rows.double()
+    target = torch.randn(30, 8, generator=g, dtype=torch.float64)
+    grads = []
+    for emb in (plain, fused):
+        out = emb(rows, mask)
+        loss = ((out - target) ** 2).sum()
+        grads.append(torch.autograd.grad(loss, [emb.weight, emb.bias]))
+        torch.testing.assert_close(out, plain(rows, mask), rtol=1e-12, atol=1e-12)
+    for a, b in zip(*grads):
+        torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
+    out = fused(rows, mask).sum()
+    (gw,) = torch.autograd.grad(out, [fused.weight], create_graph=True)
+    with pytest.raises(RuntimeError):
+        torch.autograd.grad(gw.sum(), [fused.weight])

@@ -114,11 +114,14 @@ class EmbeddingTrunk(nn.Module):
         pooling: str,
         alpha: float,
         generator: torch.Generator,
+        first_order: bool = False,
     ) -> None:
         super().__init__()
-        self.embed = SetEmbedding(layout.pair_features, hidden, pooling, alpha, generator)
+        self.embed = SetEmbedding(layout.pair_features, hidden, pooling, alpha, generator, first_order)
         self.embed_evaders = (
-            SetEmbedding(layout.evader_features, hidden, pooling, alpha, generator) if layout.evader_features else None
+            SetEmbedding(layout.evader_features, hidden, pooling, alpha, generator, first_order)
+            if layout.evader_features
+            else None
         )
         n_in = hidden * (2 if self.embed_evaders is not None else 1) + layout.local
         self.fc = linear(n_in, hidden, 1.0, generator)
@@ -170,7 +173,8 @@ class SwarmPolicy(nn.Module):
         self.hidden, self.alpha, self.pooling = int(hidden), float(alpha), pooling
         if layout.kind == "set":
             self.actor = EmbeddingTrunk(layout, action_dim, 0.01, hidden, pooling or "mean", alpha, g)
-            self.critic = EmbeddingTrunk(layout, 1, 1.0, hidden, pooling or "mean", alpha, g)
+            # the critic is only ever differentiated once (value fit): its embedding may use the cheaper backward
+            self.critic = EmbeddingTrunk(layout, 1, 1.0, hidden, pooling or "mean", alpha, g, first_order=True)
         else:
             self.actor = FlatTrunk(layout, action_dim, 0.01, hidden, g)
             self.critic = FlatTrunk(layout, 1, 1.0, hidden, g)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import torch
 from torch import nn
+from torch.autograd.function import once_differentiable
 
 POOLINGS: tuple[str, ...] = ("mean", "softmax", "max")
 
@@ -41,6 +42,29 @@ def linear(n_in: int, n_out: int, gain: float, generator: torch.Generator | None
     return layer
 
 
+class _MeanEmbeddingFirstOrder(torch.autograd.Function):
+    """``sum_k w_bk relu(x_bk W + b)`` with a hand-written backward that keeps only the rows, the
+    weights ``w`` and the sign pattern of the pre-activations — about half the memory traffic of
+    autograd's. First derivatives only (the critic's fit; the actor needs Hessian-vector products)."""
+
+    @staticmethod
+    def forward(ctx, rows2d, w, weight, bias):  # type: ignore[override]
+        B, K = w.shape
+        pre = torch.addmm(bias, rows2d, weight)
+        active = pre > 0
+        pre.clamp_min_(0.0)
+        ctx.save_for_backward(rows2d, w, active)
+        return torch.bmm(w.unsqueeze(1), pre.view(B, K, -1)).squeeze(1)
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx, grad):  # type: ignore[override]
+        rows2d, w, active = ctx.saved_tensors
+        g = (grad.unsqueeze(1) * w.unsqueeze(-1)).view(rows2d.shape[0], -1)
+        g.mul_(active)
+        return None, None, rows2d.t() @ g, g.sum(dim=0)
+
+
 class SetEmbedding(nn.Module):
     """``phi`` (one ReLU layer) over the rows of a padded set, pooled over the valid rows."""
 
@@ -51,6 +75,7 @@ class SetEmbedding(nn.Module):
         pooling: str = "mean",
         alpha: float = 1.0,
         generator: torch.Generator | None = None,
+        first_order: bool = False,
     ) -> None:
         super().__init__()
         if pooling not in POOLINGS:
@@ -58,6 +83,8 @@ class SetEmbedding(nn.Module):
         if in_features < 1 or features < 1:
             raise ValueError(f"in_features and features must be positive, got {in_features}, {features}")
         self.in_features, self.features, self.pooling, self.alpha = in_features, features, pooling, float(alpha)
+        #: only first derivatives are ever taken (the critic): the mean pooling's cheaper backward
+        self.first_order = bool(first_order)
         # phi's weight is stored (in, out): x @ W runs as one 2-D GEMM whose backward is cheap
         self.weight = nn.Parameter(torch.empty(in_features, features))
         self.bias = nn.Parameter(torch.zeros(features))
@@ -74,6 +101,16 @@ class SetEmbedding(nn.Module):
         if rows.ndim != 3 or rows.shape[-1] != self.in_features:
             raise ValueError(f"set rows must have shape (B, K, {self.in_features}), got {tuple(rows.shape)}")
         m = (mask > 0.5).to(rows.dtype)  # (B, K)
+        B, K, F = rows.shape
+        if self.pooling != "softmax" and not torch.is_grad_enabled():  # inference: in place, one product
+            h = torch.addmm(self.bias, rows.reshape(B * K, F), self.weight).clamp_min_(0.0).view(B, K, -1)
+            if self.pooling == "mean":
+                w = m / m.sum(dim=-1, keepdim=True).clamp_min(1.0)
+                return torch.bmm(w.unsqueeze(1), h).squeeze(1)
+            return h.mul_(m.unsqueeze(-1)).amax(dim=-2)
+        if self.pooling == "mean" and self.first_order:
+            w = m / m.sum(dim=-1, keepdim=True).clamp_min(1.0)
+            return _MeanEmbeddingFirstOrder.apply(rows.reshape(B * K, F), w, self.weight, self.bias)
         h = self.features_of(rows)
         if self.pooling == "mean":
             w = m / m.sum(dim=-1, keepdim=True).clamp_min(1.0)
