@@ -51,17 +51,17 @@ class _MeanEmbeddingFirstOrder(torch.autograd.Function):
     def forward(ctx, rows2d, w, weight, bias):  # type: ignore[override]
         B, K = w.shape
         pre = torch.addmm(bias, rows2d, weight)
-        active = pre > 0
+        inactive = pre <= 0
         pre.clamp_min_(0.0)
-        ctx.save_for_backward(rows2d, w, active)
+        ctx.save_for_backward(rows2d, w, inactive)
         return torch.bmm(w.unsqueeze(1), pre.view(B, K, -1)).squeeze(1)
 
     @staticmethod
     @once_differentiable
     def backward(ctx, grad):  # type: ignore[override]
-        rows2d, w, active = ctx.saved_tensors
+        rows2d, w, inactive = ctx.saved_tensors
         g = (grad.unsqueeze(1) * w.unsqueeze(-1)).view(rows2d.shape[0], -1)
-        g.mul_(active)
+        g.masked_fill_(inactive, 0.0)  # relu'(pre) without a bool -> float copy
         return None, None, rows2d.t() @ g, g.sum(dim=0)
 
 
