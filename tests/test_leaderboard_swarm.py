@@ -94,3 +94,20 @@ def test_ranking_sentence_and_labels() -> None:
     reps = representations([g1, g2])
     assert [r.label for r in reps] == ["rbf", "hist / x", "hist / y"]
     assert reps[0].observation == "rbf / basic" and reps[0].policy == "trpo (mlp)"
+
+
+def test_thesis_ordering_sentence_says_whether_the_claim_holds():
+    from benchmarks.leaderboard.stats import Estimate
+    from benchmarks.leaderboard.swarm import ordering_sentence
+
+    def est(mid, lo, hi):
+        return Estimate(mid, lo, hi, 3)
+
+    order = ["nn_plus", "rbf", "hist"]
+    estimates = {"nn_plus": est(-30, -32, -28), "rbf": est(-40, -45, -35), "hist": est(-60, -70, -50)}
+    text = ordering_sentence(order, estimates, {"best": "nn_plus", "worst": "hist"})
+    assert "nn_plus best — holds, separated" in text and "hist worst — holds, separated" in text
+    estimates["rbf"] = est(-31, -33, -29)
+    text = ordering_sentence(["rbf", "nn_plus", "hist"], estimates, {"best": "nn_plus"})
+    assert "does not hold: nn_plus is ranked 2 of 3, rbf is best" in text and "disjoint" not in text
+    assert ordering_sentence(order, estimates, {}) == ""

@@ -14,6 +14,7 @@ description: >-
   representations NN+ / NN / RBF / HIST / CONCAT+. REDUCED budget (2-core machine): 147 456 env steps per trial
   (36 iterations; thesis 1e7, about 490 iterations), 4 copies x 1024 steps per iteration (thesis
   10 x 2048), 3 seeds.
+thesis_ordering: {best: nn_plus, worst: hist}   # thesis 4.4.2/4.4.3: NN+ best, histogram worst
 seeds: 3
 budget: 147456                     # env steps per trial (thesis: 1e7)
 eval: {every: 10, episodes: 10}     # deterministic policy, one episode in each of 10 copies (fixed seeds)

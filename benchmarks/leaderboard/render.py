@@ -126,7 +126,7 @@ def build(
     (thesis-style curves and a final-return table per experiment and task id) instead of one
     table per task label.
     """
-    from benchmarks.leaderboard.swarm import is_swarm_group, swarm_sections
+    from benchmarks.leaderboard.swarm import is_swarm_group, swarm_sections, thesis_ordering
 
     plot_dir = out_dir / PLOTS_DIR
     plot_dir.mkdir(parents=True, exist_ok=True)
@@ -154,7 +154,10 @@ def build(
         sections.append(head)
         swarm = [g for g in groups if g.experiment == exp and is_swarm_group(g)]
         if swarm:
-            sections.extend(swarm_sections(swarm, plot_dir, reps=reps, curve_reps=curve_reps, seed=seed))
+            ordering = thesis_ordering((info or {}).get("source"))
+            sections.extend(
+                swarm_sections(swarm, plot_dir, reps=reps, curve_reps=curve_reps, seed=seed, ordering=ordering)
+            )
         for g in (g for g in groups if g.experiment == exp and not is_swarm_group(g)):
             s = Section(f"{g.task} — {g.task_id}", level=3)
             s.paragraphs.append(f"{g.label()}.")

@@ -226,13 +226,51 @@ def ranking_sentence(order: Sequence[str], estimates: dict[str, Estimate]) -> st
     overlaps = [
         f"{a} / {b}"
         for a, b in zip(order, order[1:])
-        if estimates[a].low <= estimates[b].high and estimates[b].low <= estimates[a].high
+        if _overlap(estimates[a], estimates[b])
     ]
     if overlaps:
         text += " The 95 % CIs of neighbours overlap for " + ", ".join(overlaps) + " (not separated at this budget)."
     else:
         text += " The 95 % CIs of all neighbours are disjoint."
     return text
+
+
+def thesis_ordering(source: str | None) -> dict[str, str]:
+    """The config's ``thesis_ordering`` (``{best: label, worst: label}``), read from its file; ``{}``
+    when the file is gone or has none."""
+    if not source or not Path(source).is_file():
+        return {}
+    try:
+        from benchmarks.runner.config import load_config
+
+        return dict(load_config(source).thesis_ordering)
+    except Exception:  # an unreadable config must not break the page
+        return {}
+
+
+def ordering_sentence(order: Sequence[str], estimates: dict[str, Estimate], ordering: dict[str, str]) -> str:
+    """Whether the thesis's best / worst representation is best / worst here (and separated by CIs)."""
+    parts = []
+    for role, label in ordering.items():
+        if label not in order:
+            continue
+        pos = 0 if role == "best" else len(order) - 1
+        other = [x for x in order if x != label]
+        if order[pos] == label:
+            rivals = [x for x in other if _overlap(estimates[x], estimates[label])]
+            tail = f", but its 95 % CI overlaps {', '.join(rivals)}" if rivals else ", separated from the others"
+            verdict = "holds" + tail + (" by the CIs" if not rivals else "")
+        else:
+            ahead = order[0] if role == "best" else order[-1]
+            sep = "" if _overlap(estimates[ahead], estimates[label]) else "; the CIs are disjoint"
+            rank = f"{order.index(label) + 1} of {len(order)}"
+            verdict = f"does not hold: {label} is ranked {rank}, {ahead} is {role}{sep}"
+        parts.append(f"{label} {role} — {verdict}")
+    return ("Thesis ordering at this budget: " + "; ".join(parts) + ".") if parts else ""
+
+
+def _overlap(a: Estimate, b: Estimate) -> bool:
+    return a.low <= b.high and b.low <= a.high
 
 
 def checkpoint_sentence(reps: Sequence[Representation]) -> str:
@@ -250,7 +288,12 @@ def checkpoint_sentence(reps: Sequence[Representation]) -> str:
 
 
 def swarm_sections(
-    groups: Sequence[Group], plot_dir: Path, reps: int = 2000, curve_reps: int = 300, seed: int = 0
+    groups: Sequence[Group],
+    plot_dir: Path,
+    reps: int = 2000,
+    curve_reps: int = 300,
+    seed: int = 0,
+    ordering: dict[str, str] | None = None,
 ) -> list[Section]:
     """Subsections for the swarm groups of one experiment (one per task id and budget)."""
     buckets: dict[tuple[str, int], list[Group]] = {}
@@ -269,6 +312,9 @@ def swarm_sections(
         s.paragraphs.append(AVERAGING_NOTE + (" " + CAPTURE_NOTE if "capture rate" in table.header else ""))
         g_est = iqm_ci(_finals(rs, lambda run, rows: final_sample_return(rows)), reps=reps, seed=seed)
         s.paragraphs.append(ranking_sentence(order, g_est))
+        claim = ordering_sentence(order, g_est, ordering or {})
+        if claim:
+            s.paragraphs.append(claim)
         s.paragraphs.append(checkpoint_sentence(rs))
         s.tables.append(table)
         slug = "".join(c if c.isalnum() or c in "-_" else "_" for c in f"{exp}-{task_id}-{budget}")

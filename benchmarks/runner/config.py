@@ -21,7 +21,9 @@ import registry
 from benchmarks.runner import tasks as task_adapters
 from benchmarks.runner.plugins import import_plugins, resolve_imports
 
-TOP_KEYS = ("name", "description", "db", "imports", "seeds", "budget", "eval", "tasks", "algorithms")
+TOP_KEYS = ("name", "description", "db", "imports", "seeds", "budget", "eval", "tasks", "algorithms", "thesis_ordering")
+#: ``thesis_ordering``: the task labels the thesis reports as best / worst (the leaderboard says whether it holds)
+ORDERING_KEYS = ("best", "worst")
 TASK_KEYS = ("id", "kwargs", "budget", "sigma0", "x0", "hyper", "eval")
 ALGO_KEYS = ("algo", "sigma0", "hyper", "per_task", "tasks")
 PER_TASK_KEYS = ("sigma0", "hyper")
@@ -81,6 +83,7 @@ class Experiment:
     description: str = ""
     db: str | None = None
     imports: tuple[str, ...] = ()
+    thesis_ordering: Mapping[str, str] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -259,6 +262,7 @@ def parse_config(raw: Any, source: str = "<config>", base: Path | None = None) -
     db = top.get("db")
     if db is not None:
         db = _str(source, "db", db)
+    ordering = parse_ordering(source, top.get("thesis_ordering"), labels)
     return Experiment(
         name=_str(source, "name", top["name"]),
         source=source,
@@ -270,7 +274,20 @@ def parse_config(raw: Any, source: str = "<config>", base: Path | None = None) -
         description=str(top.get("description") or ""),
         db=db,
         imports=imports_t,
+        thesis_ordering=ordering,
     )
+
+
+def parse_ordering(source: str, v: Any, labels: Sequence[str]) -> dict[str, str]:
+    """``{best: label, worst: label}`` (either optional) naming task labels of the config."""
+    if v is None:
+        return {}
+    d = _mapping(source, "thesis_ordering", v)
+    _check_keys(source, "thesis_ordering", d, ORDERING_KEYS)
+    for k, label in d.items():
+        if label not in labels:
+            raise _err(source, f"thesis_ordering.{k}", f"unknown task label {label!r}; allowed: {list(labels)}")
+    return {k: str(x) for k, x in d.items()}
 
 
 def load_config(path: str | Path) -> Experiment:
