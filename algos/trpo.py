@@ -72,7 +72,7 @@ class TRPOConfig:
     vf_minibatch: int = 64  # per env copy (worker)
     hidden: int = 64
     alpha: float = 1.0  # softmax pooling temperature
-    chunk: int = 256  # samples per forward pass in the update (cache-sized; speed, not maths)
+    chunk: int = 1024  # samples per forward pass in the update (cache-sized; speed, not maths)
     torch_threads: int | None = 1  # torch.set_num_threads during learn (None: leave as is)
 
     def __post_init__(self) -> None:
@@ -303,7 +303,7 @@ class TRPO:
                 alpha=self.config.alpha,
                 seed=self._init_seed,
             )
-            self._vf_opt = torch.optim.Adam(self.policy.critic_parameters(), lr=self.config.vf_lr)
+            self._vf_opt = torch.optim.Adam(self.policy.critic_parameters(), lr=self.config.vf_lr, foreach=True)
             N = task.n_agents
             S = N if self.config.sub_agents is None else min(self.config.sub_agents, N)
             if S == N:  # all agents, in order
@@ -580,9 +580,10 @@ class TRPO:
         losses = []
         for _ in range(cfg.vf_epochs):
             perm = torch.randperm(n, generator=self._torch_gen)
+            obs, target = select(b.obs, perm), ret[perm]  # one shuffled copy per epoch: contiguous minibatches
             for i in range(0, n - mb + 1, mb):
-                idx = perm[i : i + mb]
-                loss = ((policy.value(select(b.obs, idx)) - ret[idx]) ** 2).mean()
+                part = slice(i, i + mb)
+                loss = ((policy.value(select(obs, part)) - target[part]) ** 2).mean()
                 self._vf_opt.zero_grad(set_to_none=True)
                 loss.backward()
                 self._vf_opt.step()

@@ -43,25 +43,23 @@ def linear(n_in: int, n_out: int, gain: float, generator: torch.Generator | None
 
 
 class _MeanEmbeddingFirstOrder(torch.autograd.Function):
-    """``sum_k w_bk relu(x_bk W + b)`` with a hand-written backward that keeps only the rows, the
-    weights ``w`` and the sign pattern of the pre-activations — about half the memory traffic of
-    autograd's. First derivatives only (the critic's fit; the actor needs Hessian-vector products)."""
+    """``sum_k w_bk relu(x_bk W + b)`` with a hand-written backward (in-place ReLU, one batched product
+    forward; relu's backward kernel and one GEMM backward) — less memory traffic than autograd's.
+    First derivatives only (the critic's fit; the actor needs Hessian-vector products)."""
 
     @staticmethod
     def forward(ctx, rows2d, w, weight, bias):  # type: ignore[override]
         B, K = w.shape
-        pre = torch.addmm(bias, rows2d, weight)
-        inactive = pre <= 0
-        pre.clamp_min_(0.0)
-        ctx.save_for_backward(rows2d, w, inactive)
-        return torch.bmm(w.unsqueeze(1), pre.view(B, K, -1)).squeeze(1)
+        h = torch.addmm(bias, rows2d, weight).clamp_min_(0.0)
+        ctx.save_for_backward(rows2d, w, h)
+        return torch.bmm(w.unsqueeze(1), h.view(B, K, -1)).squeeze(1)
 
     @staticmethod
     @once_differentiable
     def backward(ctx, grad):  # type: ignore[override]
-        rows2d, w, inactive = ctx.saved_tensors
+        rows2d, w, h = ctx.saved_tensors
         g = (grad.unsqueeze(1) * w.unsqueeze(-1)).view(rows2d.shape[0], -1)
-        g.masked_fill_(inactive, 0.0)  # relu'(pre) without a bool -> float copy
+        g = torch.ops.aten.threshold_backward(g, h, 0.0)  # relu's own backward kernel (bool masks are slow)
         return None, None, rows2d.t() @ g, g.sum(dim=0)
 
 
