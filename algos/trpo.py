@@ -44,6 +44,7 @@ import torch
 
 from algos.policies import SwarmPolicy, layout_of, make_policy, obs_to_torch, select
 from algos.policies.checkpoint import observation_settings, save_checkpoint
+from swarm_envs.core import team_reward
 
 
 class TrainingDiverged(RuntimeError):
@@ -187,6 +188,7 @@ class Batch:
     obs: dict[str, torch.Tensor] | torch.Tensor
     actions: torch.Tensor
     old_mean: torch.Tensor
+    old_logp: torch.Tensor  # log-probability of the actions under the sampling policy
     advantages: torch.Tensor
     returns: torch.Tensor
     values: torch.Tensor
@@ -316,7 +318,7 @@ class TRPO:
                 "obs_settings": settings,
                 "n_agents_trained": N,
             }
-        elif observation_settings(task) != self._meta["obs_settings"]:
+        elif settings != self._meta["obs_settings"]:
             raise ValueError("this learner was set up for another task or observation setting")
 
     # ------------------------------------------------------------------ learn
@@ -401,10 +403,8 @@ class TRPO:
                 buf.actions[t] = an[rows]
                 buf.mean[t] = mu.numpy().reshape(E, N, A)[rows]
                 obs, rew, term, trunc, info = env.step(an)
-                alive = info["alive"]
-                r_team = (rew * alive).sum(axis=1) / np.maximum(alive.sum(axis=1), 1)
                 buf.rewards[t] = rew[rows]
-                ep_ret += r_team
+                ep_ret += team_reward(rew, info["alive"])
                 ep_len += 1
                 done_term, done_trunc = term[:, 0], trunc[:, 0]
                 done = done_term | done_trunc
@@ -461,19 +461,21 @@ class TRPO:
             return torch.from_numpy(np.ascontiguousarray(x.reshape(T * E * S, *x.shape[3:])))
 
         obs = {k: flat(v) for k, v in buf.obs.items()} if buf.is_dict else flat(buf.obs)
+        actions, old_mean = flat(buf.actions), flat(buf.mean)
         return Batch(
             obs=obs,
-            actions=flat(buf.actions),
-            old_mean=flat(buf.mean),
+            actions=actions,
+            old_mean=old_mean,
+            old_logp=gaussian_logp(actions, old_mean, self.policy.log_std.detach()),
             advantages=torch.from_numpy(flat_adv.astype(np.float32)),
             returns=torch.from_numpy(ret.ravel().astype(np.float32)),
             values=torch.from_numpy(buf.values.ravel().astype(np.float32)),
         )
 
-    def _chunks(self, n: int, step: int = 1) -> Iterator[slice]:
+    def _chunks(self, n: int) -> Iterator[slice]:
         size = self.config.chunk
-        for i in range(0, n, size * step):
-            yield slice(i, min(n, i + size * step), step)
+        for i in range(0, n, size):
+            yield slice(i, min(n, i + size))
 
     def _losses(self, b: Batch, old_logstd: torch.Tensor, grad: bool = False) -> tuple[float, float, float]:
         """Surrogate, mean KL(old || new) and entropy over the batch; with ``grad`` accumulates the
@@ -484,9 +486,7 @@ class TRPO:
         for sl in self._chunks(n):
             with torch.set_grad_enabled(grad):
                 mu = policy.mean(select(b.obs, sl))
-                ratio = torch.exp(
-                    gaussian_logp(b.actions[sl], mu, logstd) - gaussian_logp(b.actions[sl], b.old_mean[sl], old_logstd)
-                )
+                ratio = torch.exp(gaussian_logp(b.actions[sl], mu, logstd) - b.old_logp[sl])
                 s = (ratio * b.advantages[sl]).sum() / n
                 if grad:
                     s.backward()
@@ -505,7 +505,7 @@ class TRPO:
         policy, cfg = self.policy, self.config
         params = policy.actor_parameters()
         n = len(range(0, len(b), cfg.fvp_every))
-        obs, _ = select(b.obs, slice(0, len(b), cfg.fvp_every)), None
+        obs = select(b.obs, slice(0, len(b), cfg.fvp_every))
         grads = []
         for sl in self._chunks(n):
             mu = policy.mean(select(obs, sl))

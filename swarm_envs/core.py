@@ -43,6 +43,11 @@ def make_task(task_cls: type[SwarmTask], num_envs: int = 1, **kwargs: Any) -> Sw
     return task_cls(num_envs, **kwargs)
 
 
+def team_reward(rewards: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """Per-copy team reward ``(E,)``: the mean over the alive agents of the per-agent rewards ``(E, N)``."""
+    return (rewards * alive).sum(axis=1) / np.maximum(alive.sum(axis=1), 1)
+
+
 def child_seeds(seed: int, num_envs: int) -> list[int]:
     """Seeds of the env copies for ``reset(seed=seed)``: ``seed + i``."""
     return [int(seed) + i for i in range(num_envs)]

@@ -156,8 +156,8 @@ def _evaluate_policy(env: Any, learner: Any, seed: int, episodes: int) -> dict[s
 class _LearnerRows:
     """The runner's side of a learner callback: checks ``steps``, builds and logs one row per call."""
 
-    def __init__(self, log: Callable[[dict[str, Any]], None], budget: int) -> None:
-        self.log, self.budget = log, budget
+    def __init__(self, log: Callable[[dict[str, Any]], None]) -> None:
+        self.log = log
         self.t0 = time.perf_counter()
         self.it, self.steps, self.eval_time = 0, 0, 0.0
         self.rows: list[dict[str, Any]] = []
@@ -218,7 +218,7 @@ def run_learner(
     env.reset(seed=derived_seed(seed, _ITER_STREAM))
     env.action_space.seed(derived_seed(seed, _ITER_STREAM, 1))
     eval_env = make_env() if hasattr(learner, "predict") else None
-    book = _LearnerRows(log, budget)
+    book = _LearnerRows(log)
 
     def callback(info: Mapping[str, Any]) -> bool:
         row = book.start(info, {})
@@ -274,20 +274,17 @@ def _can_terminate(task: Any) -> bool:
     return bool(getattr(task, "can_terminate", False))
 
 
-def team_reward(rewards: np.ndarray, alive: np.ndarray) -> np.ndarray:
-    """Per-copy team reward ``(E,)``: the mean over the alive agents of the per-agent rewards ``(E, N)``."""
-    return (rewards * alive).sum(axis=1) / np.maximum(alive.sum(axis=1), 1)
-
-
 def evaluate_swarm_policy(env: Any, policy: Any, seed: int) -> dict[str, Any]:
     """One deterministic episode in every copy of the batched swarm env ``env`` (reset with ``seed``).
 
     Steps all copies with ``policy.act(obs, deterministic=True)`` until each has ended its first
     episode (terminated or truncated). ``mean_return``: mean over copies of the undiscounted team
-    return (:func:`team_reward` summed over the episode); ``mean_success``: for tasks that can
+    return (:func:`swarm_envs.core.team_reward` summed over the episode); ``mean_success``: for tasks that can
     terminate (pursuit), the fraction of copies that terminated (captured) before the time limit,
     else ``None``; ``extra``: the mean episode length.
     """
+    from swarm_envs import core
+
     obs, info = env.reset(seed=seed)
     E = env.num_envs
     ret, length = np.zeros(E), np.zeros(E, dtype=np.int64)
@@ -298,7 +295,7 @@ def evaluate_swarm_policy(env: Any, policy: Any, seed: int) -> dict[str, Any]:
             raise RuntimeError(f"evaluation episodes did not end within {limit} steps")
         obs, rew, term, trunc, info = env.step(policy.act(obs, deterministic=True))
         live = ~done
-        ret[live] += team_reward(np.asarray(rew, dtype=np.float64), np.asarray(info["alive"]))[live]
+        ret[live] += core.team_reward(np.asarray(rew, dtype=np.float64), np.asarray(info["alive"]))[live]
         length[live] += 1
         t, tr = np.asarray(term)[:, 0], np.asarray(trunc)[:, 0]
         ended_early |= live & t
@@ -360,7 +357,7 @@ def run_swarm_learner(
     env = registry.make_vec(task_id, num_envs=int(getattr(learner, "num_envs", 1)), **kwargs)
     eval_env = registry.make_vec(task_id, num_envs=eval_episodes, **kwargs)
     eval_seed = derived_seed(seed, _EVAL_STREAM)
-    book = _LearnerRows(log, budget)
+    book = _LearnerRows(log)
 
     def evaluate(row: dict[str, Any]) -> None:
         def run() -> None:
