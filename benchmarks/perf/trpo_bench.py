@@ -59,6 +59,11 @@ def _timed(fn: Callable[[], object]) -> tuple[float, float]:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
+def _interleaved(first: Callable[[], object], second: Callable[[], object], blocks: int) -> np.ndarray:
+    """``(blocks, 4)``: wall and CPU seconds of ``first`` then ``second``, alternating block by block."""
+    return np.array([(*_timed(first), *_timed(second)) for _ in range(blocks)])
+
+
 def _torch_one_thread() -> None:
     import torch
 
@@ -91,12 +96,7 @@ def bench_vs_sb3(num_envs: int, horizon: int, blocks: int, seed: int = 0) -> dic
 
     our_iteration(), sb3_iteration()  # warm-up (and SB3's first env reset)
     phases["sample"].clear(), phases["update"].clear()
-    rows = []
-    for _ in range(blocks):
-        w0, c0 = _timed(our_iteration)
-        w1, c1 = _timed(sb3_iteration)
-        rows.append((w0, c0, w1, c1))
-    r = np.array(rows)
+    r = _interleaved(our_iteration, sb3_iteration, blocks)
     n_tr = E * T * N
     return dict(
         E=E,
@@ -139,12 +139,7 @@ def bench_rollout(num_envs: int, horizon: int, blocks: int, seed: int = 0) -> di
                 raw.step(actions[t % 16])
 
         sample(), step_raw()  # warm-up
-        rows = []
-        for _ in range(blocks):
-            w0, c0 = _timed(sample)
-            w1, c1 = _timed(step_raw)
-            rows.append((w0, c0, w1, c1))
-    r = np.array(rows)
+        r = _interleaved(sample, step_raw, blocks)
     return dict(
         E=E,
         T=T,
