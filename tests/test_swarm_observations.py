@@ -81,7 +81,9 @@ def test_hist2d_bins_and_normalisation():
     d2 = np.hypot(10, 5) / dn
     b2 = np.arctan2(5, -10)
     assert h[int(d2 * 8), int((b2 + np.pi) / (2 * np.pi) * 8)] == pytest.approx(0.5)
-    np.testing.assert_allclose(obs[0, 0, 64:], obs[0, 0, 64:])  # local part is appended
+    _, st = _two_agent("set", pos, [0.0, 1.0, 2.0])  # the local part is the set model's local features
+    assert obs.shape[-1] == 64 + st["local"].shape[-1] and np.ptp(st["local"][0], axis=0).max() > 0.1
+    np.testing.assert_array_equal(obs[0, :, 64:], st["local"][0])
     iso = Rendezvous(1, 3, dynamics="single", obs_model="hist2d", comm_radius=5.0)
     iso.reset(seed=0)
     iso.set_state(0, [[10.0, 10.0], [50.0, 50.0], [90.0, 90.0]], [0.0, 0.0, 0.0])
