@@ -73,7 +73,7 @@ class BatchedSwarmEnv:
     def step(self, actions: Any):
         if not self._started:
             raise RuntimeError("step() called before reset()")
-        a = self.task.check_actions(actions)  # validate before any state changes
+        a = self.task.validate_actions(actions)  # validate before any state changes
         done = self._needs_reset.copy()
         if done.any():
             self.task.reset(options={"reset_mask": done})

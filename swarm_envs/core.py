@@ -2,10 +2,12 @@
 
 :class:`SwarmTask` holds the state of ``E`` env copies with ``N`` agent slots each
 (``pos (E, N, 2)``, ``theta (E, N)``, ``vel (E, N, 2)`` = (v, omega), ``alive (E, N)``), steps
-the shared dynamics, computes the neighbourhood once per step and builds observations through an
-:class:`~swarm_envs.observations.ObservationModel`. A task subclass only states its constants,
-reset distribution, reward, termination and features (hooks ``_spawn``, ``_pre_move``,
-``_reward``, ``_terminated``, ``_pair_features``, ``_local_features``).
+them with a pluggable motion model (:class:`~swarm_envs.dynamics.Dynamics`; unicycles by
+default), computes the neighbourhood once per step and builds observations through an
+:class:`~swarm_envs.observations.ObservationModel`. A task subclass states its constants and
+keywords (a :class:`SwarmConfig` subclass), reset distribution, reward, termination and features
+(hooks ``_setup``, ``_spawn``, ``_pre_move``, ``_reward``, ``_terminated``, ``pair_features``,
+``local_features``, ``evader_features``; ``_make_dynamics`` for another motion model).
 
 Seeding: each env copy owns a :class:`numpy.random.Generator`. ``reset(seed=s)`` seeds copy ``i``
 with ``default_rng(s + i)`` (Gymnasium's vector-env convention), so copy ``i`` of a batch is
@@ -15,31 +17,63 @@ seed continue each copy's own generator.
 
 from __future__ import annotations
 
-import inspect
+import dataclasses
 from collections.abc import Mapping, Sequence
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
 
+from swarm_envs.dynamics import Dynamics, UnicycleDynamics
 from swarm_envs.neighbors import Neighborhood, compute_neighborhood
-from swarm_envs.observations import FeatureBlock, ObservationModel, unit_block
-from swarm_envs.world import DYNAMICS, V_MAX, WORLD_SIZE, Geometry, UnicycleParams, step_unicycle, world_velocity
+from swarm_envs.observations import Feature, FeatureBlock, ObservationModel, block_of, columns_of
+from swarm_envs.world import DYNAMICS, V_MAX, WORLD_SIZE, Geometry, world_velocity
 
 DEFAULT_MAX_STEPS = 1024
 FEATURE_SETS: tuple[str, ...] = ("basic", "extended", "comm")
 ACTION_DIM = 2
 
 
+@dataclass(frozen=True)
+class SwarmConfig:
+    """The core's keyword arguments; a task subclasses it to add its own and change defaults.
+
+    The fields are the only keywords a task accepts: :meth:`from_kwargs` raises ``TypeError``
+    naming unknown ones and listing the allowed ones. Values are validated by the task.
+    """
+
+    n_agents: int = 20
+    dynamics: str = "single"
+    torus: bool = False
+    comm_radius: float | None = None
+    obs_model: str = "set"
+    feature_set: str = "basic"
+    max_steps: int = DEFAULT_MAX_STEPS
+    world_size: float = WORLD_SIZE
+    max_neighbors: int | None = None
+    neighbor_backend: str = "auto"
+    own_velocity: bool = False
+
+    @classmethod
+    def keys(cls) -> tuple[str, ...]:
+        """The allowed keyword names, in declaration order."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def from_kwargs(cls, owner: str, **kwargs: Any) -> SwarmConfig:
+        """Build a config; unknown keywords raise ``TypeError`` naming them and the allowed ones."""
+        allowed = cls.keys()
+        bad = sorted(k for k in kwargs if k not in allowed)
+        if bad:
+            raise TypeError(f"{owner}: unknown keyword argument(s) {bad}; allowed: {sorted(allowed)}")
+        return cls(**kwargs)
+
+
 def make_task(task_cls: type[SwarmTask], num_envs: int = 1, **kwargs: Any) -> SwarmTask:
     """Construct ``task_cls(num_envs, **kwargs)``; unknown kwargs raise ``TypeError`` naming them."""
     if not (isinstance(task_cls, type) and issubclass(task_cls, SwarmTask)):
         raise TypeError(f"task_cls must be a SwarmTask subclass, got {task_cls!r}")
-    params = inspect.signature(task_cls.__init__).parameters
-    allowed = sorted(n for n in params if n not in ("self", "num_envs"))
-    bad = sorted(k for k in kwargs if k not in allowed)
-    if bad:
-        raise TypeError(f"{task_cls.__name__}: unknown keyword argument(s) {bad}; allowed: {allowed}")
     return task_cls(num_envs, **kwargs)
 
 
@@ -53,13 +87,15 @@ def child_seeds(seed: int, num_envs: int) -> list[int]:
     return [int(seed) + i for i in range(num_envs)]
 
 
-def _positive_int(name: str, value: Any) -> int:
+def positive_int(name: str, value: Any) -> int:
+    """``value`` as an int >= 1, else ``ValueError`` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise ValueError(f"{name} must be a positive int, got {value!r}")
     return int(value)
 
 
-def _positive_float_or_none(name: str, value: Any) -> float | None:
+def positive_float_or_none(name: str, value: Any) -> float | None:
+    """``value`` as a positive finite float (or None), else ``ValueError`` naming ``name``."""
     if value is None:
         return None
     try:
@@ -71,52 +107,59 @@ def _positive_float_or_none(name: str, value: Any) -> float | None:
     return v
 
 
+def positive_float(name: str, value: Any) -> float:
+    """``value`` as a positive finite float, else ``ValueError`` naming ``name``."""
+    v = positive_float_or_none(name, value)
+    if v is None:
+        raise ValueError(f"{name} must be a positive number, got None")
+    return v
+
+
 class SwarmTask:
-    """Batched swarm task core; subclasses are the tasks (see :mod:`swarm_envs.tasks`)."""
+    """Batched swarm task core; subclasses are the tasks (see :mod:`swarm_envs.tasks`).
+
+    A task declares its keyword arguments as a :class:`SwarmConfig` subclass (``config_cls``),
+    validates its own ones in :meth:`_setup`, lists its features once (:meth:`pair_features`,
+    :meth:`local_features`, :meth:`evader_features`) and implements spawn, reward and termination.
+    ``SwarmTask(num_envs, n_agents, **kwargs)`` or ``SwarmTask(num_envs, config=cfg)``.
+    """
 
     #: used for agent names and rendering
     task_name = "swarm"
+    config_cls: ClassVar[type[SwarmConfig]] = SwarmConfig
     omega_max = np.pi
     spawn_low, spawn_high = 5.0, 95.0
 
     def __init__(
-        self,
-        num_envs: int = 1,
-        n_agents: int = 20,
-        *,
-        dynamics: str = "single",
-        torus: bool = False,
-        comm_radius: float | None = None,
-        obs_model: str = "set",
-        feature_set: str = "basic",
-        max_steps: int = DEFAULT_MAX_STEPS,
-        world_size: float = WORLD_SIZE,
-        max_neighbors: int | None = None,
-        neighbor_backend: str = "auto",
-        own_velocity: bool = False,
+        self, num_envs: int = 1, n_agents: int | None = None, *, config: SwarmConfig | None = None, **kwargs: Any
     ) -> None:
-        self.num_envs = _positive_int("num_envs", num_envs)
-        self.n_agents = _positive_int("n_agents", n_agents)
+        if n_agents is not None:
+            kwargs["n_agents"] = n_agents
+        if config is None:
+            config = self.config_cls.from_kwargs(type(self).__name__, **kwargs)
+        elif kwargs:
+            raise TypeError(f"{type(self).__name__}: pass either config or keyword arguments, not both")
+        elif not isinstance(config, self.config_cls):
+            raise TypeError(f"{type(self).__name__}: config must be a {self.config_cls.__name__}, got {config!r}")
+        self.config = config
+        cfg = config
+        self.num_envs = positive_int("num_envs", num_envs)
+        self.n_agents = positive_int("n_agents", cfg.n_agents)
         if self.n_agents < 2:
-            raise ValueError(f"n_agents must be at least 2, got {n_agents!r}")
-        if dynamics not in DYNAMICS:
-            raise ValueError(f"dynamics must be one of {DYNAMICS}, got {dynamics!r}")
-        if feature_set not in FEATURE_SETS:
-            raise ValueError(f"feature_set must be one of {FEATURE_SETS}, got {feature_set!r}")
-        self.max_steps = _positive_int("max_steps", max_steps)
-        size = _positive_float_or_none("world_size", world_size)
-        if size is None:
-            raise ValueError("world_size must be a positive number, got None")
-        self.geom = Geometry(size=size, torus=bool(torus))
-        self.comm_radius = _positive_float_or_none("comm_radius", comm_radius)
-        if max_neighbors is not None:
-            max_neighbors = _positive_int("max_neighbors", max_neighbors)
-        self.max_neighbors = max_neighbors
-        self.neighbor_backend = neighbor_backend
-        self.dynamics = dynamics
-        self.feature_set = feature_set
-        self.own_velocity = bool(own_velocity)
-        self.unicycle = UnicycleParams(dynamics=dynamics, omega_max=self.omega_max)
+            raise ValueError(f"n_agents must be at least 2, got {cfg.n_agents!r}")
+        if cfg.feature_set not in FEATURE_SETS:
+            raise ValueError(f"feature_set must be one of {FEATURE_SETS}, got {cfg.feature_set!r}")
+        self.max_steps = positive_int("max_steps", cfg.max_steps)
+        self.geom = Geometry(size=positive_float("world_size", cfg.world_size), torus=bool(cfg.torus))
+        self.comm_radius = positive_float_or_none("comm_radius", cfg.comm_radius)
+        self.max_neighbors = None if cfg.max_neighbors is None else positive_int("max_neighbors", cfg.max_neighbors)
+        self.neighbor_backend = cfg.neighbor_backend
+        self.dynamics = cfg.dynamics
+        self.feature_set = cfg.feature_set
+        self.own_velocity = bool(cfg.own_velocity)
+        #: the motion model (the dynamics seam)
+        self.motion: Dynamics = self._make_dynamics(cfg)
+        self.motion.bind(self.num_envs, self.n_agents, self.geom)
         #: distance normaliser of the pair features
         self.d_norm = self.comm_radius if self.comm_radius is not None else self.geom.max_distance
         E, N = self.num_envs, self.n_agents
@@ -128,36 +171,94 @@ class SwarmTask:
         self._rngs = [np.random.default_rng() for _ in range(E)]
         self.nb: Neighborhood | None = None
         self.last_reward = np.zeros(E)
-        k = max(N - 1, 1) if max_neighbors is None else max(min(max_neighbors, N - 1), 1)
-        self.obs_model = ObservationModel(obs_model, k, self.pair_block(), self.local_block(), *self.evader_block())
+        #: the validated actions of the last step before clipping (original-code penalties use them)
+        self.last_raw_action = np.zeros((E, N, ACTION_DIM))
+        self._setup(cfg)
+        self._pair = list(self.pair_features())
+        self._local = list(self.local_features())
+        ev = self.evader_features()
+        self._evader = ev
+        k = max(N - 1, 1) if self.max_neighbors is None else max(min(self.max_neighbors, N - 1), 1)
+        self.obs_model = self._make_observation_model(cfg, k)
         self.action_space = spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
 
     # ------------------------------------------------------------ task hooks
-    def pair_block(self) -> FeatureBlock:
-        """Pair features of the feature set (thesis 4.4.2-4.4.4); tasks add their comm column."""
-        names = ["d", "cos_bearing", "sin_bearing"]
-        signed = [False, True, True]
+    def _setup(self, cfg: SwarmConfig) -> None:
+        """Validate and store the task's own config fields (geometry and motion are set up)."""
+
+    def _make_dynamics(self, cfg: SwarmConfig) -> Dynamics:
+        """The motion model (default: the unicycles of App. A.1 with the task's ``omega_max``)."""
+        if cfg.dynamics not in DYNAMICS:
+            raise ValueError(f"dynamics must be one of {DYNAMICS}, got {cfg.dynamics!r}")
+        return UnicycleDynamics(cfg.dynamics, omega_max=self.omega_max)
+
+    def _make_observation_model(self, cfg: SwarmConfig, k: int) -> ObservationModel:
+        ev = self._evader
+        return ObservationModel(
+            cfg.obs_model, k, self.pair_block(), self.local_block(), *((block_of([ev[0]]), ev[1]) if ev else (None, 0))
+        )
+
+    @property
+    def unicycle(self) -> Any:
+        """The unicycle constants (``dynamics``, ``v_max``, ``omega_max``, ...) of a unicycle task."""
+        params = getattr(self.motion, "params", None)
+        if params is None:
+            raise AttributeError(f"{type(self).__name__} does not use unicycle dynamics ({self.motion.name})")
+        return params
+
+    def pair_features(self) -> list[Feature]:
+        """Pair features of the feature set (thesis 4.4.2-4.4.4); tasks append theirs."""
+        feats = [
+            Feature.unit(
+                ("d", "cos_bearing", "sin_bearing"),
+                (False, True, True),
+                lambda nb: [nb.dist / self.d_norm, nb.cos_bearing, nb.sin_bearing],
+            )
+        ]
         if self.feature_set != "basic":
-            names += ["cos_rel_orient", "sin_rel_orient"]
-            signed += [True, True]
+            feats.append(
+                Feature.unit(("cos_rel_orient", "sin_rel_orient"), (True, True), lambda nb: [nb.cos_rel, nb.sin_rel])
+            )
             if self.dynamics == "double":
-                names += ["rel_vel_x", "rel_vel_y"]
-                signed += [True, True]
-        return unit_block(tuple(names), tuple(signed))
+                feats.append(Feature.unit(("rel_vel_x", "rel_vel_y"), (True, True), self._relative_velocity))
+        return feats
+
+    def local_features(self) -> list[Feature]:
+        """Local features of every agent: wall distance/bearing (walls only), own velocity."""
+        feats: list[Feature] = []
+        if not self.geom.torus:
+            feats.append(Feature.unit(("d_wall", "cos_wall", "sin_wall"), (False, True, True), self._wall_columns))
+        if self.own_velocity:
+            feats.append(
+                Feature.unit(
+                    ("v", "omega"),
+                    (True, True),
+                    lambda nb: [self.vel[..., 0] / self.motion.v_max, self.vel[..., 1] / self.motion.omega_max],
+                )
+            )
+        return feats
+
+    def evader_features(self) -> tuple[Feature, int] | None:
+        """A second observed set (evaders) and its size; ``compute(nb)`` returns ``(rows (E, N, M, G),
+        mask (E, N, M))``. None: no second set."""
+        return None
+
+    def pair_block(self) -> FeatureBlock:
+        """Names and bounds of the pair rows."""
+        return block_of(self._pair)
 
     def local_block(self) -> FeatureBlock:
-        names: list[str] = []
-        signed: list[bool] = []
-        if not self.geom.torus:
-            names += ["d_wall", "cos_wall", "sin_wall"]
-            signed += [False, True, True]
-        if self.own_velocity:
-            names += ["v", "omega"]
-            signed += [True, True]
-        return unit_block(tuple(names), tuple(signed))
+        """Names and bounds of the local features."""
+        return block_of(self._local)
 
-    def evader_block(self) -> tuple[FeatureBlock | None, int]:
-        return None, 0
+    def _relative_velocity(self, nb: Neighborhood) -> list[np.ndarray]:
+        wv = world_velocity(self.theta, self.vel)
+        dv = (wv[nb.env, nb.src] - wv[nb.env, nb.dst]) / (2.0 * V_MAX)
+        return [dv[:, 0], dv[:, 1]]
+
+    def _wall_columns(self, nb: Neighborhood) -> list[np.ndarray]:
+        d, phi = self.geom.wall_features(self.pos, self.theta)
+        return [d / (0.5 * self.geom.size), np.cos(phi), np.sin(phi)]
 
     def _spawn(self, rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
         """Initial state of one env copy with ``n`` active agents (default: App. A spawn)."""
@@ -187,29 +288,6 @@ class SwarmTask:
         """After the reward (e.g. respawn caught evaders); may return a new neighbourhood."""
         return nb
 
-    def _pair_features(self, nb: Neighborhood) -> list[np.ndarray]:
-        """Per-edge feature columns (M,) matching :meth:`pair_block`."""
-        cols = [nb.dist / self.d_norm, nb.cos_bearing, nb.sin_bearing]
-        if self.feature_set != "basic":
-            cols += [nb.cos_rel, nb.sin_rel]
-            if self.dynamics == "double":
-                wv = world_velocity(self.theta, self.vel)
-                dv = (wv[nb.env, nb.src] - wv[nb.env, nb.dst]) / (2.0 * V_MAX)
-                cols += [dv[:, 0], dv[:, 1]]
-        return cols
-
-    def _local_features(self, nb: Neighborhood) -> list[np.ndarray]:
-        cols: list[np.ndarray] = []
-        if not self.geom.torus:
-            d, phi = self.geom.wall_features(self.pos, self.theta)
-            cols += [d / (0.5 * self.geom.size), np.cos(phi), np.sin(phi)]
-        if self.own_velocity:
-            cols += [self.vel[..., 0] / self.unicycle.v_max, self.vel[..., 1] / self.unicycle.omega_max]
-        return cols
-
-    def _evader_features(self, nb: Neighborhood) -> tuple[np.ndarray | None, np.ndarray | None]:
-        return None, None
-
     # ------------------------------------------------------------- batched API
     @property
     def can_terminate(self) -> bool:
@@ -237,10 +315,10 @@ class SwarmTask:
         """Observations of all agents ``(E, N, ...)``; rows of inactive agents are zero."""
         nb = self.nb if nb is None else nb
         E, N = self.num_envs, self.n_agents
-        pair = self._pair_features(nb)
-        local = self._local_features(nb)
+        pair = columns_of(self._pair, nb)
+        local = columns_of(self._local, nb)
         local_arr = np.stack(local, axis=-1) if local else np.zeros((E, N, 0))
-        ev, ev_mask = self._evader_features(nb)
+        ev, ev_mask = self._evader[0].compute(nb) if self._evader else (None, None)
         obs = self.obs_model.build(nb, pair, local_arr, ev, ev_mask)
         dead = ~self.alive
         if dead.any():
@@ -306,6 +384,7 @@ class SwarmTask:
             self.alive[e, :n] = True
             self.t[e] = 0
             self._set_extra_state(e, state)
+            self.motion.set_state(e, self.pos[e], self.theta[e], self.vel[e], self.alive[e])
         self.last_reward[mask] = 0.0
         self._invalidate()
         self.nb = self.compute_neighborhood()
@@ -341,11 +420,13 @@ class SwarmTask:
         self._set_extra_state(e, {k: np.asarray(x, dtype=np.float64) for k, x in extra.items()})
         self.pos[e], self.theta[e], self.vel[e], self.alive[e] = 0.0, 0.0, 0.0, False
         self.pos[e, :n], self.theta[e, :n], self.vel[e, :n], self.alive[e, :n] = p, th % (2 * np.pi), v, True
+        self.motion.set_state(e, self.pos[e], self.theta[e], self.vel[e], self.alive[e])
         self._invalidate()
         self.nb = self.compute_neighborhood()
 
-    def check_actions(self, actions: Any) -> np.ndarray:
-        """Validate a batched action array ``(E, N, 2)``; raises naming the offending entries."""
+    def validate_actions(self, actions: Any) -> np.ndarray:
+        """A batched action array ``(E, N, 2)`` as float64, zero for inactive slots, not clipped;
+        raises ``ValueError`` naming the offending entries (wrong shape, non-finite values)."""
         try:
             a = np.asarray(actions, dtype=np.float64)
         except (TypeError, ValueError):
@@ -356,7 +437,11 @@ class SwarmTask:
         if bad.any():
             e, i = np.argwhere(bad)[0]
             raise ValueError(f"non-finite action for env copy {e}, agent {i}: {a[e, i]}; expected finite values")
-        return np.where(self.alive[..., None], np.clip(a, -1.0, 1.0), 0.0)
+        return np.where(self.alive[..., None], a, 0.0)
+
+    def check_actions(self, actions: Any) -> np.ndarray:
+        """:meth:`validate_actions`, then clipped to [-1, 1] (what the dynamics receive)."""
+        return np.clip(self.validate_actions(actions), -1.0, 1.0)
 
     @property
     def action_shape(self) -> tuple[int, int, int]:
@@ -369,16 +454,14 @@ class SwarmTask:
         and an info dict. Copies outside ``env_mask`` keep their state and get zero reward and
         False flags. Actions are clipped to [-1, 1]; non-finite actions raise before any change.
         """
-        a = self.check_actions(actions)
+        raw = self.validate_actions(actions)
+        a = np.clip(raw, -1.0, 1.0)
         m = np.ones(self.num_envs, dtype=bool) if env_mask is None else np.asarray(env_mask)
         if m.shape != (self.num_envs,) or m.dtype != bool:
             raise ValueError(f"env_mask must be a bool array of shape ({self.num_envs},), got {m.dtype} {m.shape}")
         self._pre_move(m)
-        pos, theta, vel = step_unicycle(self.pos, self.theta, self.vel, a, self.unicycle, self.geom)
-        move = (self.alive & m[:, None])[..., None]
-        self.pos = np.where(move, pos, self.pos)
-        self.theta = np.where(move[..., 0], theta, self.theta)
-        self.vel = np.where(move, vel, self.vel)
+        self.pos, self.theta, self.vel = self.motion.step(self.pos, self.theta, self.vel, a, self.alive & m[:, None])
+        self.last_raw_action = raw
         self.t = self.t + m
         self._invalidate()
         nb = self.compute_neighborhood()
@@ -412,7 +495,7 @@ class SwarmTask:
     def global_state(self) -> np.ndarray:
         """Global state ``(E, S)`` in [-1, 1]: per agent x, y (/ size), cos, sin heading,
         v / v_max, omega / omega_max, alive; then task extras (evaders)."""
-        u = self.unicycle
+        u = self.motion
         per_agent = np.stack(
             [
                 self.pos[..., 0] / self.geom.size,

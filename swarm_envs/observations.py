@@ -24,6 +24,7 @@ All spaces are finite float32 boxes; values are clipped to them.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +55,49 @@ class FeatureBlock:
 def unit_block(names: tuple[str, ...], signed: tuple[bool, ...]) -> FeatureBlock:
     """Features in ``[0, 1]`` (unsigned) or ``[-1, 1]`` (signed)."""
     return FeatureBlock(names, tuple(-1.0 if s else 0.0 for s in signed), tuple(1.0 for _ in signed))
+
+
+@dataclass(frozen=True)
+class Feature:
+    """One declaration of a group of feature columns: names, bounds and the function computing them.
+
+    ``compute(nb)`` returns one column per name: ``(M,)`` per edge of ``nb`` for pair features,
+    ``(E, N)`` per agent for local features. Tasks list their features once
+    (:meth:`swarm_envs.core.SwarmTask.pair_features`); block and columns are derived from the list.
+    """
+
+    names: tuple[str, ...]
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+    compute: Callable[[Neighborhood], Sequence[np.ndarray]]
+
+    @classmethod
+    def unit(
+        cls, names: tuple[str, ...], signed: tuple[bool, ...], compute: Callable[[Neighborhood], Sequence[np.ndarray]]
+    ) -> Feature:
+        """Columns in ``[0, 1]`` (unsigned) or ``[-1, 1]`` (signed)."""
+        b = unit_block(names, signed)
+        return cls(b.names, b.low, b.high, compute)
+
+
+def block_of(features: Sequence[Feature]) -> FeatureBlock:
+    """The :class:`FeatureBlock` (names and bounds, in order) of a feature list."""
+    return FeatureBlock(
+        tuple(n for f in features for n in f.names),
+        tuple(x for f in features for x in f.low),
+        tuple(x for f in features for x in f.high),
+    )
+
+
+def columns_of(features: Sequence[Feature], nb: Neighborhood) -> list[np.ndarray]:
+    """All columns of a feature list, in order; checks each group returns one column per name."""
+    cols: list[np.ndarray] = []
+    for f in features:
+        part = list(f.compute(nb))
+        if len(part) != len(f.names):
+            raise RuntimeError(f"feature {f.names} computed {len(part)} columns, expected {len(f.names)}")
+        cols += part
+    return cols
 
 
 def _box(low, high, shape) -> spaces.Box:

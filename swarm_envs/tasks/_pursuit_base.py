@@ -3,16 +3,27 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_envs.core import SwarmTask
+from swarm_envs.core import SwarmConfig, SwarmTask, positive_float_or_none
 from swarm_envs.evader import voronoi_direction
 from swarm_envs.neighbors import target_geometry
 from swarm_envs.world import step_points
 
 EVADER_SPEED = 2.0  # units per env step: twice the pursuers' v_max * 0.1 s (thesis 4.4.3)
 EVADER_MAX_CONSIDERED = 10  # the evader reacts to at most its 10 nearest pursuers
+
+
+@dataclass(frozen=True)
+class PursuitBaseConfig(SwarmConfig):
+    """Keywords shared by the pursuit tasks: the core's (torus by default) and the evaders'."""
+
+    torus: bool = True
+    obs_radius: float | None = None
+    evader_radius: float | None = None
+    evader_speed: float = EVADER_SPEED
 
 
 class PursuitBase(SwarmTask):
@@ -22,10 +33,10 @@ class PursuitBase(SwarmTask):
     omega_max = 2.0 * np.pi
     n_evaders = 1
 
-    def _init_evaders(self, obs_radius: float | None, evader_radius: float | None, evader_speed: float) -> None:
-        for name, v in (("obs_radius", obs_radius), ("evader_radius", evader_radius)):
-            if v is not None and not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive finite number or None, got {v!r}")
+    def _init_evaders(self, cfg: PursuitBaseConfig) -> None:
+        obs_radius = positive_float_or_none("obs_radius", cfg.obs_radius)
+        evader_radius = positive_float_or_none("evader_radius", cfg.evader_radius)
+        evader_speed = cfg.evader_speed
         if not (isinstance(evader_speed, (int, float)) and np.isfinite(evader_speed) and evader_speed >= 0):
             raise ValueError(f"evader_speed must be a finite number >= 0, got {evader_speed!r}")
         #: d_o: pursuers observe evaders within it; None = the largest possible distance (global)

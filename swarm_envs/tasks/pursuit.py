@@ -2,22 +2,26 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from swarm_envs import protocols
-from swarm_envs.core import DEFAULT_MAX_STEPS
+from swarm_envs.core import positive_float
 from swarm_envs.neighbors import Neighborhood
-from swarm_envs.observations import FeatureBlock, unit_block
-from swarm_envs.tasks._pursuit_base import EVADER_SPEED, PursuitBase
-from swarm_envs.world import WORLD_SIZE
+from swarm_envs.observations import Feature
+from swarm_envs.tasks._pursuit_base import PursuitBase, PursuitBaseConfig
 
 CAPTURE_DISTANCE = 1.0  # the episode ends once the closest pursuer is nearer than this
 PATH_CAP_FACTOR = 5.0  # shortest paths are capped and normalised at 5 d_c (original code)
 
 
-def _extend(block: FeatureBlock, names: tuple[str, ...], signed: tuple[bool, ...]) -> FeatureBlock:
-    extra = unit_block(names, signed)
-    return FeatureBlock(block.names + extra.names, block.low + extra.low, block.high + extra.high)
+@dataclass(frozen=True)
+class PursuitConfig(PursuitBaseConfig):
+    """Keywords of :class:`Pursuit`: the pursuit ones (10 pursuers) and ``capture_distance``."""
+
+    n_agents: int = 10
+    capture_distance: float = CAPTURE_DISTANCE
 
 
 class Pursuit(PursuitBase):
@@ -60,54 +64,33 @@ class Pursuit(PursuitBase):
     >>> obs, infos = env.reset(seed=0)
     """
 
-    def __init__(
-        self,
-        num_envs: int = 1,
-        n_agents: int = 10,
-        *,
-        dynamics: str = "single",
-        torus: bool = True,
-        comm_radius: float | None = None,
-        obs_radius: float | None = None,
-        evader_radius: float | None = None,
-        evader_speed: float = EVADER_SPEED,
-        capture_distance: float = CAPTURE_DISTANCE,
-        obs_model: str = "set",
-        feature_set: str = "basic",
-        max_steps: int = DEFAULT_MAX_STEPS,
-        world_size: float = WORLD_SIZE,
-        max_neighbors: int | None = None,
-        neighbor_backend: str = "auto",
-        own_velocity: bool = False,
-    ) -> None:
-        if not (isinstance(capture_distance, (int, float)) and np.isfinite(capture_distance) and capture_distance > 0):
-            raise ValueError(f"capture_distance must be a positive finite number, got {capture_distance!r}")
-        self.capture_distance = float(capture_distance)
-        super().__init__(
-            num_envs,
-            n_agents,
-            dynamics=dynamics,
-            torus=torus,
-            comm_radius=comm_radius,
-            obs_model=obs_model,
-            feature_set=feature_set,
-            max_steps=max_steps,
-            world_size=world_size,
-            max_neighbors=max_neighbors,
-            neighbor_backend=neighbor_backend,
-            own_velocity=own_velocity,
-        )
-        self._init_evaders(obs_radius, evader_radius, evader_speed)
+    config_cls = PursuitConfig
+
+    def _setup(self, cfg: PursuitConfig) -> None:
+        self.capture_distance = positive_float("capture_distance", cfg.capture_distance)
+        self._init_evaders(cfg)
         self._path_cache: np.ndarray | None = None
 
     # ------------------------------------------------------------- features
-    def pair_block(self) -> FeatureBlock:
-        base = super().pair_block()
-        return _extend(base, ("path_to_evader",), (False,)) if self.feature_set == "comm" else base
+    def pair_features(self) -> list[Feature]:
+        feats = super().pair_features()
+        if self.feature_set == "comm":
+            feats.append(
+                Feature.unit(("path_to_evader",), (False,), lambda nb: [self.path_lengths(nb)[nb.env, nb.dst]])
+            )
+        return feats
 
-    def local_block(self) -> FeatureBlock:
-        base = _extend(super().local_block(), ("d_evader", "cos_evader", "sin_evader"), (False, True, True))
-        return _extend(base, ("path_to_evader",), (False,)) if self.feature_set == "comm" else base
+    def local_features(self) -> list[Feature]:
+        feats = super().local_features()
+        feats.append(Feature.unit(("d_evader", "cos_evader", "sin_evader"), (False, True, True), self._evader_columns))
+        if self.feature_set == "comm":
+            feats.append(Feature.unit(("path_to_evader",), (False,), lambda nb: [self.path_lengths(nb)]))
+        return feats
+
+    def _evader_columns(self, nb: Neighborhood) -> list[np.ndarray]:
+        d, cb, sb = (x[..., 0] for x in self.evader_geometry())
+        seen = d <= self.obs_radius
+        return [np.where(seen, d / self.obs_radius, 1.0), np.where(seen, cb, 0.0), np.where(seen, sb, 0.0)]
 
     def _invalidate(self) -> None:
         super()._invalidate()
@@ -124,21 +107,6 @@ class Pursuit(PursuitBase):
             )
             self._path_cache = protocols.normalise_path_lengths(raw, self.d_norm, cap_factor=PATH_CAP_FACTOR)
         return self._path_cache
-
-    def _pair_features(self, nb: Neighborhood) -> list[np.ndarray]:
-        cols = super()._pair_features(nb)
-        if self.feature_set == "comm":
-            cols.append(self.path_lengths(nb)[nb.env, nb.dst])
-        return cols
-
-    def _local_features(self, nb: Neighborhood) -> list[np.ndarray]:
-        cols = super()._local_features(nb)
-        d, cb, sb = (x[..., 0] for x in self.evader_geometry())
-        seen = d <= self.obs_radius
-        cols += [np.where(seen, d / self.obs_radius, 1.0), np.where(seen, cb, 0.0), np.where(seen, sb, 0.0)]
-        if self.feature_set == "comm":
-            cols.append(self.path_lengths(nb))
-        return cols
 
     # ------------------------------------------------------ reward and end
     def min_distance(self) -> np.ndarray:

@@ -2,15 +2,26 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from swarm_envs.core import DEFAULT_MAX_STEPS
+from swarm_envs.core import positive_float, positive_int
 from swarm_envs.neighbors import Neighborhood
-from swarm_envs.observations import FeatureBlock, unit_block
-from swarm_envs.tasks._pursuit_base import EVADER_SPEED, PursuitBase
-from swarm_envs.world import WORLD_SIZE
+from swarm_envs.observations import Feature
+from swarm_envs.tasks._pursuit_base import PursuitBase, PursuitBaseConfig
 
 CAPTURE_RADIUS = 3.0  # d_t of App. A.5.3 (the original code used 2)
+
+
+@dataclass(frozen=True)
+class PursuitMultiConfig(PursuitBaseConfig):
+    """Keywords of :class:`PursuitMulti`: the pursuit ones (50 pursuers), ``n_evaders`` and
+    ``capture_radius``."""
+
+    n_agents: int = 50
+    n_evaders: int = 5
+    capture_radius: float = CAPTURE_RADIUS
 
 
 class PursuitMulti(PursuitBase):
@@ -50,58 +61,24 @@ class PursuitMulti(PursuitBase):
     >>> obs, infos = env.reset(seed=0)
     """
 
-    def __init__(
-        self,
-        num_envs: int = 1,
-        n_agents: int = 50,
-        *,
-        n_evaders: int = 5,
-        dynamics: str = "single",
-        torus: bool = True,
-        comm_radius: float | None = None,
-        obs_radius: float | None = None,
-        evader_radius: float | None = None,
-        evader_speed: float = EVADER_SPEED,
-        capture_radius: float = CAPTURE_RADIUS,
-        obs_model: str = "set",
-        feature_set: str = "basic",
-        max_steps: int = DEFAULT_MAX_STEPS,
-        world_size: float = WORLD_SIZE,
-        max_neighbors: int | None = None,
-        neighbor_backend: str = "auto",
-        own_velocity: bool = False,
-    ) -> None:
-        if isinstance(n_evaders, bool) or not isinstance(n_evaders, (int, np.integer)) or n_evaders < 1:
-            raise ValueError(f"n_evaders must be a positive int, got {n_evaders!r}")
-        if not (isinstance(capture_radius, (int, float)) and np.isfinite(capture_radius) and capture_radius > 0):
-            raise ValueError(f"capture_radius must be a positive finite number, got {capture_radius!r}")
-        if feature_set == "comm":
+    config_cls = PursuitMultiConfig
+
+    def _setup(self, cfg: PursuitMultiConfig) -> None:
+        self.n_evaders = positive_int("n_evaders", cfg.n_evaders)
+        self.capture_radius = positive_float("capture_radius", cfg.capture_radius)
+        if cfg.feature_set == "comm":
             raise ValueError(
                 "feature_set='comm' is not defined for PursuitMulti (thesis 4.4.4); use 'basic' or 'extended'"
             )
-        self.n_evaders = int(n_evaders)
-        self.capture_radius = float(capture_radius)
-        super().__init__(
-            num_envs,
-            n_agents,
-            dynamics=dynamics,
-            torus=torus,
-            comm_radius=comm_radius,
-            obs_model=obs_model,
-            feature_set=feature_set,
-            max_steps=max_steps,
-            world_size=world_size,
-            max_neighbors=max_neighbors,
-            neighbor_backend=neighbor_backend,
-            own_velocity=own_velocity,
-        )
-        self._init_evaders(obs_radius, evader_radius, evader_speed)
+        self._init_evaders(cfg)
         self.last_caught = np.zeros((self.num_envs, self.n_evaders), dtype=bool)
 
-    def evader_block(self) -> tuple[FeatureBlock | None, int]:
-        return unit_block(("d_evader", "cos_evader", "sin_evader"), (False, True, True)), self.n_evaders
+    def evader_features(self) -> tuple[Feature, int]:
+        return Feature.unit(
+            ("d_evader", "cos_evader", "sin_evader"), (False, True, True), self._evader_rows
+        ), self.n_evaders
 
-    def _evader_features(self, nb: Neighborhood) -> tuple[np.ndarray, np.ndarray]:
+    def _evader_rows(self, nb: Neighborhood) -> tuple[np.ndarray, np.ndarray]:
         dist, cb, sb = self.evader_geometry()
         seen = dist <= self.obs_radius
         rows = np.stack([np.where(seen, dist / self.obs_radius, 1.0), cb, sb], axis=-1)

@@ -2,16 +2,26 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from swarm_envs import protocols
-from swarm_envs.core import DEFAULT_MAX_STEPS, SwarmTask
+from swarm_envs.core import SwarmConfig, SwarmTask
 from swarm_envs.neighbors import Neighborhood
-from swarm_envs.observations import FeatureBlock, unit_block
-from swarm_envs.world import WORLD_SIZE
+from swarm_envs.observations import Feature
 
 ACTION_PENALTY = -1e-3  # beta of App. A.5.1
 ACTION_PENALTIES: tuple[str, ...] = ("norm", "mean_sq")
+
+
+@dataclass(frozen=True)
+class RendezvousConfig(SwarmConfig):
+    """Keywords of :class:`Rendezvous`: the core's (double integrators by default) and
+    ``action_penalty``."""
+
+    dynamics: str = "double"
+    action_penalty: str = "norm"
 
 
 class Rendezvous(SwarmTask):
@@ -41,7 +51,7 @@ class Rendezvous(SwarmTask):
     Shared by all agents: ``alpha * sum_{i<j} min(d_ij, d_c) + beta * ||a||`` with
     ``alpha = -(N (N - 1) / 2 * d_c)^-1``, ``beta = -1e-3``, ``d_c = comm_radius`` or the world size
     when global, ``||a||`` the norm of the joint (clipped) action. ``action_penalty="mean_sq"``
-    uses the original code's ``-1e-3 * mean(a^2)`` instead.
+    uses the original code's ``-1e-3 * mean(a^2)`` over the actions as given (before clipping).
 
     ## Starting State
     Positions uniform in ``[5, 95]^2``, headings uniform in ``[0, 2 pi)``, velocities zero.
@@ -61,74 +71,34 @@ class Rendezvous(SwarmTask):
     """
 
     task_name = "rendezvous"
+    config_cls = RendezvousConfig
     omega_max = np.pi
 
-    def __init__(
-        self,
-        num_envs: int = 1,
-        n_agents: int = 20,
-        *,
-        dynamics: str = "double",
-        torus: bool = False,
-        comm_radius: float | None = None,
-        obs_model: str = "set",
-        feature_set: str = "basic",
-        max_steps: int = DEFAULT_MAX_STEPS,
-        world_size: float = WORLD_SIZE,
-        max_neighbors: int | None = None,
-        neighbor_backend: str = "auto",
-        own_velocity: bool = False,
-        action_penalty: str = "norm",
-    ) -> None:
-        if action_penalty not in ACTION_PENALTIES:
-            raise ValueError(f"action_penalty must be one of {ACTION_PENALTIES}, got {action_penalty!r}")
-        self.action_penalty = action_penalty
-        super().__init__(
-            num_envs,
-            n_agents,
-            dynamics=dynamics,
-            torus=torus,
-            comm_radius=comm_radius,
-            obs_model=obs_model,
-            feature_set=feature_set,
-            max_steps=max_steps,
-            world_size=world_size,
-            max_neighbors=max_neighbors,
-            neighbor_backend=neighbor_backend,
-            own_velocity=own_velocity,
-        )
+    def _setup(self, cfg: RendezvousConfig) -> None:
+        if cfg.action_penalty not in ACTION_PENALTIES:
+            raise ValueError(f"action_penalty must be one of {ACTION_PENALTIES}, got {cfg.action_penalty!r}")
+        self.action_penalty = cfg.action_penalty
         #: reward cut-off d_c of App. A.5.1
         self.reward_cutoff = self.comm_radius if self.comm_radius is not None else self.geom.size
 
-    def pair_block(self) -> FeatureBlock:
-        base = super().pair_block()
-        if self.feature_set != "comm":
-            return base
-        return FeatureBlock(base.names + ("n_neighbors",), base.low + (0.0,), base.high + (1.0,))
+    def pair_features(self) -> list[Feature]:
+        feats = super().pair_features()
+        if self.feature_set == "comm":
+            feats.append(
+                Feature.unit(("n_neighbors",), (False,), lambda nb: [self._neighborhood_sizes(nb)[nb.env, nb.dst]])
+            )
+        return feats
 
-    def local_block(self) -> FeatureBlock:
-        base = super().local_block()
-        if self.feature_set != "comm":
-            return base
-        extra = unit_block(("n_neighbors",), (False,))
-        return FeatureBlock(base.names + extra.names, base.low + extra.low, base.high + extra.high)
+    def local_features(self) -> list[Feature]:
+        feats = super().local_features()
+        if self.feature_set == "comm":
+            feats.append(Feature.unit(("n_neighbors",), (False,), lambda nb: [self._neighborhood_sizes(nb)]))
+        return feats
 
     def _neighborhood_sizes(self, nb: Neighborhood) -> np.ndarray:
         """``|N(i)| / (n_active - 1)`` via the neighbourhood-size protocol (App. A.3)."""
         sizes = protocols.neighbourhood_sizes(nb.adjacency(), self.alive)
         return protocols.normalise_sizes(sizes, self.alive)
-
-    def _pair_features(self, nb: Neighborhood) -> list[np.ndarray]:
-        cols = super()._pair_features(nb)
-        if self.feature_set == "comm":
-            cols.append(self._neighborhood_sizes(nb)[nb.env, nb.dst])
-        return cols
-
-    def _local_features(self, nb: Neighborhood) -> list[np.ndarray]:
-        cols = super()._local_features(nb)
-        if self.feature_set == "comm":
-            cols.append(self._neighborhood_sizes(nb))
-        return cols
 
     def _reward(self, nb: Neighborhood, action: np.ndarray) -> np.ndarray:
         E = self.num_envs
@@ -138,9 +108,10 @@ class Rendezvous(SwarmTask):
         clipped = np.bincount(nb.env, weights=np.minimum(nb.dist, dc), minlength=E) / 2.0
         linked = np.bincount(nb.env, minlength=E) / 2.0
         dist_term = -(clipped + (pairs - linked) * dc) / (np.maximum(pairs, 1.0) * dc)
-        a = action * self.alive[..., None]
         if self.action_penalty == "norm":
+            a = action * self.alive[..., None]
             act_term = ACTION_PENALTY * np.sqrt((a**2).sum(axis=(1, 2)))
-        else:
+        else:  # the original code penalises the actions before clipping
+            a = self.last_raw_action * self.alive[..., None]
             act_term = ACTION_PENALTY * (a**2).sum(axis=(1, 2)) / np.maximum(2 * n, 1)
         return dist_term + act_term
