@@ -304,45 +304,11 @@ def _load_plugins() -> None:
 
 # ------------------------------------------------------------------- built-in tasks
 def _builtin_tasks() -> None:
+    from swarm_envs.tasks import TASKS as SWARM_TASKS  # the swarm task table (no task code imported)
+
     ns = NAMESPACE
-    rdv = "swarm_envs.tasks.rendezvous:Rendezvous"
-    pur = "swarm_envs.tasks.pursuit:Pursuit"
-    pmu = "swarm_envs.tasks.pursuit_multi:PursuitMulti"
-    register_task(
-        f"{ns}/RendezvousGlobal-v0",
-        "swarm",
-        rdv,
-        dict(n_agents=20, dynamics="double", torus=False, comm_radius=None),
-        "Rendezvous, 20 double-integrator unicycles, walls, global observations (thesis 4.4.2)",
-    )
-    register_task(
-        f"{ns}/RendezvousLocal-v0",
-        "swarm",
-        rdv,
-        dict(n_agents=20, dynamics="single", torus=False, comm_radius=40.0),
-        "Rendezvous, 20 single-integrator unicycles, Δ-disk neighbourhood d_c=40 (thesis 4.4.2)",
-    )
-    register_task(
-        f"{ns}/PursuitGlobal-v0",
-        "swarm",
-        pur,
-        dict(n_agents=10, comm_radius=None),
-        "Pursuit of one Voronoi evader on a torus, 10 pursuers, global (thesis 4.4.3)",
-    )
-    register_task(
-        f"{ns}/PursuitLocal-v0",
-        "swarm",
-        pur,
-        dict(n_agents=20, comm_radius=40.0, obs_radius=20.0, feature_set="comm"),
-        "Pursuit of one Voronoi evader, 20 pursuers, d_c=40, d_o=20, shortest-path protocol",
-    )
-    register_task(
-        f"{ns}/PursuitMulti-v0",
-        "swarm",
-        pmu,
-        dict(n_agents=50, n_evaders=5, comm_radius=None, capture_radius=3.0),
-        "Pursuit of 5 evaders by 50 pursuers, respawn on capture (thesis 4.4.4)",
-    )
+    for entry in SWARM_TASKS:
+        register_task(entry.id, "swarm", entry.entry_point, dict(entry.kwargs), entry.description)
     hr = "episodic_envs.tasks.hole_reacher"
     register_task(
         f"{ns}/HoleReacherProMP-v0",

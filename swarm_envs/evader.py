@@ -56,7 +56,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["evader_velocity", "voronoi_direction"]
+__all__ = ["evader_velocity", "ridge_interval", "voronoi_direction"]
 
 _TILE_OFFSETS = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
 
@@ -179,36 +179,14 @@ def voronoi_direction(
         rel = rel[rows[:, None], keep]
     valid = dist < np.inf  # (B, K)
     closest = np.argmin(dist, axis=1)
-    xi = rel[rows, closest]  # (B, 2): p - e*
     xi_norm = dist[rows, closest]
     active = valid[rows, closest] & (xi_norm > 0)
     if not active.any():
         return out.reshape(*lead, 2)
 
     safe_norm = np.where(active, xi_norm, 1.0)
-    eta_h = xi / safe_norm[:, None]
-    eta_v = np.stack([-eta_h[:, 1], eta_h[:, 0]], axis=1)
-    mid = e + 0.5 * xi  # point of the bisector on the segment e* -> p
-
-    # half-plane of pursuer q (n_q = q - e*): (x - (e* + q)/2) . n_q <= 0; on x = mid + t eta_v:
-    #   t * (eta_v . n_q) <= ((q - p)/2) . n_q
-    coef = np.einsum("bk,bck->bc", eta_v, rel)
-    rhs = 0.5 * np.einsum("bck,bck->bc", rel - xi[:, None, :], rel)
-    others = valid.copy()
-    others[rows, closest] = False
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bound = rhs / coef
-    # parallel constraints (coef == 0) never cut the bisector: the midpoint satisfies all of them
-    upper = np.where(others & (coef > 0), bound, np.inf).min(axis=1)
-    lower = np.where(others & (coef < 0), bound, -np.inf).max(axis=1)
-
-    # bounding box [0, hi]^2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t0 = (0.0 - mid) / eta_v
-        t1 = (hi - mid) / eta_v
-    moving = eta_v != 0
-    upper = np.minimum(upper, np.where(moving, np.maximum(t0, t1), np.inf).min(axis=1))
-    lower = np.maximum(lower, np.where(moving, np.minimum(t0, t1), -np.inf).max(axis=1))
+    ridges = ridge_interval(e, rel, valid, closest[:, None], safe_norm[:, None], hi)
+    eta_h, eta_v, lower, upper = (x[:, 0] for x in ridges)
 
     ridge = np.maximum(upper - lower, 0.0)
     l_minus = np.clip(-lower, 0.0, ridge)
@@ -220,6 +198,50 @@ def voronoi_direction(
     d = (alpha_h[:, None] * eta_h - alpha_v[:, None] * eta_v) / safe[:, None]
     out[ok] = d[ok]
     return out.reshape(*lead, 2)
+
+
+def ridge_interval(
+    e: np.ndarray, rel: np.ndarray, valid: np.ndarray, sel: np.ndarray, norm: np.ndarray, hi: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The ridges between a point and some of its Voronoi neighbours, as intervals on the bisectors.
+
+    ``e (B, 2)`` is the cell's site (inside the box ``[0, hi]^2``), ``rel (B, C, 2)`` the other sites
+    minus ``e``, ``valid (B, C)`` which of them count, ``sel (B, S)`` the indices of the sites whose
+    ridge is wanted and ``norm (B, S)`` their distances ``|rel|`` (any positive value where a site
+    coincides with ``e``). The bisector of ``e`` and site ``p = e + xi`` is ``m + t * eta_v`` with
+    ``m = e + xi/2``, ``eta_h = xi/|xi|`` and ``eta_v`` = ``eta_h`` rotated by +90 deg; it is clipped by
+    the half-planes of the other valid sites and by the box. Returns ``eta_h, eta_v (B, S, 2)`` and
+    ``lower, upper (B, S)``: the ridge is ``t`` in ``[lower, upper]`` (empty where ``upper < lower``).
+    """
+    rows = np.arange(rel.shape[0])[:, None]
+    xi = rel[rows, sel]  # (B, S, 2)
+    eta_h = xi / norm[..., None]
+    eta_v = np.stack([-eta_h[..., 1], eta_h[..., 0]], axis=-1)
+    mid = e[:, None, :] + 0.5 * xi  # point of the bisector on the segment e -> p
+
+    # half-plane of site q (n_q = q - e): (x - (e + q)/2) . n_q <= 0; on x = mid + t eta_v:
+    #   t * (eta_v . n_q) <= ((q - p)/2) . n_q
+    coef = np.einsum("bsk,bck->bsc", eta_v, rel)
+    rhs = 0.5 * np.einsum("bsck,bck->bsc", rel[:, None, :, :] - xi[:, :, None, :], rel)
+    others = np.broadcast_to(valid[:, None, :], coef.shape).copy()
+    np.put_along_axis(others, sel[..., None], False, axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = rhs / coef
+    upper = np.where(others & (coef > 0), bound, np.inf).min(axis=2)
+    lower = np.where(others & (coef < 0), bound, -np.inf).max(axis=2)
+    # a parallel constraint (coef == 0) keeps the whole bisector or none of it; for the closest site
+    # it always keeps it (the midpoint satisfies every constraint)
+    cut = (others & (coef == 0) & (rhs < 0)).any(axis=2)
+    upper, lower = np.where(cut, -np.inf, upper), np.where(cut, np.inf, lower)
+
+    # bounding box [0, hi]^2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = (0.0 - mid) / eta_v
+        t1 = (hi - mid) / eta_v
+    moving = eta_v != 0
+    upper = np.minimum(upper, np.where(moving, np.maximum(t0, t1), np.inf).min(axis=2))
+    lower = np.maximum(lower, np.where(moving, np.minimum(t0, t1), -np.inf).max(axis=2))
+    return eta_h, eta_v, lower, upper
 
 
 def evader_velocity(

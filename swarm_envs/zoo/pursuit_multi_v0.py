@@ -1,5 +1,0 @@
-"""PettingZoo module of ``pszoo/PursuitMulti-v0``: ``env(**kw)`` (AEC) and ``parallel_env(**kw)``."""
-
-from swarm_envs.zoo import env_fns
-
-env, parallel_env = env_fns("pszoo/PursuitMulti-v0")
