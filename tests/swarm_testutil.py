@@ -5,13 +5,10 @@ from __future__ import annotations
 import numpy as np
 from golden_data import require_golden
 
-PRESETS = (
-    "pszoo/RendezvousGlobal-v0",
-    "pszoo/RendezvousLocal-v0",
-    "pszoo/PursuitGlobal-v0",
-    "pszoo/PursuitLocal-v0",
-    "pszoo/PursuitMulti-v0",
-)
+from swarm_envs.tasks import TASKS
+
+#: every swarm preset of the task table
+PRESETS = tuple(t.id for t in TASKS)
 
 
 def golden(name: str) -> dict[str, np.ndarray]:

@@ -101,3 +101,18 @@ def test_same_seed_same_episode_differs_across_seeds():
     a, b, c = rollout(5), rollout(5), rollout(6)
     assert np.array_equal(a, b)
     assert a.shape != c.shape or not np.array_equal(a, c)
+
+
+def test_zoo_modules_come_from_the_task_table_without_the_registry():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, swarm_envs.zoo as z, swarm_envs.tasks as t\n"
+        "import swarm_envs.zoo.pursuit_global_v0 as m\n"
+        "assert 'registry' not in sys.modules and 'benchmarks' not in sys.modules\n"
+        "assert sorted(z.MODULES) == sorted(e.id for e in t.TASKS)\n"
+        "assert m.TASK_ID == 'pszoo/PursuitGlobal-v0'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+    assert set(MODULES) == set(PRESETS) == set(registry.list_tasks("swarm"))
