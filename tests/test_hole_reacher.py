@@ -76,6 +76,50 @@ def test_sampled_soil_check_equals_brute_force(coords: list[float], n: int) -> N
         assert bool(fast) == bool(brute)
 
 
+def _brute_soil(pts: np.ndarray, left: float, right: float, floor: float) -> tuple[bool, float]:
+    """Point-wise soil test of ``pts`` and their smallest distance to a boundary (for ties)."""
+    x, y = pts[:, 0], pts[:, 1]
+    hit = np.any(((x < left) & (y < 0)) | ((x > right) & (y < 0)) | ((x > left) & (x < right) & (y < floor)))
+    margin = min(np.abs(x - left).min(), np.abs(x - right).min(), np.abs(y).min(), np.abs(y - floor).min())
+    return bool(hit), float(margin)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(2, 40),
+    st.floats(0.0, 1.0),
+    st.floats(0.01, 0.99),
+    st.sampled_from(["left", "right", "floor"]),
+    st.floats(0.02, 0.15),
+    st.floats(-0.9, -0.05),
+)
+def test_sampled_soil_check_on_stretches_shorter_than_the_grid(
+    n: int, s0: float, frac: float, where: str, dx: float, dy: float
+) -> None:
+    """Segments in the soil only for ``s`` in ``(s0, s0 + frac / (n - 1))``: whether a grid point lands
+    there decides the answer, so a shifted or miscounted grid disagrees with the point-wise check."""
+    hole_x, width, depth = 2.0, 0.2, 1.0
+    left, right, floor = hole_x - width / 2, hole_x + width / 2, -depth
+    m = n - 1
+    if where == "floor":  # inside the hole, crossing the floor at s0 near the end: in soil on (s0, 1]
+        s0 = 1.0 - frac / m
+        a = np.array([hole_x + dx * 0.3, floor - s0 * dy])
+        b = a + np.array([0.0, dy])
+    else:  # crossing y = 0 at s0 while outside the wall, then the wall at s1: in soil on (s0, s1)
+        s0 = s0 * (1.0 - frac / m)
+        s1 = s0 + frac / m
+        a = np.array([left - s1 * dx, -s0 * dy])
+        b = a + np.array([dx, dy])
+        if where == "right":  # the mirror image about the hole's centre
+            a[0], b[0] = 2 * hole_x - a[0], 2 * hole_x - b[0]
+    pts = a + np.linspace(0, 1, n)[:, None] * (b - a)
+    brute, margin = _brute_soil(pts, left, right, floor)
+    fast = planar.soil_collision(np.stack([a, b])[None], hole_x, width, depth, n_samples=n)[0]
+    if margin > 1e-9:  # away from exact-boundary ties
+        assert bool(fast) == brute
+    assert planar.soil_collision(np.stack([a, b])[None], hole_x, width, depth)[0]  # continuous: always in
+
+
 def test_self_collision_and_prefilter() -> None:
     folded = np.array([0.0, 2.5, 2.5, 0.0, 0.0])  # links 1 and 3 cross
     joints, angles = planar.forward_kinematics(folded[None], np.ones(5), return_angles=True)
