@@ -16,6 +16,7 @@ import registry
 COMMANDS: dict[str, tuple[str, str]] = {
     "list": ("benchmarks.cli:list_main", "list registered tasks and algorithms"),
     "render": ("benchmarks.cli:render_main", "write a GIF of one episode of a task"),
+    "swarm-eval": ("benchmarks.swarm_eval:swarm_eval_main", "run a swarm evaluation protocol (thesis 4.4)"),
     "bench": ("benchmarks.runner.cli:bench_main", "run a benchmark grid from a YAML config"),
     "run": ("benchmarks.runner.cli:run_main", "run one algorithm on one task and print its curve"),
     "leaderboard": ("benchmarks.leaderboard.cli:leaderboard_main", "render leaderboard/ from the results store"),
@@ -42,7 +43,8 @@ def list_main(argv: Sequence[str]) -> int:
 
 
 def render_main(argv: Sequence[str]) -> int:
-    """``pszoo render TASK --out ep.gif [--seed S] [--params FILE] [--steps T]``."""
+    """``pszoo render TASK --out ep.gif [--seed S] [--params FILE] [--steps T] [--policy CKPT]
+    [--baseline consensus|voronoi|random] [--n-agents N]``."""
     p = argparse.ArgumentParser(prog="pszoo render", description=COMMANDS["render"][1])
     p.add_argument("task", help="registered task id, e.g. pszoo/PursuitGlobal-v0")
     p.add_argument("--out", required=True, help="output GIF path")
@@ -50,12 +52,33 @@ def render_main(argv: Sequence[str]) -> int:
     p.add_argument("--params", default=None, help="episodic tasks: .npy/.txt file with the MP weights")
     p.add_argument("--steps", type=int, default=None, help="swarm tasks: number of steps (default: episode)")
     p.add_argument("--fps", type=int, default=20)
+    p.add_argument("--policy", default=None, help="swarm tasks: trained policy checkpoint (.pt)")
+    p.add_argument(
+        "--baseline",
+        default=None,
+        choices=["consensus", "voronoi", "random"],
+        help="swarm tasks: scripted baseline (beside --policy when both are given)",
+    )
+    p.add_argument("--n-agents", type=int, default=None, help="swarm tasks: swarm size (default: the preset's)")
+    p.add_argument("--every", type=int, default=1, help="swarm tasks: keep every k-th frame")
+    p.add_argument("--size", type=int, default=256, help="swarm tasks: frame size in pixels")
     args = p.parse_args(argv)
     spec = registry.task_spec(args.task)
     if spec.kind == "swarm":
-        fn = registry.load_entry_point("swarm_envs.rendering:render_episode_gif")
-        fn(args.task, args.out, seed=args.seed, steps=args.steps, fps=args.fps)
+        if args.params is not None:
+            p.error("--params is for episodic tasks; swarm tasks take --policy / --baseline")
+        fn = registry.load_entry_point("benchmarks.swarm_render:render_episode_gif")
+        try:
+            fn(args.task, args.out, seed=args.seed, steps=args.steps, fps=args.fps, policy=args.policy,
+               baseline=args.baseline, n_agents=args.n_agents, size=args.size, every=args.every)  # fmt: skip
+        except ValueError as exc:
+            print(f"pszoo render: {exc}", file=sys.stderr)
+            return 2
     else:
+        swarm_only = [f for f, v in (("--policy", args.policy), ("--baseline", args.baseline),
+                                     ("--n-agents", args.n_agents)) if v is not None]  # fmt: skip
+        if swarm_only:
+            p.error(f"{', '.join(swarm_only)} only apply to swarm tasks")
         fn = registry.load_entry_point("episodic_envs.rendering:render_episode_gif")
         fn(args.task, args.out, params=args.params, seed=args.seed, fps=args.fps)
     print(f"wrote {args.out}")

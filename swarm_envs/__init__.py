@@ -21,7 +21,8 @@ _EXPORTS = {
     "SwarmParallelEnv": "swarm_envs.parallel",
     "BatchedSwarmEnv": "swarm_envs.batched",
     "AgentVectorEnv": "swarm_envs.agent_vector",
-    "render_episode_gif": "swarm_envs.rendering",
+    "episode_frames": "swarm_envs.rendering",
+    "save_gif": "swarm_envs.rendering",
 }
 
 __all__ = sorted(_EXPORTS)

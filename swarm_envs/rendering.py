@@ -1,5 +1,10 @@
 """Rendering of swarm states: off-screen ``rgb_array`` frames (pygame surfaces, no display
-needed), a lazily opened ``human`` window, and :func:`render_episode_gif`.
+needed), a lazily opened ``human`` window, :func:`episode_frames` (one episode of a batched env
+under a given controller) and :func:`save_gif`.
+
+Choosing a controller by name (trained checkpoint, scripted baseline, random) happens a layer
+above, in :mod:`benchmarks.swarm_render` (``pszoo render``): this package never imports the
+registry or the algorithms.
 
 pygame is imported only when a frame is drawn; nothing touches a display at import time. For
 ``human`` mode on a headless machine set ``SDL_VIDEODRIVER=dummy``.
@@ -8,7 +13,7 @@ pygame is imported only when a frame is drawn; nothing touches a display at impo
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -89,46 +94,42 @@ class HumanWindow:
             self._screen = None
 
 
-def render_episode_gif(
-    task_id: str,
-    out: str | os.PathLike[str],
-    seed: int = 0,
+def episode_frames(
+    env: Any,
+    act: Callable[[Any], np.ndarray],
     steps: int | None = None,
-    fps: int = 20,
-    policy: Callable[[SwarmTask, np.random.Generator], np.ndarray] | None = None,
     size: int = 256,
-    **kwargs: Any,
-) -> str:
-    """Write a GIF of one episode of a registered swarm task; returns the path.
+    every: int = 1,
+    env_index: int = 0,
+) -> list[np.ndarray]:
+    """Frames of copy ``env_index`` of a batched swarm env (already reset) stepped with
+    ``act(obs) -> actions (E, N, 2)`` until that copy's episode ends or ``steps`` steps.
 
-    ``policy(task, rng) -> actions (1, N, 2)``; the default is the consensus controller for
-    rendezvous tasks and uniform random actions otherwise. ``steps`` caps the episode length.
+    Every ``every``-th frame is kept, and always the first and the last. The copies are stepped
+    through the task core (no autoreset), so the last frame is the state that ended the episode.
     """
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise ValueError(f"every must be a positive int, got {every!r}")
+    task = env.task
+    n_steps = task.max_steps if steps is None else int(steps)
+    obs = task.observe()
+    frames = [draw_frame(task, env_index, size)]
+    for k in range(1, n_steps + 1):
+        obs, _, term, trunc, _ = task.step(act(obs))
+        ended = bool(term[env_index].any() or trunc[env_index].any())
+        if k % every == 0 or ended or k == n_steps:
+            frames.append(draw_frame(task, env_index, size))
+        if ended:
+            break
+    return frames
+
+
+def save_gif(frames: Sequence[np.ndarray], out: str | os.PathLike[str], fps: int = 20) -> str:
+    """Write RGB frames ``(H, W, 3)`` uint8 as a looping GIF; returns the path."""
     from PIL import Image
 
-    import registry
-    from swarm_envs.tasks.rendezvous import Rendezvous
-
-    env = registry.make_vec(task_id, num_envs=1, seed=seed, **kwargs)
-    task = env.task
-    rng = np.random.default_rng(seed)
-    if policy is None:
-        if isinstance(task, Rendezvous):
-            from algos.baselines.consensus import ConsensusController
-
-            controller = ConsensusController()
-            policy = lambda t, r: controller.act(t)  # noqa: ARG005
-        else:
-            policy = lambda t, r: r.uniform(-1.0, 1.0, t.action_shape)
-    env.reset(seed=seed)
-    n_steps = task.max_steps if steps is None else int(steps)
-    frames = [draw_frame(task, 0, size)]
-    for _ in range(n_steps):
-        _, _, term, trunc, _ = env.step(policy(task, rng))
-        frames.append(draw_frame(task, 0, size))
-        if term.any() or trunc.any():  # the episode ended; the next step would autoreset
-            break
-    images = [Image.fromarray(f) for f in frames]
+    if not frames:
+        raise ValueError("save_gif needs at least one frame")
+    images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
     images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / max(fps, 1)), loop=0)
-    env.close()
     return str(out)

@@ -9,7 +9,8 @@ from PIL import Image
 
 import registry
 from benchmarks.cli import main as cli_main
-from swarm_envs.rendering import draw_frame, render_episode_gif
+from benchmarks.swarm_render import render_episode_gif
+from swarm_envs.rendering import draw_frame
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 

@@ -51,7 +51,8 @@ class VoronoiPursuit:
             raise ValueError(f"max_sites must be a positive int, got {self.max_sites!r}")
 
     @staticmethod
-    def _evader(task: SwarmTask) -> np.ndarray:
+    def check_task(task: SwarmTask) -> np.ndarray:
+        """The evader positions ``(E, 2)``; raises ``ValueError`` unless ``task`` has exactly one evader."""
         ev = getattr(task, "evaders", None)
         if ev is None:
             raise ValueError(f"VoronoiPursuit needs a pursuit task with an evader, got {type(task).__name__}")
@@ -62,7 +63,7 @@ class VoronoiPursuit:
     def targets(self, task: SwarmTask) -> tuple[np.ndarray, np.ndarray]:
         """Where each pursuer heads, as a displacement from the pursuer ``(E, N, 2)`` (minimal image
         on the torus), and whether it shares a boundary with the evader's cell ``(E, N)`` bool."""
-        e = self._evader(task)
+        e = self.check_task(task)
         E, N = task.num_envs, task.n_agents
         size = task.geom.size
         rel0 = task.geom.displacement(task.pos - e[:, None, :])  # pursuer - evader, minimal image

@@ -1,0 +1,87 @@
+"""GIFs of swarm episodes under a trained policy, a scripted baseline or random actions
+(``pszoo render TASK --policy CHECKPOINT --baseline voronoi --out ep.gif``).
+
+With both a policy and a baseline the GIF shows them side by side (policy left), both started from
+the same initial state (same seed); the shorter episode holds its last frame. Without either, the
+default is the consensus controller on rendezvous tasks and random actions otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+import registry
+from benchmarks.swarm_controllers import Controller, make_controller
+from swarm_envs.rendering import episode_frames, save_gif
+
+SEPARATOR = 4  # pixels between side-by-side panels
+
+
+def default_controller(task_id: str) -> Controller:
+    """Consensus on rendezvous tasks, random actions otherwise."""
+    from swarm_envs.tasks.rendezvous import Rendezvous
+
+    probe = registry.make_vec(task_id, num_envs=1)
+    is_rendezvous = isinstance(probe.task, Rendezvous)
+    probe.close()
+    return make_controller("consensus" if is_rendezvous else "random")
+
+
+def controller_frames(
+    task_id: str, controller: Controller, seed: int, steps: int | None, size: int, every: int, **kwargs: Any
+) -> list[np.ndarray]:
+    """Frames of one episode of ``task_id`` (copy 0, ``reset(seed=seed)``) under ``controller``."""
+    env = registry.make_vec(task_id, num_envs=1, **{**controller.obs_kwargs, **kwargs})
+    try:
+        controller.bind(env)
+        controller.reset(seed)
+        env.reset(seed=seed)
+        return episode_frames(env, lambda obs: controller.act(env.task, obs), steps=steps, size=size, every=every)
+    finally:
+        env.close()
+
+
+def side_by_side(panels: list[list[np.ndarray]]) -> list[np.ndarray]:
+    """Concatenate frame lists horizontally (white separators); shorter lists repeat their last frame."""
+    n = max(len(p) for p in panels)
+    out = []
+    for k in range(n):
+        row = []
+        for i, p in enumerate(panels):
+            if i:
+                row.append(np.full((p[0].shape[0], SEPARATOR, 3), 255, dtype=np.uint8))
+            row.append(p[min(k, len(p) - 1)])
+        out.append(np.concatenate(row, axis=1))
+    return out
+
+
+def render_episode_gif(
+    task_id: str,
+    out: str | os.PathLike[str],
+    seed: int = 0,
+    steps: int | None = None,
+    fps: int = 20,
+    policy: str | None = None,
+    baseline: str | None = None,
+    n_agents: int | None = None,
+    size: int = 256,
+    every: int = 1,
+    **kwargs: Any,
+) -> str:
+    """Write a GIF of one episode of a registered swarm task; returns the path.
+
+    ``policy``: a checkpoint path (or any policy spec of :mod:`benchmarks.swarm_controllers`);
+    ``baseline``: ``consensus``, ``voronoi`` or ``random``. ``n_agents`` overrides the preset's swarm
+    size, ``steps`` caps the episode, ``every`` keeps every k-th frame; ``kwargs`` go to the task.
+    """
+    if baseline is not None and baseline not in ("consensus", "voronoi", "random"):
+        raise ValueError(f"unknown baseline {baseline!r}; expected consensus, voronoi or random")
+    if n_agents is not None:
+        kwargs["n_agents"] = n_agents
+    specs = [s for s in (policy, baseline) if s is not None]
+    controllers = [make_controller(s) for s in specs] or [default_controller(task_id)]
+    panels = [controller_frames(task_id, c, seed, steps, size, every, **kwargs) for c in controllers]
+    return save_gif(side_by_side(panels) if len(panels) > 1 else panels[0], out, fps=fps)
