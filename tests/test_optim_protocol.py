@@ -126,15 +126,27 @@ def test_constant_fitness_no_crash(name):
     assert isinstance(opt.stop(), StopStatus)
 
 
-@pytest.mark.parametrize("name", NAMES)
-@pytest.mark.parametrize("scale", [1e-12, 1e12])
-def test_fitness_scale_invariant_no_nan(name, scale):
+def _trajectory(name: str, scale: float, iters: int = 8) -> list[tuple[np.ndarray, np.ndarray]]:
     opt = make(name)
-    for _ in range(8):
+    out = []
+    for _ in range(iters):
         X = opt.ask()
         opt.tell(X, scale * sphere(X))
-    assert np.all(np.isfinite(opt.mean)) and np.all(np.isfinite(opt.cov))
-    np.linalg.cholesky(opt.cov)
+        out.append((opt.mean.copy(), opt.cov.copy()))
+    return out
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("scale", [1e-12, 1e12])
+def test_fitness_scale_invariant(name, scale):
+    # every optimizer here uses fitness only through ranks or standardised advantages: the same seed
+    # gives bit-identical means and covariances whatever the fitness scale
+    ref, scaled = _trajectory(name, 1.0), _trajectory(name, scale)
+    for it, ((m1, c1), (m2, c2)) in enumerate(zip(ref, scaled)):
+        np.testing.assert_array_equal(m2, m1, err_msg=f"mean at iteration {it}")
+        np.testing.assert_array_equal(c2, c1, err_msg=f"covariance at iteration {it}")
+    assert not np.array_equal(ref[-1][0], make(name).mean)  # the runs moved
+    np.linalg.cholesky(scaled[-1][1])
 
 
 @pytest.mark.parametrize("name", NAMES)
