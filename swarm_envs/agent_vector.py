@@ -4,12 +4,14 @@ shared policy (parameter sharing) without glue code.
 Sub-env ``k`` is agent ``k % N`` of env copy ``k // N``; ``num_envs = E * N``. Observations,
 rewards and flags are the batched ones reshaped from ``(E, N, ...)`` to ``(E * N, ...)``. All
 agents of a copy end together, and the copy is reset on the next step (Gymnasium's next-step
-autoreset). Inactive agent slots (variable agent counts) get zero observations and rewards;
+autoreset). ``reset(seed=[...])`` takes one seed per sub-env (the contract) or per copy
+(:meth:`AgentVectorEnv.copy_seeds`). Inactive agent slots (variable agent counts) get zero observations and rewards;
 ``infos["alive"]`` marks the active ones.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -53,8 +55,33 @@ class AgentVectorEnv(VectorEnv):
             out["autoreset"] = np.repeat(info["autoreset"], self.n_agents)
         return out
 
-    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
-        obs, info = self.swarm.reset(seed=seed, options=options)
+    def copy_seeds(self, seed: int | Sequence[int | None] | None) -> int | list[int | None] | None:
+        """The env-copy seeds of a :meth:`reset` seed.
+
+        An int ``s`` seeds copy ``e`` with ``s + e`` (as the batched env). A list of ``E * N`` seeds,
+        one per sub-env (Gymnasium's ``VectorEnv`` contract), seeds copy ``e`` with the seed of its
+        first sub-env ``e * N`` (all agents of a copy share one world, so the other ``N - 1`` seeds of
+        the copy are not used); ``None`` entries draw fresh entropy. A list of ``E`` seeds is taken as
+        one seed per copy.
+        """
+        if seed is None or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool)):
+            return seed
+        try:
+            seeds = list(seed)
+        except TypeError:
+            raise TypeError(f"seed must be None, an int or a list of ints, got {seed!r}") from None
+        if len(seeds) == self.num_envs:
+            return seeds[:: self.n_agents]
+        if len(seeds) == self.n_copies:
+            return seeds
+        raise ValueError(
+            f"seed: expected an int, {self.num_envs} seeds (one per sub-env, E * N = {self.n_copies} * "
+            f"{self.n_agents}) or {self.n_copies} seeds (one per env copy), got {len(seeds)}"
+        )
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset all copies; ``seed`` as in :meth:`copy_seeds`."""
+        obs, info = self.swarm.reset(seed=self.copy_seeds(seed), options=options)
         return self._flat(obs), self._infos(info)
 
     def step(self, actions: Any):

@@ -329,15 +329,17 @@ class SwarmTask:
                 obs[dead] = 0.0
         return obs
 
-    def _seed(self, seed: int | Sequence[int] | None) -> None:
+    def _seed(self, seed: int | Sequence[int | None] | None) -> None:
         if seed is None:
             return
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             seeds = child_seeds(int(seed), self.num_envs)
         else:
-            seeds = [int(s) for s in seed]
+            seeds = [None if s is None else int(s) for s in seed]
             if len(seeds) != self.num_envs:
-                raise ValueError(f"seed: expected an int or {self.num_envs} ints, got {len(seeds)}")
+                raise ValueError(
+                    f"seed: expected an int or {self.num_envs} ints (None: fresh entropy), got {len(seeds)}"
+                )
         self._rngs = [np.random.default_rng(s) for s in seeds]
 
     def _resolve_counts(self, options: Mapping[str, Any]) -> np.ndarray:

@@ -219,3 +219,21 @@ def test_agent_vector_env_works_with_gymnasium_vector_wrappers():
     for _ in range(10):
         _, rew, _, _, info = env.step(env.action_space.sample())
     assert info["_episode"].all() and info["episode"]["l"].tolist() == [10] * 20
+
+
+def test_agent_vec_reset_takes_one_seed_per_sub_env():
+    """Gymnasium's VectorEnv contract: ``reset(seed=[...])`` has one seed per sub-env (E * N)."""
+    E, N = 3, 4
+    env = registry.make_agent_vec("pszoo/RendezvousGlobal-v0", num_envs=E, n_agents=N, obs_model="rbf")
+    assert env.num_envs == E * N
+    seeds = [10 * k for k in range(E * N)]
+    obs, _ = env.reset(seed=seeds)
+    for e in range(E):  # copy e is the single env reset with the seed of its first sub-env
+        single = registry.make_vec("pszoo/RendezvousGlobal-v0", num_envs=1, n_agents=N, obs_model="rbf")
+        ref, _ = single.reset(seed=seeds[e * N])
+        np.testing.assert_array_equal(obs[e * N : (e + 1) * N], ref[0])
+    per_copy, _ = env.reset(seed=seeds[::N])  # one seed per copy is accepted too
+    np.testing.assert_array_equal(per_copy, obs)
+    with pytest.raises(ValueError, match=r"12 seeds \(one per sub-env.*3 seeds \(one per env copy\), got 5"):
+        env.reset(seed=list(range(5)))
+    env.reset(seed=[None] * (E * N))  # None entries: fresh entropy

@@ -151,11 +151,50 @@ def test_multi_counts_captures_and_respawns():
     ev = np.array([[10.0, 10.0], [50.0, 50.0], [90.0, 20.0]])
     pursuers = [[12.0, 10.0], [50.0, 53.0], [30.0, 80.0], [70.0, 70.0]]  # 2 and exactly 3 units away
     task.set_state(0, pursuers, [0.0] * 4, evaders=ev)
-    _, rew, term, trunc, _ = task.step(np.zeros(task.action_shape))
+    # as the original code: the captures of the state a step starts from are counted (and respawned)
+    # before anything moves, so the pursuers' move away from the evaders does not matter
+    away = np.zeros(task.action_shape)
+    away[0, :, 0] = 1.0
+    _, rew, term, trunc, _ = task.step(away)
     assert np.all(rew[0] == 2.0) and not term.any() and not trunc.any()
     assert not np.array_equal(task.evaders[0, 0], ev[0]) and not np.array_equal(task.evaders[0, 1], ev[1])
     np.testing.assert_array_equal(task.evaders[0, 2], ev[2])
     assert np.all((task.evaders >= 0) & (task.evaders < 100))
+
+
+def test_multi_capture_is_rewarded_in_the_step_after_the_approach():
+    task = PursuitMulti(1, 2, n_evaders=1, evader_speed=0.0)
+    task.reset(seed=0)
+    # the pursuer at 3.5 units drives 1 unit towards the evader: within d_t = 3 after step 1
+    task.set_state(0, [[46.5, 50.0], [10.0, 90.0]], [0.0, 0.0], evaders=[[50.0, 50.0]])
+    forward = np.zeros(task.action_shape)
+    forward[0, 0, 0] = 1.0
+    _, rew1, *_ = task.step(forward)
+    assert rew1[0, 0] == 0.0
+    np.testing.assert_array_equal(task.evaders[0, 0], [50.0, 50.0])  # not respawned yet
+    assert task.caught()[0, 0]
+    _, rew2, *_ = task.step(np.zeros(task.action_shape))
+    assert rew2[0, 0] == 1.0 and not np.array_equal(task.evaders[0, 0], [50.0, 50.0])
+
+
+def test_global_pursuit_evader_radius_is_the_originals_with_few_pursuers():
+    """Original global preset: d_o = comm / 2 = 100 sqrt(2); the evader considers all pursuer images
+    within it (not only the minimal ones within 50 sqrt(2)), which matters below 10 pursuers."""
+    default = Pursuit(1, 3)
+    assert default.evader_radius == pytest.approx(100 * np.sqrt(2))
+    original = Pursuit(1, 3, evader_radius=100 * np.sqrt(2))
+    minimal = Pursuit(1, 3, evader_radius=50 * np.sqrt(2))
+    rng = np.random.default_rng(3)
+    differ = 0
+    for task in (default, original, minimal):
+        task.reset(seed=4)
+    for _ in range(40):
+        a = rng.uniform(-1, 1, default.action_shape)
+        for task in (default, original, minimal):
+            task.step(a)
+        np.testing.assert_array_equal(default.evaders, original.evaders)
+        differ += not np.array_equal(default.evaders, minimal.evaders)
+    assert differ > 0
 
 
 def test_truncation_at_max_steps():
@@ -164,3 +203,20 @@ def test_truncation_at_max_steps():
     for t in range(5):
         _, _, term, trunc, _ = task.step(np.zeros(task.action_shape))
         assert not term.any() and trunc.all() == (t == 4)
+
+
+def test_mean_sq_penalty_uses_the_unclipped_actions_as_the_original():
+    task = Rendezvous(1, 3, dynamics="single", action_penalty="mean_sq")
+    task.reset(seed=0)
+    pos = [[20.0, 20.0], [60.0, 30.0], [40.0, 80.0]]
+    task.set_state(0, pos, [0.0, 1.0, 2.0])
+    raw = np.array([[[2.5, -0.3], [0.2, -1.7], [0.0, 0.4]]])
+    _, rew, *_ = task.step(raw)
+    d = pdist(task.pos[0])
+    expect = -d.sum() / (3 * 100.0) - 1e-3 * np.mean(raw**2)
+    assert rew[0, 0] == pytest.approx(expect, abs=1e-12)
+    clipped = Rendezvous(1, 3, dynamics="single", action_penalty="mean_sq")
+    clipped.reset(seed=0)
+    clipped.set_state(0, pos, [0.0, 1.0, 2.0])
+    clipped.step(np.clip(raw, -1, 1))
+    np.testing.assert_array_equal(clipped.pos, task.pos)  # the dynamics see the clipped actions

@@ -41,8 +41,16 @@ class PursuitBase(SwarmTask):
             raise ValueError(f"evader_speed must be a finite number >= 0, got {evader_speed!r}")
         #: d_o: pursuers observe evaders within it; None = the largest possible distance (global)
         self.obs_radius = float(obs_radius) if obs_radius is not None else self.geom.max_distance
-        #: radius within which an evader reacts to pursuers (default d_o, as in the original code)
-        self.evader_radius = float(evader_radius) if evader_radius is not None else self.obs_radius
+        #: radius within which an evader reacts to pursuers. Default: d_o when given (the original code
+        #: uses its d_o); global (d_o None): the original global preset's d_o = size * sqrt(2), so on the
+        #: torus the evader also considers pursuer images beyond the minimal one, as the reference does
+        self.evader_radius = (
+            float(evader_radius)
+            if evader_radius is not None
+            else obs_radius
+            if obs_radius is not None
+            else self.geom.size * np.sqrt(2.0)
+        )
         self.evader_speed = float(evader_speed)
         self.evaders = np.zeros((self.num_envs, self.n_evaders, 2))
         self._ev_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None

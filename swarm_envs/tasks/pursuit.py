@@ -55,8 +55,9 @@ class Pursuit(PursuitBase):
 
     ## Arguments
     ``num_envs, n_agents, dynamics, torus, comm_radius (None = global), obs_radius (None = largest
-    possible distance), evader_radius (None = obs_radius), evader_speed, capture_distance, obs_model,
-    feature_set, max_steps, world_size, max_neighbors, neighbor_backend, own_velocity``.
+    possible distance), evader_radius (None = obs_radius, or size * sqrt(2) when global: the
+    original's d_o), evader_speed, capture_distance, obs_model, feature_set, max_steps, world_size,
+    max_neighbors, neighbor_backend, own_velocity`` (:class:`PursuitConfig`).
 
     ## Example
     >>> import registry

@@ -11,7 +11,7 @@ from swarm_envs.neighbors import Neighborhood
 from swarm_envs.observations import Feature
 from swarm_envs.tasks._pursuit_base import PursuitBase, PursuitBaseConfig
 
-CAPTURE_RADIUS = 3.0  # d_t of App. A.5.3 (the original code used 2)
+CAPTURE_RADIUS = 3.0  # d_t of App. A.5.3; the original code used 2 (README: deviations)
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,10 @@ class PursuitMulti(PursuitBase):
     the evaders are the ``evaders``/``evader_mask`` entries; flat models embed both sets.
 
     ## Rewards
-    Shared: the number of evaders caught in this step.
+    Shared: the number of evaders caught at the start of this step. As in the original code, a step
+    first counts the evaders within ``capture_radius`` of a pursuer in the state it starts from
+    (so a capture is rewarded in the step after the one that brought a pursuer close), respawns
+    them, then moves evaders and pursuers.
 
     ## Starting State
     Pursuers and evaders uniform over the torus (walls: ``[5, 95]^2``), headings uniform.
@@ -89,16 +92,18 @@ class PursuitMulti(PursuitBase):
         """``(E, n_evaders)``: an active pursuer is within ``capture_radius`` (App. A.5.3: ``[0, d_t]``)."""
         return self.evader_geometry()[0].min(axis=1) <= self.capture_radius
 
-    def _reward(self, nb: Neighborhood, action: np.ndarray) -> np.ndarray:
-        self.last_caught = self.caught()
-        return self.last_caught.sum(axis=1).astype(np.float64)
-
-    def _post_step(self, nb: Neighborhood, env_mask: np.ndarray) -> Neighborhood:
-        caught = self.last_caught & env_mask[:, None]
+    def _pre_move(self, env_mask: np.ndarray) -> None:
+        """As the original code: evaders caught in the state the step starts from are counted and
+        respawned first (uniformly, from the copy's generator), then every evader moves."""
+        caught = self.caught() & env_mask[:, None]
         if caught.any():
             low, high = (0.0, self.geom.size) if self.geom.torus else (self.spawn_low, self.spawn_high)
             for e in np.flatnonzero(caught.any(axis=1)):  # only copies with a capture this step
                 idx = np.flatnonzero(caught[e])
                 self.evaders[e, idx] = self._rngs[e].uniform(low, high, size=(idx.size, 2))
             self._invalidate()
-        return nb
+        self.last_caught = caught
+        super()._pre_move(env_mask)
+
+    def _reward(self, nb: Neighborhood, action: np.ndarray) -> np.ndarray:
+        return self.last_caught.sum(axis=1).astype(np.float64)
