@@ -1,0 +1,475 @@
+"""Swarm evaluation protocols of thesis 4.4 (``pszoo swarm-eval CONFIG``).
+
+Protocols (``protocol:`` in the config):
+
+* ``distance`` (Fig 4.5): mean pairwise distance of the active agents at every step ``t = 0..T``,
+  averaged over the episodes (with a 95 % normal CI of that mean);
+* ``capture`` (Figs 4.8, 4.9): the step at which the evader is caught (``-1``: not within ``T``)
+  per episode, and the probability ``P(caught by t)`` for ``t = 1..T`` — non-decreasing by
+  construction — with a Wilson 95 % interval at ``T``;
+* ``pooling`` (Table 4.1): the capture protocol for every trial (checkpoint) of every pooling;
+  a trial *found a catching policy* when its capture probability at ``T`` is at least
+  ``catch_threshold``; the count per pooling;
+* ``multi`` (Fig 4.10): evaders caught per episode (the task's reward, summed over the episode)
+  and the mean cumulative count over time.
+
+Episodes and starts: episode ``k`` (``k = 0..episodes-1``) is copy ``k mod batch`` of batch
+``k div batch`` and starts from ``reset(seed=seed + k)`` of its copy, so its initial state depends
+only on the protocol seed and ``k`` — not on the policy, its observation settings or the batch
+size. The protocol checks this: the initial states (positions, headings, velocities, evaders) seen
+by every policy of a setting are compared with those of a reference env, and a SHA-256 digest of
+them is stored per run. Episodes run batched in ``E = batch`` copies through the task core (no
+autoreset); a copy that terminates (capture) is frozen. Trained policies act deterministically.
+
+Config (YAML)::
+
+    name: fig4_5_rendezvous
+    protocol: distance            # distance | capture | pooling | multi
+    description: ...
+    seed: 0
+    episodes: 1000
+    batch: 250                    # env copies stepped together
+    steps: 1024                   # optional; default: the task's max_steps
+    policies:                     # label -> policy spec (benchmarks.swarm_controllers)
+      nn_plus: checkpoint:leaderboard/swarm/checkpoints/rendezvous_global_nn_plus.pt
+      consensus: consensus
+    settings:                     # one panel each: a task, its non-observation kwargs, which policies
+      global N=20: {task: pszoo/RendezvousGlobal-v0, kwargs: {n_agents: 20}, policies: [nn_plus, consensus]}
+
+``pooling`` configs name ``groups: {mean: [label, ...], ...}`` (policy labels) and
+``catch_threshold`` instead of per-setting policy lists (one setting). Relative paths are resolved
+against the current directory.
+
+Results: one JSON file per config, ``<out-dir>/<name>.json`` (default ``results/swarm_eval/``,
+beside the results store), holding the config, the curves and per-episode values, per-policy
+provenance (checkpoint SHA-256, training budget), the start digests, timings, the git commit and
+the command. :mod:`benchmarks.leaderboard.swarm_eval` renders them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import hashlib
+import json
+import math
+import shlex
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+import registry
+from benchmarks.swarm_controllers import OBS_KWARGS, Controller, make_controller
+
+PROTOCOLS = ("distance", "capture", "pooling", "multi")
+DEFAULT_OUT_DIR = "results/swarm_eval"
+TOP_KEYS = ("name", "protocol", "description", "seed", "episodes", "batch", "steps", "policies", "settings",
+            "groups", "catch_threshold")  # fmt: skip
+SETTING_KEYS = ("task", "kwargs", "policies", "label")
+
+
+class EvalConfigError(ValueError):
+    """A swarm-eval config that cannot be run, naming the offending key."""
+
+
+# ----------------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class Setting:
+    """One panel: a task id, its keyword arguments (no observation settings) and the policies run."""
+
+    key: str
+    task: str
+    kwargs: Mapping[str, Any]
+    policies: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    name: str
+    protocol: str
+    seed: int
+    episodes: int
+    batch: int
+    policies: Mapping[str, str]
+    settings: tuple[Setting, ...]
+    steps: int | None = None
+    description: str = ""
+    groups: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    catch_threshold: float = 0.5
+    source: str = "<config>"
+
+
+def _err(source: str, key: str, msg: str) -> EvalConfigError:
+    return EvalConfigError(f"{source}: {key}: {msg}")
+
+
+def _pos_int(source: str, key: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise _err(source, key, f"expected a positive int, got {v!r}")
+    return v
+
+
+def parse_config(raw: Any, source: str = "<config>") -> EvalConfig:
+    """Validate a config mapping; raises :class:`EvalConfigError` naming the bad key."""
+    if not isinstance(raw, Mapping):
+        raise EvalConfigError(f"{source}: expected a mapping at the top level, got {type(raw).__name__}")
+    bad = sorted(set(raw) - set(TOP_KEYS))
+    if bad:
+        raise _err(source, ", ".join(bad), f"unknown key(s); allowed: {list(TOP_KEYS)}")
+    for req in ("name", "protocol", "policies", "settings"):
+        if req not in raw:
+            raise _err(source, req, "missing")
+    protocol = raw["protocol"]
+    if protocol not in PROTOCOLS:
+        raise _err(source, "protocol", f"unknown protocol {protocol!r}; expected one of {list(PROTOCOLS)}")
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise _err(source, "seed", f"expected a non-negative int, got {seed!r}")
+    episodes = _pos_int(source, "episodes", raw.get("episodes", 1000))
+    batch = _pos_int(source, "batch", raw.get("batch", min(episodes, 250)))
+    steps = None if raw.get("steps") is None else _pos_int(source, "steps", raw["steps"])
+    pol = raw["policies"]
+    if not isinstance(pol, Mapping) or not pol:
+        raise _err(source, "policies", f"expected a non-empty mapping label -> policy spec, got {pol!r}")
+    policies = {str(k): v for k, v in pol.items()}
+    for k, v in policies.items():
+        if not isinstance(v, str) or not v:
+            raise _err(source, f"policies.{k}", f"expected a policy spec string, got {v!r}")
+    sets = raw["settings"]
+    if not isinstance(sets, Mapping) or not sets:
+        raise _err(source, "settings", f"expected a non-empty mapping of settings, got {sets!r}")
+    settings = []
+    for key, s in sets.items():
+        where = f"settings.{key}"
+        if not isinstance(s, Mapping):
+            raise _err(source, where, f"expected a mapping, got {s!r}")
+        bad = sorted(set(s) - set(SETTING_KEYS))
+        if bad:
+            raise _err(source, where, f"unknown key(s) {bad}; allowed: {list(SETTING_KEYS)}")
+        task = s.get("task")
+        try:
+            spec = registry.task_spec(task)
+        except (KeyError, TypeError):
+            raise _err(source, f"{where}.task", f"unknown task id {task!r}") from None
+        if spec.kind != "swarm":
+            raise _err(source, f"{where}.task", f"{task!r} is not a swarm task")
+        kwargs = dict(s.get("kwargs") or {})
+        obs = sorted(set(kwargs) & set(OBS_KWARGS))
+        if obs:
+            raise _err(source, f"{where}.kwargs", f"observation settings {obs} come from each policy, not the setting")
+        names = s.get("policies", list(policies))
+        if not isinstance(names, list) or not names:
+            raise _err(source, f"{where}.policies", f"expected a non-empty list of policy labels, got {names!r}")
+        unknown = [n for n in names if n not in policies]
+        if unknown:
+            raise _err(source, f"{where}.policies", f"unknown policy label(s) {unknown}; defined: {list(policies)}")
+        settings.append(Setting(str(key), task, kwargs, tuple(names)))
+    groups: dict[str, tuple[str, ...]] = {}
+    threshold = 0.5
+    if protocol == "pooling":
+        g = raw.get("groups")
+        if not isinstance(g, Mapping) or not g:
+            raise _err(source, "groups", "the pooling protocol needs groups: {pooling: [policy labels]}")
+        for k, labels in g.items():
+            if not isinstance(labels, list) or not labels or any(x not in policies for x in labels):
+                msg = f"expected a list of policy labels from {list(policies)}, got {labels!r}"
+                raise _err(source, f"groups.{k}", msg)
+            groups[str(k)] = tuple(labels)
+        threshold = float(raw.get("catch_threshold", 0.5))
+        if not 0.0 < threshold <= 1.0:
+            raise _err(source, "catch_threshold", f"expected a number in (0, 1], got {raw.get('catch_threshold')!r}")
+    elif "groups" in raw or "catch_threshold" in raw:
+        raise _err(source, "groups", "groups / catch_threshold only apply to the pooling protocol")
+    return EvalConfig(
+        name=str(raw["name"]), protocol=protocol, seed=seed, episodes=episodes, batch=batch, policies=policies,
+        settings=tuple(settings), steps=steps, description=str(raw.get("description", "")), groups=groups,
+        catch_threshold=threshold, source=source,
+    )  # fmt: skip
+
+
+def load_config(path: str | Path) -> EvalConfig:
+    path = Path(path)
+    if not path.is_file():
+        raise EvalConfigError(f"swarm-eval config {path} does not exist")
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise EvalConfigError(f"{path}: not valid YAML: {exc}") from None
+    return parse_config(raw, str(path))
+
+
+# ---------------------------------------------------------------------------- metrics
+def mean_pairwise_distance(task: Any) -> np.ndarray:
+    """Mean distance over all pairs of active agents ``(E,)`` (minimal image on the torus)."""
+    nb = task.nb
+    E = task.num_envs
+    if nb is not None and task.comm_radius is None and task.max_neighbors is None:  # global: nb holds every pair
+        total = np.bincount(nb.env, weights=nb.dist, minlength=E)
+        count = np.bincount(nb.env, minlength=E)
+    else:
+        disp = task.geom.displacement(task.pos[:, None, :, :] - task.pos[:, :, None, :])
+        d = np.sqrt((disp**2).sum(-1))
+        pair = task.alive[:, :, None] & task.alive[:, None, :]
+        np.einsum("eii->ei", pair)[:] = False
+        total, count = np.where(pair, d, 0.0).sum((1, 2)), pair.sum((1, 2))
+    return total / np.maximum(count, 1)
+
+
+def _initial_state(task: Any) -> list[np.ndarray]:
+    parts = [task.pos, task.theta, task.vel, task.alive]
+    if hasattr(task, "evaders"):
+        parts.append(task.evaders)
+    return [np.array(p) for p in parts]
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion ``k / n``."""
+    if n == 0:
+        return math.nan, math.nan
+    p = k / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+# ------------------------------------------------------------------------------- runs
+@dataclass
+class RunResult:
+    """What one policy did in one setting."""
+
+    policy: str
+    setting: str
+    values: dict[str, Any]
+    digest: str
+    wall_time: float
+    env_steps: int
+
+
+def _make_env(setting: Setting, controller: Controller, num_envs: int) -> Any:
+    kwargs = {**controller.obs_kwargs, **setting.kwargs}
+    try:
+        env = registry.make_vec(setting.task, num_envs=num_envs, **kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"setting {setting.key!r}: {setting.task} cannot be built with {kwargs}: {exc}") from None
+    try:
+        controller.bind(env)
+    except ValueError as exc:
+        raise ValueError(f"setting {setting.key!r}, policy {controller.name!r}: {exc}") from None
+    return env
+
+
+def run_policy(
+    cfg: EvalConfig, setting: Setting, controller: Controller, reference: Controller | None = None
+) -> RunResult:
+    """Run ``cfg.episodes`` episodes of one policy in one setting (see the module docstring)."""
+    metric = "capture" if cfg.protocol == "pooling" else cfg.protocol
+    envs: dict[int, Any] = {}
+    refs: dict[int, Any] = {}
+    digest = hashlib.sha256()
+    T: int | None = cfg.steps
+    out_dist: list[np.ndarray] = []
+    out_capture: list[np.ndarray] = []
+    out_caught: list[np.ndarray] = []
+    out_cum: list[np.ndarray] = []
+    env_steps = 0
+    t0 = time.perf_counter()
+    for start in range(0, cfg.episodes, cfg.batch):
+        E = min(cfg.batch, cfg.episodes - start)
+        if E not in envs:
+            envs[E] = _make_env(setting, controller, E)
+            refs[E] = registry.make_vec(setting.task, num_envs=E, **setting.kwargs)
+        env, ref = envs[E], refs[E]
+        task = env.task
+        if T is None:
+            T = task.max_steps
+        if metric == "capture" and not task.can_terminate:
+            raise ValueError(f"setting {setting.key!r}: {setting.task} never ends episodes early; nothing to capture")
+        if metric == "multi" and not hasattr(task, "caught"):
+            raise ValueError(f"setting {setting.key!r}: {setting.task} has no respawning evaders (multi protocol)")
+        seed = cfg.seed + start
+        obs, _ = env.reset(seed=seed)
+        ref.reset(seed=seed)
+        init = _initial_state(task)
+        for a, b in zip(init, _initial_state(ref.task)):
+            if not np.array_equal(a, b):
+                who = f"setting {setting.key!r}, policy {controller.name!r}"
+                raise RuntimeError(f"{who}: initial states differ from the reference")
+            digest.update(np.ascontiguousarray(a).tobytes())
+        controller.reset(seed)
+        done = np.zeros(E, dtype=bool)
+        dist = np.zeros((E, T + 1)) if metric == "distance" else None
+        if dist is not None:
+            dist[:, 0] = mean_pairwise_distance(task)
+        capture = np.full(E, -1, dtype=np.int64)
+        cum = np.zeros((E, T + 1)) if metric == "multi" else None
+        for t in range(1, T + 1):
+            actions = controller.act(task, obs)
+            obs, _, term, trunc, _ = task.step(actions, env_mask=~done)
+            env_steps += int((~done).sum())
+            if dist is not None:
+                dist[:, t] = mean_pairwise_distance(task)
+            if cum is not None:
+                cum[:, t] = cum[:, t - 1] + np.where(done, 0.0, task.last_reward)
+            ended = term[:, 0] & ~done
+            capture[ended] = t
+            done |= term[:, 0] | trunc[:, 0]
+            if done.all() and t < T:
+                if dist is not None:  # cannot happen for rendezvous; keep the curve defined
+                    dist[:, t + 1 :] = dist[:, t : t + 1]
+                if cum is not None:
+                    cum[:, t + 1 :] = cum[:, t : t + 1]
+                break
+        if dist is not None:
+            out_dist.append(dist)
+        out_capture.append(capture)
+        if cum is not None:
+            out_caught.append(cum[:, -1])
+            out_cum.append(cum)
+    for e in (*envs.values(), *refs.values()):
+        e.close()
+    wall = time.perf_counter() - t0
+    assert T is not None
+    values: dict[str, Any] = {"steps": T, "episodes": cfg.episodes}
+    if metric == "distance":
+        d = np.concatenate(out_dist)
+        mean = d.mean(axis=0)
+        half = 1.96 * d.std(axis=0, ddof=1) / math.sqrt(len(d)) if len(d) > 1 else np.zeros_like(mean)
+        values.update(mean=_round(mean), ci_low=_round(mean - half), ci_high=_round(mean + half))
+    elif metric == "capture":
+        cap = np.concatenate(out_capture)
+        values["capture_step"] = cap.tolist()
+        values.update(capture_summary(cap, T))
+    else:
+        caught = np.concatenate(out_caught)
+        cum = np.concatenate(out_cum).mean(axis=0)
+        values.update(caught=caught.tolist(), mean_caught=float(caught.mean()),
+                      ci_caught=_mean_ci(caught), cumulative=_round(cum))  # fmt: skip
+    return RunResult(controller.name, setting.key, values, digest.hexdigest(), wall, env_steps)
+
+
+def capture_summary(capture_step: np.ndarray, T: int) -> dict[str, Any]:
+    """``P(caught by t)`` for ``t = 1..T`` and its value at ``T`` with a Wilson interval."""
+    cap = np.asarray(capture_step)
+    n = len(cap)
+    caught = cap[cap > 0]
+    curve = np.searchsorted(np.sort(caught), np.arange(1, T + 1), side="right") / max(n, 1)
+    lo, hi = wilson(int(caught.size), n)
+    median = float(np.median(caught)) if caught.size else None
+    return {"p_caught": _round(curve, 5), "p_final": float(caught.size / max(n, 1)), "p_final_ci": [lo, hi],
+            "median_capture_step": median}  # fmt: skip
+
+
+def _mean_ci(x: np.ndarray) -> list[float]:
+    if len(x) < 2:
+        return [float(x.mean()), float(x.mean())]
+    half = 1.96 * float(x.std(ddof=1)) / math.sqrt(len(x))
+    return [float(x.mean()) - half, float(x.mean()) + half]
+
+
+def _round(x: np.ndarray, digits: int = 4) -> list[float]:
+    return [round(float(v), digits) for v in x]
+
+
+def run_config(cfg: EvalConfig, log: Any = None) -> dict[str, Any]:
+    """Run every (setting, policy) of a config; returns the results document."""
+    controllers: dict[str, Controller] = {}
+    for label, spec in cfg.policies.items():
+        try:
+            controllers[label] = make_controller(spec, name=label)
+        except ValueError as exc:
+            raise ValueError(f"{cfg.source}: policies.{label}: {exc}") from None
+    runs = []
+    for setting in cfg.settings:
+        for label in setting.policies:
+            r = run_policy(cfg, setting, controllers[label])
+            if log is not None:
+                print(f"  {setting.key} / {label}: {r.env_steps} env steps in {r.wall_time:.1f} s "
+                      f"({r.env_steps / max(r.wall_time, 1e-9):.0f} env-steps/s)", file=log, flush=True)  # fmt: skip
+            runs.append(r)
+    for s in cfg.settings:  # identical starts across the policies of a setting
+        digests = {r.digest for r in runs if r.setting == s.key}
+        if len(digests) > 1:
+            raise RuntimeError(f"setting {s.key!r}: the policies saw different initial states")
+    doc: dict[str, Any] = {
+        "format": "pszoo-swarm-eval",
+        "version": 1,
+        "name": cfg.name,
+        "protocol": cfg.protocol,
+        "description": cfg.description,
+        "source": cfg.source,
+        "seed": cfg.seed,
+        "episodes": cfg.episodes,
+        "batch": cfg.batch,
+        "settings": [{"key": s.key, "task": s.task, "kwargs": dict(s.kwargs), "policies": list(s.policies)}
+                     for s in cfg.settings],  # fmt: skip
+        "policies": {k: controllers[k].describe() | {"spec": cfg.policies[k]} for k in cfg.policies},
+        "runs": [{"policy": r.policy, "setting": r.setting, "start_digest": r.digest, "wall_time": r.wall_time,
+                  "env_steps": r.env_steps, **r.values} for r in runs],  # fmt: skip
+    }
+    if cfg.protocol == "pooling":
+        doc["groups"] = {k: list(v) for k, v in cfg.groups.items()}
+        doc["catch_threshold"] = cfg.catch_threshold
+        doc["pooling"] = pooling_counts(doc)
+    return doc
+
+
+def pooling_counts(doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Per pooling: trials, how many found a catching policy, and each trial's capture probability."""
+    p_final = {r["policy"]: r["p_final"] for r in doc["runs"]}
+    out = {}
+    for group, labels in doc["groups"].items():
+        ps = [p_final[x] for x in labels if x in p_final]
+        out[group] = {"trials": len(ps), "catching": int(sum(p >= doc["catch_threshold"] for p in ps)),
+                      "p_final": dict(zip(labels, ps))}  # fmt: skip
+    return out
+
+
+def _git_sha() -> str | None:
+    try:
+        from benchmarks.runner.provenance import git_sha
+
+        return git_sha()
+    except Exception:
+        return None
+
+
+def swarm_eval_main(argv: Sequence[str]) -> int:
+    """``pszoo swarm-eval CONFIG [--out-dir DIR] [--episodes N] [--batch E]``."""
+    p = argparse.ArgumentParser(prog="pszoo swarm-eval", description="run a swarm evaluation protocol (thesis 4.4)")
+    p.add_argument("config", help="YAML protocol config, e.g. benchmarks/swarm_eval/fig4_5_rendezvous.yaml")
+    p.add_argument("--out-dir", default=DEFAULT_OUT_DIR, help=f"where <name>.json goes (default {DEFAULT_OUT_DIR})")
+    p.add_argument("--episodes", type=int, default=None, help="override the number of episodes")
+    p.add_argument("--batch", type=int, default=None, help="override the env copies per batch")
+    args = p.parse_args(argv)
+    try:
+        cfg = load_config(args.config)
+        if args.episodes is not None or args.batch is not None:
+            from dataclasses import replace
+
+            eps = args.episodes or cfg.episodes
+            cfg = replace(cfg, episodes=_pos_int("--episodes", "value", eps),
+                          batch=_pos_int("--batch", "value", min(args.batch or cfg.batch, eps)))  # fmt: skip
+        t0 = time.perf_counter()
+        print(f"swarm-eval {cfg.name} ({cfg.protocol}): {cfg.episodes} episodes per policy and setting", flush=True)
+        doc = run_config(cfg, log=sys.stdout)
+    except ValueError as exc:
+        print(f"pszoo swarm-eval: {exc}", file=sys.stderr)
+        return 2
+    doc["wall_time"] = time.perf_counter() - t0
+    doc["git_sha"] = _git_sha()
+    doc["created"] = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    doc["command"] = shlex.join(["pszoo", "swarm-eval", *argv])
+    out = Path(args.out_dir) / f"{cfg.name}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.replace(out)
+    print(f"wrote {out} ({doc['wall_time']:.0f} s)")
+    return 0
