@@ -33,6 +33,8 @@ from typing import Any, Literal
 
 import gymnasium as gym
 
+from algos import wrappers as _wrappers
+
 TaskKind = Literal["swarm", "episodic"]
 AlgoKind = Literal["blackbox", "learner"]
 
@@ -44,6 +46,7 @@ ALGO_ENTRY_POINT_GROUP = "policy_search_zoo.algos"
 _SWARM_PARALLEL = "swarm_envs.parallel:SwarmParallelEnv"
 _SWARM_BATCHED = "swarm_envs.batched:BatchedSwarmEnv"
 _SWARM_AGENT_VEC = "swarm_envs.agent_vector:AgentVectorEnv"
+_SWARM_SB3 = "swarm_envs.sb3:SB3AgentVecEnv"
 
 
 @dataclass(frozen=True)
@@ -199,6 +202,16 @@ def make_agent_vec(id: str, num_envs: int = 1, seed: int | None = None, **kwargs
     return load_entry_point(_SWARM_AGENT_VEC)(task_cls, num_envs=num_envs, seed=seed, **merged)
 
 
+def make_sb3_vec(id: str, num_envs: int = 1, seed: int | None = None, **kwargs: Any) -> Any:
+    """A Stable-Baselines3 ``VecEnv`` over (env copy, agent) pairs of a swarm task
+    (:class:`swarm_envs.sb3.SB3AgentVecEnv`; needs the ``[sb3]`` extra)."""
+    spec = task_spec(id)
+    if spec.kind != "swarm":
+        raise ValueError(f"make_sb3_vec needs a swarm task, {id!r} is {spec.kind}")
+    task_cls, merged = _swarm_task_class(spec, kwargs)
+    return load_entry_point(_SWARM_SB3)(task_cls, num_envs=num_envs, seed=seed, **merged)
+
+
 # ---------------------------------------------------------------------- algorithms
 def register_algo(
     name: str,
@@ -253,6 +266,21 @@ def make_optimizer(
         raise ValueError(f"dim must be a positive int, got {dim!r}")
     cls = load_entry_point(spec.entry_point)
     return cls(dim=dim, x0=x0, sigma0=sigma0, seed=seed, **hyper)
+
+
+class OptimizerFactory:
+    """``factory(x0=, sigma0=, seed=, popsize=)`` building the registered optimizer ``name`` (picklable).
+
+    What the wrappers of :mod:`algos.wrappers` (``Restart("cma_es", ...)``) get for an optimizer name:
+    this module installs it as their name resolver, so ``algos`` never imports the registry."""
+
+    def __init__(self, name: str, dim: int, hyper: Mapping[str, Any]) -> None:
+        algo_spec(name)  # unknown names fail here, with suggestions
+        self.name, self.dim, self.hyper = name, dim, dict(hyper)
+
+    def __call__(self, popsize: int | None = None, **kw: Any) -> Any:
+        extra = self.hyper if popsize is None else {**self.hyper, "popsize": popsize}
+        return make_optimizer(self.name, self.dim, **kw, **extra)
 
 
 def make_learner(name: str, **kwargs: Any) -> Any:
@@ -345,7 +373,11 @@ def _builtin_tasks() -> None:
         description="7-DoF WAM returns a ball to the far edge, ProMP 14 params (B.5.2)",
     )
     register_task(
-        f"{ns}/TableTennis-v0", "episodic", f"{tt}:TableTennisEnv", description="step-based twin of TableTennisProMP"
+        f"{ns}/TableTennis-v0",
+        "episodic",
+        f"{tt}:TableTennisEnv",
+        description="step-based twin of TableTennisProMP",
+        max_episode_steps=350,
     )
     bp = "episodic_envs.tasks.beerpong"
     register_task(
@@ -354,7 +386,13 @@ def _builtin_tasks() -> None:
         f"{bp}:BeerPongProMPEnv",
         description="WAM throws a ball into a cup after one bounce, ProMP 12 params (B.5.3)",
     )
-    register_task(f"{ns}/BeerPong-v0", "episodic", f"{bp}:BeerPongEnv", description="step-based twin of BeerPongProMP")
+    register_task(
+        f"{ns}/BeerPong-v0",
+        "episodic",
+        f"{bp}:BeerPongEnv",
+        description="step-based twin of BeerPongProMP",
+        max_episode_steps=300,
+    )
     hj = "episodic_envs.tasks.hopper_jump"
     register_task(
         f"{ns}/HopperJumpProMP-v0",
@@ -363,7 +401,11 @@ def _builtin_tasks() -> None:
         description="Gymnasium Hopper jumps onto a box, ProMP 9 params (B.5.4)",
     )
     register_task(
-        f"{ns}/HopperJump-v0", "episodic", f"{hj}:HopperJumpEnv", description="step-based twin of HopperJumpProMP"
+        f"{ns}/HopperJump-v0",
+        "episodic",
+        f"{hj}:HopperJumpEnv",
+        description="step-based twin of HopperJumpProMP",
+        max_episode_steps=250,
     )
     register_task(
         f"{ns}/ReacherProMP-v0",
@@ -391,13 +433,23 @@ def _builtin_algos() -> None:
     register_algo(
         "trpo", "learner", "algos.trpo:TRPO", "swarm TRPO with parameter sharing and mean embeddings (thesis 4.3.6)"
     )
+    sb3 = [
+        ("sb3_ppo", "algos.sb3_learners:SB3PPO", "Stable-Baselines3 PPO, Table B.2 preset (twins, swarm)"),
+        ("sb3_sac", "algos.sb3_learners:SB3SAC", "Stable-Baselines3 SAC, Table B.2 preset"),
+        ("sb3_td3", "algos.sb3_learners:SB3TD3", "Stable-Baselines3 TD3, Table B.2 preset"),
+        ("sb3c_trpo", "algos.sb3_learners:SB3TRPO", "sb3-contrib TRPO (swarm: the thesis's TRPO settings)"),
+    ]
+    for name, ep, desc in sb3:
+        register_algo(name, "learner", ep, desc)
 
 
 _builtin_tasks()
 _builtin_algos()
+_wrappers.set_name_resolver(OptimizerFactory)
 
 __all__ = [
     "AlgoSpec",
+    "OptimizerFactory",
     "TaskSpec",
     "algo_spec",
     "list_algos",
@@ -408,6 +460,7 @@ __all__ = [
     "make_agent_vec",
     "make_learner",
     "make_optimizer",
+    "make_sb3_vec",
     "make_vec",
     "register_algo",
     "register_task",

@@ -2,11 +2,11 @@
 TRPO set up as close to the thesis's swarm TRPO (:mod:`algos.trpo`) as it allows — the cross-check.
 
 Both train on the SB3 ``VecEnv`` façade over (env copy, agent) pairs
-(:func:`swarm_envs.sb3.make_sb3_vec_env`), whose sub-env ``k`` is agent ``k % N`` of copy ``k // N``::
+(:func:`registry.make_sb3_vec`), whose sub-env ``k`` is agent ``k % N`` of copy ``k // N``::
 
-    from swarm_envs.sb3 import make_sb3_vec_env
+    import registry
     from algos.sb3 import make_sb3_trpo
-    venv = make_sb3_vec_env("pszoo/RendezvousGlobal-v0", num_envs=10, seed=0, feature_set="extended")
+    venv = registry.make_sb3_vec("pszoo/RendezvousGlobal-v0", num_envs=10, seed=0, feature_set="extended")
     model = make_sb3_trpo(venv, horizon=512, seed=0)   # one rollout = 10 x 512 env steps
     model.learn(total_timesteps=100 * 10 * 512 * venv.task.n_agents)   # SB3 counts agent transitions
 

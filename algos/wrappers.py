@@ -27,26 +27,26 @@ from algos.base import BlackBoxOptimizer, StopStatus
 OptimizerFactory = Callable[..., BlackBoxOptimizer]
 
 
-class RegistryFactory:
-    """``factory(x0=, sigma0=, seed=, popsize=)`` building the registered optimizer ``name`` (picklable)."""
+#: ``resolver(name, dim, hyper) -> factory`` turning a registered optimizer name into a factory; set by
+#: ``registry`` when it is imported (algos never import the registry: it is the one wiring point above them)
+_name_resolver: Callable[[str, int, dict[str, Any]], OptimizerFactory] | None = None
 
-    def __init__(self, name: str, dim: int, hyper: dict[str, Any]) -> None:
-        import registry
 
-        registry.algo_spec(name)  # unknown names fail here, with suggestions
-        self.name, self.dim, self.hyper = name, dim, dict(hyper)
-
-    def __call__(self, popsize: int | None = None, **kw: Any) -> BlackBoxOptimizer:
-        import registry
-
-        extra = self.hyper if popsize is None else {**self.hyper, "popsize": popsize}
-        return registry.make_optimizer(self.name, self.dim, **kw, **extra)
+def set_name_resolver(resolver: Callable[[str, int, dict[str, Any]], OptimizerFactory] | None) -> None:
+    """Install how optimizer *names* given to the wrappers are resolved (``registry`` installs its own)."""
+    global _name_resolver
+    _name_resolver = resolver
 
 
 def _factory(inner: str | OptimizerFactory, dim: int, hyper: dict[str, Any]) -> OptimizerFactory:
     """``inner`` as ``factory(x0=, sigma0=, seed=, popsize=)``; a string names a registered optimizer."""
     if isinstance(inner, str):
-        return RegistryFactory(inner, dim, hyper)
+        if _name_resolver is None:
+            raise RuntimeError(
+                f"optimizer name {inner!r}: names are resolved by the registry; `import registry` first "
+                "or pass a factory callable"
+            )
+        return _name_resolver(inner, dim, hyper)
     if not callable(inner):
         raise TypeError(f"inner must be a registered optimizer name or a factory callable, got {inner!r}")
     if hyper:

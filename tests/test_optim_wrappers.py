@@ -7,6 +7,7 @@ import pickle
 import numpy as np
 import pytest
 
+import registry  # noqa: F401  (installs the optimizer-name resolver of the wrappers)
 from algos.base import BlackBoxOptimizer
 from algos.wrappers import Reevaluate, Restart, UniformX0
 from algos.xnes import XNES

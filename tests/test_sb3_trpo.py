@@ -12,7 +12,7 @@ torch = pytest.importorskip("torch")
 
 from algos.policies import SetEmbedding, make_policy, obs_to_torch  # noqa: E402
 from algos.sb3 import SetEmbeddingExtractor, load_swarm_policy_, make_sb3_trpo  # noqa: E402
-from swarm_envs.sb3 import make_sb3_vec_env  # noqa: E402
+from registry import make_sb3_vec  # noqa: E402
 
 TINY = dict(n_agents=4, max_steps=16, feature_set="extended")
 
@@ -28,7 +28,7 @@ def _one_torch_thread():
 
 
 def _venv(num_envs: int = 2, seed: int = 0, **kw):
-    return make_sb3_vec_env("pszoo/RendezvousGlobal-v0", num_envs=num_envs, seed=seed, **{**TINY, **kw})
+    return make_sb3_vec("pszoo/RendezvousGlobal-v0", num_envs=num_envs, seed=seed, **{**TINY, **kw})
 
 
 def _torch_obs(obs: dict) -> dict:
@@ -60,7 +60,7 @@ def test_masked_rows_have_no_effect():
 
 
 def test_rejects_flat_observations():
-    venv = make_sb3_vec_env("pszoo/RendezvousGlobal-v0", num_envs=1, n_agents=4, obs_model="concat")
+    venv = make_sb3_vec("pszoo/RendezvousGlobal-v0", num_envs=1, n_agents=4, obs_model="concat")
     with pytest.raises(ValueError, match="set"):
         SetEmbeddingExtractor(venv.observation_space)
 

@@ -7,11 +7,11 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from swarm_envs.sb3 import make_sb3_vec_env  # noqa: E402
+from registry import make_sb3_vec  # noqa: E402
 
 
 def test_same_step_autoreset_and_terminal_observation():
-    venv = make_sb3_vec_env("pszoo/PursuitGlobal-v0", num_envs=2, seed=0, n_agents=3, max_steps=4, obs_model="rbf")
+    venv = make_sb3_vec("pszoo/PursuitGlobal-v0", num_envs=2, seed=0, n_agents=3, max_steps=4, obs_model="rbf")
     obs = venv.reset()
     assert obs.shape == (6, 67)
     for _ in range(4):
@@ -26,7 +26,7 @@ def test_same_step_autoreset_and_terminal_observation():
 def test_ppo_learns_without_glue():
     from stable_baselines3 import PPO
 
-    venv = make_sb3_vec_env("pszoo/RendezvousGlobal-v0", num_envs=1, seed=0, n_agents=4, obs_model="concat")
+    venv = make_sb3_vec("pszoo/RendezvousGlobal-v0", num_envs=1, seed=0, n_agents=4, obs_model="concat")
     model = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(total_timesteps=128)
     action, _ = model.predict(venv.reset(), deterministic=True)

@@ -73,13 +73,13 @@ def _torch_one_thread() -> None:
 # ----------------------------------------------------------------- (a) vs SB3
 def bench_vs_sb3(num_envs: int, horizon: int, blocks: int, seed: int = 0) -> dict:
     from algos.sb3 import make_sb3_trpo
-    from swarm_envs.sb3 import make_sb3_vec_env
+    from registry import make_sb3_vec
 
     _torch_one_thread()
     E, T = num_envs, horizon
     env = registry.make_vec(TASK, num_envs=E, **FEATURES)
     ours = registry.make_learner("trpo", seed=seed, policy="nn_mean", num_envs=E, horizon=T)
-    venv = make_sb3_vec_env(TASK, num_envs=E, seed=seed, **FEATURES)
+    venv = make_sb3_vec(TASK, num_envs=E, seed=seed, **FEATURES)
     N = venv.task.n_agents
     sb3 = make_sb3_trpo(venv, horizon=T, seed=seed)
     phases: dict[str, list[float]] = {"sample": [], "update": []}

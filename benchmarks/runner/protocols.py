@@ -7,9 +7,12 @@
 * :func:`run_learner` — the step-based protocol: ``learner.learn(env, total_steps, callback)``
   (see :class:`Learner`). The callback receives a dict per learner iteration with ``steps`` (env
   steps so far) and, optionally, ``episode_returns`` / ``episode_successes`` /
-  ``episode_collisions`` of the episodes finished since the last call; it returns ``False`` to ask
-  the learner to stop. If the learner has ``predict(obs, deterministic=True)``, the runner rolls out
-  the deterministic policy on a separate env (the step-based "return of the mean").
+  ``episode_collisions`` of the episodes finished since the last call (and the statistics of
+  :data:`SWARM_EXTRAS`, kept in ``extra``); it returns ``False`` to ask the learner to stop. A
+  learner that sets ``stop_reason`` (divergence; also passed as ``info["stop_reason"]``) keeps its
+  rows and the trial ends with that reason. If the learner has ``predict(obs, deterministic=True)``,
+  the runner rolls out the deterministic policy on a separate env (the step-based "return of the
+  mean").
 * :func:`run_swarm_learner` — the same for swarm learners (``env_kind == "swarm_batched"``, e.g.
   swarm TRPO) on swarm tasks: the learner trains on ``registry.make_vec(task_id,
   num_envs=learner.num_envs, **kwargs)`` (it seeds that env itself); every iteration logs the
@@ -221,23 +224,32 @@ def run_learner(
     book = _LearnerRows(log)
 
     def callback(info: Mapping[str, Any]) -> bool:
-        row = book.start(info, {})
-        last = book.steps >= budget
-        if eval_env is not None and (book.it % eval_every == 0 or last):
+        row = book.start(info, _swarm_extras(info))
+        last = book.steps >= budget or bool(info.get("stop_reason"))
+        if eval_env is not None and (book.it % eval_every == 0 or last) and not info.get("stop_reason"):
             book.timed_eval(lambda: row.update(_evaluate_policy(eval_env, learner, seed, eval_episodes)))
         book.finish(row)
         return not last
 
+    reason = None
     try:
         learner.learn(env, total_steps=budget, callback=callback)
         if not book.rows:
             raise RuntimeError(f"{type(learner).__name__}.learn returned without calling the callback once")
+        reason = getattr(learner, "stop_reason", None)
         if eval_env is not None and book.rows[-1]["mean_return"] is None:  # the final policy is always evaluated
-            book.rows[-1].update(_evaluate_policy(eval_env, learner, seed, eval_episodes))
+            try:
+                book.rows[-1].update(_evaluate_policy(eval_env, learner, seed, eval_episodes))
+            except ValueError as exc:  # a diverged policy may act non-finitely; keep the rows
+                if reason is None:
+                    raise
+                book.rows[-1]["extra"]["eval_error"] = str(exc)
     finally:
         env.close()
         if eval_env is not None:
             eval_env.close()
+    if reason:
+        return str(reason)
     return "budget" if book.steps >= budget else "learner returned"
 
 

@@ -1,0 +1,495 @@
+"""Stable-Baselines3 PPO / SAC / TD3 and sb3-contrib TRPO as the runner's step-based learners.
+
+Registered as ``sb3_ppo``, ``sb3_sac``, ``sb3_td3`` and ``sb3c_trpo`` (kind ``learner``); build with
+``registry.make_learner(name, seed=..., preset="thesis", **hyper)``. Every learner follows the
+runner's ``Learner`` protocol: ``learn(env, total_steps, callback)`` reports one dict per iteration
+(``steps`` = env steps so far, ``episode_returns`` / ``episode_successes`` /
+``episode_collisions`` of the episodes finished since the last call), ``predict(obs,
+deterministic=True)`` for a Gymnasium env's observation and ``act(obs (E, N, ...),
+deterministic=True)`` for a batched swarm env's. An "iteration" is one rollout + update for PPO /
+TRPO, and ``report_every`` env steps for SAC / TD3 (whose iteration is one sample, Table B.2).
+
+Two kinds of env:
+
+* **Gymnasium envs** (the episodic step twins ``pszoo/HoleReacher-v0`` ...): one env in SB3's
+  ``Monitor`` + ``DummyVecEnv``; ``VecNormalize`` where the preset normalises.
+* **Batched swarm envs** (``registry.make_vec(swarm id, num_envs=learner.num_envs)``): the SB3 façade
+  over (copy, agent) pairs (:class:`swarm_envs.sb3.SB3AgentVecEnv`) takes over the env's core; one
+  shared policy. ``set`` observations go through :class:`~algos.sb3.SetEmbeddingExtractor` (the
+  zoo's mean embedding; masked mean over the padded neighbour set), the others through an MLP.
+  SB3 counts sub-env (agent) steps; the runner's ``steps`` are env-copy steps (agent steps / N).
+  ``VecNormalize`` never touches the mask columns / keys.
+
+The ``thesis`` preset is Table B.2 (PPO: 16000 samples per iteration, minibatch 512, 10 epochs,
+lr 3e-4, GAE 0.95, clip 0.2 for the ratio and the critic, [256, 256] tanh, normalised observations
+and rewards, initial std 0.6; SAC: batch 256, warm-up 10 000, buffer 1e6, polyak 5e-3, lr 3e-4,
+[256, 256] ReLU, initial std 1.0; TD3: the same with warm-up 25 000 and exploration std 0.1).
+TRPO is not in Table B.2: on episodic tasks its preset takes the PPO column's shared entries; on
+swarm tasks it is :func:`algos.sb3.make_sb3_trpo` (the thesis's swarm TRPO as close as sb3-contrib
+allows). On swarm tasks PPO keeps Table B.2's PPO column with the thesis's swarm network (Fig. 4.1a:
+mean embedding of 64, one 64 ReLU layer, separate critic) and ``horizon`` steps per copy. The
+``sb3`` preset is SB3's own defaults. Where Table B.2 is silent (entropy bonus, gradient clipping,
+TD3's target noise and policy delay, ...) SB3's defaults hold.
+
+Off-policy learners on ``E * N`` sub-envs: one vector step adds ``E * N`` transitions, so
+``gradient_steps = max(1, round(utd_ratio * E * N))`` per vector step; ``utd_ratio`` (gradient
+steps per transition) defaults to 1 on a single env (Table B.2's one update per sample) and to
+``1 / N`` on swarm tasks (one update per env-copy step: per team transition, as much compute per
+agent as a single-agent run gets per step, while the buffer gets N decorrelated-ish samples).
+
+Divergence: a non-finite policy parameter, or an exception out of SB3 while the parameters are
+non-finite (torch's distributions refuse NaN means), ends the run; ``stop_reason`` says why and the
+runner keeps the rows. Seeding: SB3 seeds the global ``random`` / ``numpy`` / ``torch`` generators
+from ``seed`` (it has no generator objects); runs with the same seed are reproducible.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+from torch import nn
+
+from algos.sb3 import SetEmbeddingExtractor, make_sb3_trpo
+from swarm_envs.core import SwarmTask
+from swarm_envs.sb3 import SB3AgentVecEnv
+
+PRESETS = ("thesis", "sb3")
+#: SB3 constructor arguments the learner sets itself
+_RESERVED = ("self", "policy", "env", "seed", "_init_setup_model", "tensorboard_log")
+
+
+class MaskedVecNormalize(VecNormalize):
+    """``VecNormalize`` that leaves the mask columns of a flat observation untouched (``keep_columns``)."""
+
+    def __init__(self, venv: VecEnv, keep_columns: np.ndarray | None = None, **kwargs: Any) -> None:
+        self.keep_columns = np.zeros(0, np.int64) if keep_columns is None else np.asarray(keep_columns, np.int64)
+        super().__init__(venv, **kwargs)
+
+    def _normalize_obs(self, obs: np.ndarray, obs_rms: Any) -> np.ndarray:
+        out = super()._normalize_obs(obs, obs_rms)
+        if self.keep_columns.size and not isinstance(obs, dict):
+            out = np.array(out, copy=True)
+            out[..., self.keep_columns] = obs[..., self.keep_columns]
+        return out
+
+
+def _is_swarm(env: Any) -> bool:
+    return isinstance(getattr(env, "task", None), SwarmTask)
+
+
+def _check_action_space(name: str, space: spaces.Space, bounded: bool) -> None:
+    """A finite, non-empty ``Box`` (``bounded``: SAC / TD3 squash to it) — else a clear error."""
+    if not isinstance(space, spaces.Box):
+        raise TypeError(f"{name} needs a continuous Box action space, got {space}")
+    low, high = np.asarray(space.low, np.float64), np.asarray(space.high, np.float64)
+    if not np.all(low < high):
+        raise ValueError(f"{name}: action bounds need low < high everywhere, got low={low}, high={high}")
+    if bounded and not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
+        raise ValueError(
+            f"{name} squashes actions into the action box, which must be finite; got low={low}, high={high}"
+        )
+
+
+def _finite(module: nn.Module) -> bool:
+    return all(bool(torch.isfinite(p).all()) for p in module.parameters())
+
+
+class _Progress(BaseCallback):
+    """Reports to the runner's callback after every update (``on_rollout_start`` of the next rollout and
+    the end of training); collects the episodes that ended; stops SB3 when asked or on divergence."""
+
+    def __init__(self, learner: SB3Learner, report: Callable[[Mapping[str, Any]], bool], agents: int) -> None:
+        super().__init__(verbose=0)
+        self.learner, self.report, self.agents = learner, report, agents
+        self.stop = False
+        self.reported_steps = -1
+        self.last_report = 0
+        self.returns: list[float] = []
+        self.successes: list[float] = []
+        self.collisions: list[float] = []
+        self.lengths: list[int] = []
+
+    def _steps(self) -> int:
+        return int(self.model.num_timesteps) // self.agents
+
+    def _on_step(self) -> bool:
+        dones, infos = self.locals["dones"], self.locals["infos"]
+        if self.agents > 1:  # a copy's agents end together: one team episode, return = mean over its agents
+            for e in np.flatnonzero(np.asarray(dones).reshape(-1, self.agents).all(axis=1)):
+                eps = [infos[e * self.agents + i]["episode"] for i in range(self.agents)]
+                self.returns.append(float(np.mean([ep["r"] for ep in eps])))
+                self.lengths.append(int(eps[0]["l"]))
+            return not self.stop
+        for done, info in zip(dones, infos, strict=True):
+            if not done:
+                continue
+            ep = info.get("episode")
+            if ep is not None:
+                self.returns.append(float(ep["r"]))
+                self.lengths.append(int(ep["l"]))
+            if "is_success" in info:
+                self.successes.append(float(info["is_success"]))
+            if "collision" in info:
+                self.collisions.append(float(info["collision"]))
+        return not self.stop
+
+    def _on_rollout_start(self) -> None:
+        steps = self._steps()
+        if steps > 0 and steps - self.last_report >= self.learner.report_steps:
+            self.emit()
+
+    def _on_training_end(self) -> None:
+        if not self.stop:
+            self.emit()
+
+    def emit(self, reason: str | None = None) -> None:
+        """One row for the runner: the episodes since the last row and the update's statistics."""
+        steps = self._steps()
+        if self.stop or steps == self.reported_steps:
+            return
+        if reason is None and not _finite(self.model.policy):
+            reason = "diverged: non-finite policy parameters"
+        info: dict[str, Any] = {"steps": steps, "episode_returns": self.returns, "episode_lengths": self.lengths}
+        if self.successes:
+            info["episode_successes"] = self.successes
+        if self.collisions:
+            info["episode_collisions"] = self.collisions
+        logged = self.model.logger.name_to_value
+        stats = (
+            ("train/approx_kl", "kl"),
+            ("train/kl_divergence_loss", "kl"),
+            ("train/entropy_loss", "entropy"),
+            ("train/value_loss", "value_loss"),
+        )
+        for key, name in stats:
+            if key in logged:
+                info[name] = -float(logged[key]) if name == "entropy" else float(logged[key])
+        if "train/explained_variance" in logged:
+            info["explained_variance"] = float(logged["train/explained_variance"])
+        info["agent_transitions"] = int(self.model.num_timesteps)
+        if reason:
+            self.learner.stop_reason = reason
+            info["stop_reason"] = reason
+        self.reported_steps, self.last_report = steps, steps
+        self.returns, self.successes, self.collisions, self.lengths = [], [], [], []
+        if not self.report(info) or reason:
+            self.stop = True
+
+
+class SB3Learner:
+    """Base of the SB3 learners: presets, hyper-parameter checks, env wrapping, reporting."""
+
+    name: ClassVar[str] = ""
+    on_policy: ClassVar[bool] = True
+
+    def __init__(
+        self,
+        seed: int = 0,
+        preset: str = "thesis",
+        *,
+        num_envs: int = 1,
+        horizon: int = 512,
+        report_every: int | None = None,
+        normalize: bool | None = None,
+        net_arch: list[int] | None = None,
+        activation: str | None = None,
+        init_std: float | None = None,
+        utd_ratio: float | None = None,
+        device: str = "cpu",
+        **hyper: Any,
+    ) -> None:
+        if preset not in PRESETS:
+            raise ValueError(f"{self.name}: preset must be one of {PRESETS}, got {preset!r}")
+        allowed = [p for p in inspect.signature(self.algo_class().__init__).parameters if p not in _RESERVED]
+        bad = sorted(k for k in hyper if k not in allowed)
+        if bad:
+            own = ["preset", "num_envs", "horizon", "report_every", "normalize", "net_arch", "activation", "init_std"]
+            raise TypeError(
+                f"{self.name}: unknown hyper-parameter(s) {bad}; allowed: {sorted(allowed + own + ['utd_ratio'])}"
+            )
+        if activation not in (None, "tanh", "relu"):
+            raise ValueError(f"{self.name}: activation must be 'tanh' or 'relu', got {activation!r}")
+        if init_std is not None and not (math.isfinite(init_std) and init_std > 0):
+            raise ValueError(f"{self.name}: init_std must be a positive finite number, got {init_std!r}")
+        if utd_ratio is not None and not (math.isfinite(utd_ratio) and utd_ratio > 0):
+            raise ValueError(f"{self.name}: utd_ratio must be a positive finite number, got {utd_ratio!r}")
+        for key, value in (("num_envs", num_envs), ("horizon", horizon)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{self.name}: {key} must be a positive int, got {value!r}")
+        self.seed, self.preset, self.num_envs, self.horizon = int(seed), preset, num_envs, horizon
+        self.own = dict(normalize=normalize, net_arch=net_arch, activation=activation, init_std=init_std)
+        self.utd_ratio, self.device, self.hyper = utd_ratio, device, dict(hyper)
+        self._report_every = report_every
+        self.model: Any = None
+        self.vec_norm: VecNormalize | None = None
+        self.stop_reason: str | None = None
+        self._swarm = False
+        self.report_steps = 1
+
+    # ------------------------------------------------------------------ per-algorithm
+    @staticmethod
+    def algo_class() -> type:
+        raise NotImplementedError
+
+    def thesis_settings(self, swarm: bool, n_envs: int) -> dict[str, Any]:
+        """Table B.2 settings (constructor kwargs) and the learner's own ``normalize`` etc."""
+        raise NotImplementedError
+
+    # --------------------------------------------------------------------- building
+    def _settings(self, swarm: bool, n_envs: int, n_agents: int) -> tuple[dict[str, Any], dict[str, Any]]:
+        """(constructor kwargs, own settings) of the preset, overridden by the user's values."""
+        own: dict[str, Any] = dict(normalize=False, net_arch=None, activation=None, init_std=None)
+        kw: dict[str, Any] = {}
+        if self.preset == "thesis":
+            kw, defaults = self.thesis_settings(swarm, n_envs)
+            own.update(defaults)
+        if not self.on_policy:
+            utd = self.utd_ratio if self.utd_ratio is not None else (1.0 / n_agents if swarm else 1.0)
+            kw.setdefault("train_freq", 1)
+            kw["gradient_steps"] = max(1, round(utd * n_envs))
+        own.update({k: v for k, v in self.own.items() if v is not None})
+        kw.update(self.hyper)
+        return kw, own
+
+    def _policy_kwargs(self, obs_space: spaces.Space, own: Mapping[str, Any], kw: dict[str, Any]) -> dict[str, Any]:
+        pk: dict[str, Any] = {}
+        if own["net_arch"] is not None:
+            arch = list(own["net_arch"])
+            pk["net_arch"] = dict(pi=arch, vf=arch) if self.on_policy else dict(pi=arch, qf=arch)
+        if own["activation"] is not None:
+            pk["activation_fn"] = nn.Tanh if own["activation"] == "tanh" else nn.ReLU
+        if own["init_std"] is not None and self.name != "sb3_td3" and self.on_policy:
+            pk["log_std_init"] = math.log(own["init_std"])
+        if isinstance(obs_space, spaces.Dict):
+            if "mask" in obs_space.spaces:
+                pk["features_extractor_class"] = SetEmbeddingExtractor
+                pk.setdefault("features_extractor_kwargs", dict(features=64, seed=self.seed))
+            if self.on_policy:
+                pk["share_features_extractor"] = False
+        pk.update(kw.pop("policy_kwargs", None) or {})
+        return pk
+
+    def _wrap(self, env: Any) -> tuple[VecEnv, int]:
+        """The SB3 ``VecEnv`` for ``env`` and the agents per env step (N on swarm tasks, else 1)."""
+        if _is_swarm(env):
+            venv: VecEnv = SB3AgentVecEnv.from_task(env.task, seed=self.seed)
+            self._swarm = True
+            return venv, int(env.task.n_agents)
+        if isinstance(env, VecEnv):
+            return env, 1
+        if not hasattr(env, "step") or not hasattr(env, "action_space"):
+            raise TypeError(f"{self.name} trains on a Gymnasium env or a batched swarm env, got {type(env).__name__}")
+        from stable_baselines3.common.monitor import Monitor
+
+        if isinstance(env.observation_space, spaces.Dict) or not isinstance(env.observation_space, spaces.Box):
+            raise TypeError(
+                f"{self.name} on a Gymnasium env needs a Box observation space, got {env.observation_space}"
+            )
+        monitored = Monitor(env, info_keywords=())
+        return DummyVecEnv([lambda: monitored]), 1
+
+    def _build(self, venv: VecEnv, n_agents: int) -> None:
+        _check_action_space(self.name, venv.action_space, bounded=not self.on_policy)
+        kw, own = self._settings(self._swarm, venv.num_envs, n_agents)
+        self.report_steps = int(self._report_every or (1 if self.on_policy else 1000))
+        if own["normalize"]:
+            if isinstance(venv.observation_space, spaces.Dict):
+                masks = getattr(venv, "mask_keys", ())
+                keys = [k for k in venv.observation_space.spaces if k not in masks]
+                venv = VecNormalize(venv, norm_obs_keys=keys, gamma=kw.get("gamma", 0.99))
+            else:
+                venv = MaskedVecNormalize(venv, getattr(venv, "mask_columns", None), gamma=kw.get("gamma", 0.99))
+            self.vec_norm = venv
+        obs_space = venv.observation_space
+        policy = "MultiInputPolicy" if isinstance(obs_space, spaces.Dict) else "MlpPolicy"
+        if self.name == "sb3c_trpo" and self._swarm and self.preset == "thesis":
+            self.model = make_sb3_trpo(venv, horizon=self.horizon, seed=self.seed, device=self.device, **kw)
+        else:
+            pk = self._policy_kwargs(obs_space, own, kw)
+            self.model = self.algo_class()(policy, venv, policy_kwargs=pk, seed=self.seed, device=self.device, **kw)
+        self._after_build(own)
+
+    def _after_build(self, own: Mapping[str, Any]) -> None:
+        """Hook for per-algorithm initialisation (SAC's initial std)."""
+
+    # ---------------------------------------------------------------------- protocol
+    def learn(self, env: Any, total_steps: int, callback: Callable[[Mapping[str, Any]], bool]) -> SB3Learner:
+        """Train for ``total_steps`` env steps, reporting through ``callback`` after every update."""
+        if self.model is not None:
+            raise RuntimeError(f"{self.name}.learn was already called; make a new learner for a new run")
+        venv, n_agents = self._wrap(env)
+        self._build(venv, n_agents)
+        progress = _Progress(self, callback, n_agents)
+        try:
+            self.model.learn(total_timesteps=int(total_steps) * n_agents, callback=progress, progress_bar=False)
+        except (ValueError, RuntimeError) as exc:
+            if _finite(self.model.policy):
+                raise
+            progress.emit(f"diverged: {type(exc).__name__}: {str(exc).splitlines()[0][:200]}")
+        return self
+
+    def _normalized(self, obs: Any) -> Any:
+        return self.vec_norm.normalize_obs(obs) if self.vec_norm is not None else obs
+
+    def predict(self, obs: Any, deterministic: bool = True) -> np.ndarray:
+        """The action for one observation of the Gymnasium env (or a batch of them)."""
+        if self.model is None:
+            raise RuntimeError(f"{self.name}: learn() before predict()")
+        action, _ = self.model.predict(self._normalized(obs), deterministic=deterministic)
+        return action
+
+    def act(self, obs: Any, deterministic: bool = True) -> np.ndarray:
+        """Actions ``(E, N, A)`` for batched swarm observations ``(E, N, ...)`` (array or dict of arrays)."""
+        if self.model is None:
+            raise RuntimeError(f"{self.name}: learn() before act()")
+        first = next(iter(obs.values())) if isinstance(obs, dict) else obs
+        E, N = first.shape[:2]
+        flat = (
+            {k: v.reshape(E * N, *v.shape[2:]) for k, v in obs.items()}
+            if isinstance(obs, dict)
+            else obs.reshape(E * N, *obs.shape[2:])
+        )
+        action, _ = self.model.predict(self._normalized(flat), deterministic=deterministic)
+        return np.asarray(action).reshape(E, N, -1)
+
+    def save_model(self, path: str) -> str:
+        """SB3's zip of the model (and ``<path>.vecnormalize.pkl`` with the normalisation statistics)."""
+        if self.model is None:
+            raise RuntimeError(f"{self.name}: nothing to save before learn()")
+        self.model.save(path)
+        if self.vec_norm is not None:
+            self.vec_norm.save(f"{path}.vecnormalize.pkl")
+        return str(path)
+
+
+def _b2_on_policy(swarm: bool, n_envs: int, horizon: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Table B.2's PPO column; on swarm tasks the thesis's swarm network and ``horizon`` steps per sub-env."""
+    kw: dict[str, Any] = dict(gamma=0.99, gae_lambda=0.95, learning_rate=3e-4, batch_size=512)
+    if swarm:
+        kw["n_steps"] = horizon
+        own = dict(normalize=True, net_arch=[64], activation="relu", init_std=1.0)
+    else:
+        kw["n_steps"] = max(1, 16000 // n_envs)
+        own = dict(normalize=True, net_arch=[256, 256], activation="tanh", init_std=0.6)
+    return kw, own
+
+
+class SB3PPO(SB3Learner):
+    """SB3 PPO (Schulman et al. 2017) with Table B.2's settings."""
+
+    name = "sb3_ppo"
+
+    @staticmethod
+    def algo_class() -> type:
+        from stable_baselines3 import PPO
+
+        return PPO
+
+    def thesis_settings(self, swarm: bool, n_envs: int) -> tuple[dict[str, Any], dict[str, Any]]:
+        kw, own = _b2_on_policy(swarm, n_envs, self.horizon)
+        kw.update(n_epochs=10, clip_range=0.2, clip_range_vf=0.2)
+        return kw, own
+
+
+class SB3TRPO(SB3Learner):
+    """sb3-contrib TRPO (Schulman et al. 2015); on swarm tasks :func:`algos.sb3.make_sb3_trpo`'s settings."""
+
+    name = "sb3c_trpo"
+
+    @staticmethod
+    def algo_class() -> type:
+        from sb3_contrib import TRPO
+
+        return TRPO
+
+    def thesis_settings(self, swarm: bool, n_envs: int) -> tuple[dict[str, Any], dict[str, Any]]:
+        if swarm:  # make_sb3_trpo sets everything
+            return {}, {}
+        kw, own = _b2_on_policy(False, n_envs, self.horizon)
+        kw["n_critic_updates"] = 10
+        return kw, own
+
+
+def _b2_off_policy(warm_up: int) -> dict[str, Any]:
+    return dict(
+        learning_rate=3e-4,
+        buffer_size=1_000_000,
+        learning_starts=warm_up,
+        batch_size=256,
+        tau=5e-3,
+        gamma=0.99,
+    )
+
+
+class SB3SAC(SB3Learner):
+    """SB3 SAC (Haarnoja et al. 2018) with Table B.2's settings."""
+
+    name = "sb3_sac"
+    on_policy = False
+
+    @staticmethod
+    def algo_class() -> type:
+        from stable_baselines3 import SAC
+
+        return SAC
+
+    def thesis_settings(self, swarm: bool, n_envs: int) -> tuple[dict[str, Any], dict[str, Any]]:
+        kw = _b2_off_policy(10_000)
+        if swarm:
+            kw["buffer_size"] = 200_000  # set observations are ~0.5 kB: 1e6 would need ~1 GB
+        return kw, dict(net_arch=[256, 256], activation="relu", init_std=1.0)
+
+    def _after_build(self, own: Mapping[str, Any]) -> None:
+        """Initial std ``init_std``: SB3's SAC has a state-dependent log-std head; zero its weights and set
+        its bias to ``log(init_std)``, so every state starts with that std (before the tanh squashing)."""
+        std = own.get("init_std")
+        if std is None:
+            return
+        head = self.model.policy.actor.log_std
+        with torch.no_grad():
+            head.weight.zero_()
+            head.bias.fill_(math.log(std))
+
+
+class SB3TD3(SB3Learner):
+    """SB3 TD3 (Fujimoto et al. 2018) with Table B.2's settings; ``init_std`` is the Gaussian exploration
+    noise in the normalised action units ([-1, 1] per dimension)."""
+
+    name = "sb3_td3"
+    on_policy = False
+
+    @staticmethod
+    def algo_class() -> type:
+        from stable_baselines3 import TD3
+
+        return TD3
+
+    def thesis_settings(self, swarm: bool, n_envs: int) -> tuple[dict[str, Any], dict[str, Any]]:
+        kw = _b2_off_policy(25_000)
+        if swarm:
+            kw["buffer_size"] = 200_000
+        return kw, dict(net_arch=[256, 256], activation="relu", init_std=0.1)
+
+    def _settings(self, swarm: bool, n_envs: int, n_agents: int) -> tuple[dict[str, Any], dict[str, Any]]:
+        kw, own = super()._settings(swarm, n_envs, n_agents)
+        if own.get("init_std") is not None and "action_noise" not in self.hyper:
+            from stable_baselines3.common.noise import NormalActionNoise
+
+            dim = self._action_dim
+            kw["action_noise"] = NormalActionNoise(np.zeros(dim), np.full(dim, float(own["init_std"])))
+        return kw, own
+
+    def _build(self, venv: VecEnv, n_agents: int) -> None:
+        self._action_dim = int(np.prod(venv.action_space.shape))
+        super()._build(venv, n_agents)
+
+
+__all__ = ["PRESETS", "SB3PPO", "SB3SAC", "SB3TD3", "SB3TRPO", "MaskedVecNormalize", "SB3Learner"]
