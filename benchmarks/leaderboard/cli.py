@@ -28,6 +28,7 @@ def leaderboard_main(argv: Sequence[str]) -> int:
     p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the tables")
     p.add_argument("--curve-reps", type=int, default=300, help="bootstrap resamples per curve point")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
+    p.add_argument("--swarm-eval", default=None, help="folder of `pszoo swarm-eval` results to add (swarm page)")
     args = p.parse_args(argv)
     groups, prov, experiments = [], {"git_sha": {}, "versions": {}, "status": {}}, {}
     for db in args.db:
@@ -53,6 +54,10 @@ def leaderboard_main(argv: Sequence[str]) -> int:
         experiments=experiments,
         command=shlex.join(["pszoo", "leaderboard", *argv]),
     )
+    if args.swarm_eval:  # evaluation sections before the provenance (their figures after build's plot cleanup)
+        from benchmarks.leaderboard.swarm_eval import eval_sections
+
+        sections[-1:-1] = eval_sections(args.swarm_eval, out)
     md, page = write(sections, out)
     extra = f" + BBOB ECDFs from {summary}" if bbob is not None else ""
     print(f"wrote {md} and {page} ({len(groups)} task table(s){extra})")
