@@ -60,41 +60,80 @@ def test_constant_fitness(name):
     assert opt.stop() and "flat fitness" in opt.stop().reason
 
 
+# What each scenario must achieve, with the values measured on these seeds (and, for contrast, those
+# of a fitness-blind run fed standard-normal noise instead of the objective, which must fail them):
+# scales: f(mean) / f(x0) 1e-22-4e-10 (blind: 17-1e6); tiny search scale: |mean - x0| <= 2.3e-10 and
+# sd <= 1e-9 (blind more_ls / ca_more: 1e-8, 3e-8); huge search scale: |mean| 10-2.6e4 and sd 9-6.3e5
+# (blind: |mean| 1.5e6-9e7); ill-conditioned from x0 = 1: f(mean) / f(x0) 5e-27-3e-7 (blind: 17-7e5);
+# non-PD: f(mean) 6.5e3-1e9 from 0, on the ridge of the saddle (blind: 12-2.4e3, off the ridge).
+# MORE (the original, unscaled model fit) diverges from sigma0 = 1e6 on a concave quadratic.
+
+
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("fscale", [1e-150, 1e150])
 def test_tiny_and_huge_fitness_scales(name, fscale):
     opt = registry.make_optimizer(name, 4, seed=3)
+    f0 = -sphere(opt.mean[None])[0]
     drive(opt, lambda X: fscale * sphere(X), 40)
-    assert -sphere(opt.mean[None])[0] < -sphere(np.zeros((1, 4)))[0]  # it still makes progress
+    assert -sphere(opt.mean[None])[0] < 1e-4 * f0  # as on the unscaled sphere: near the optimum
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason="MORE's sd grows from 1e6 to 3e8"))
+        if n == "more"
+        else n
+        for n in NAMES
+    ],
+)
+def test_huge_search_scale_shrinks_towards_the_optimum(name):
+    sigma0 = 1e6
+    opt = registry.make_optimizer(name, 3, x0=np.zeros(3), sigma0=sigma0, seed=4)
+    drive(opt, lambda X: -np.sum(X**2, axis=1), 40)
+    assert np.abs(opt.mean).max() < 0.1 * sigma0 and np.sqrt(np.diag(opt.cov)).max() < sigma0
 
 
 @pytest.mark.parametrize("name", NAMES)
-@pytest.mark.parametrize("x0,sigma0", [(1e6, 1e-9), (0.0, 1e6)])
-def test_tiny_and_huge_search_scales(name, x0, sigma0):
+def test_tiny_search_scale_far_from_the_origin_stays_put(name):
+    x0, sigma0 = 1e6, 1e-9  # the optimum is x0, resolved to ~8 ulps
     opt = registry.make_optimizer(name, 3, x0=np.full(3, x0), sigma0=sigma0, seed=4)
     drive(opt, lambda X: -np.sum((X - x0) ** 2, axis=1), 40)
+    assert np.abs(opt.mean - x0).max() <= 10 * sigma0 and np.sqrt(np.diag(opt.cov)).max() <= 2 * sigma0
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_ill_conditioned_objective(name):
     w = np.logspace(0, 10, 5)
-    opt = registry.make_optimizer(name, 5, seed=5)
+    opt = registry.make_optimizer(name, 5, x0=np.ones(5), seed=5)
     drive(opt, lambda X: -np.sum(w * X**2, axis=1), 60)
+    assert np.sum(w * opt.mean**2) < 1e-6 * w.sum()
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_non_pd_models(name):
     # a convex objective (we maximise): every fitted model has A negative definite, the saddle
-    # x0·x1 an indefinite one; the duals must stay on the PD side of their barrier
-    for f in (lambda X: np.sum(X**2, axis=1), lambda X: X[:, 0] * X[:, 1] - 0.1 * np.sum(X**2, axis=1)):
+    # x0·x1 an indefinite one; the duals must stay on the PD side of their barrier and still climb
+    convex = lambda X: np.sum(X**2, axis=1)  # noqa: E731
+    saddle = lambda X: X[:, 0] * X[:, 1] - 0.1 * np.sum(X**2, axis=1)  # noqa: E731
+    for f in (convex, saddle):
         opt = registry.make_optimizer(name, 3, seed=6)
         drive(opt, f, 30)
+        assert f(opt.mean[None])[0] > 5e3, f
+    m = opt.mean  # the saddle climbs along its ridge x0 = x1, x2 = 0
+    assert m[0] * m[1] > 0 and abs(m[2]) < 0.25 * np.linalg.norm(m) and abs(m[0] - m[1]) < 0.25 * np.linalg.norm(m)
 
 
 def test_ill_conditioned_initial_covariance():
     opt = CASMORE(dim=4, seed=7)
     opt.dist.chol = np.diag([1e-6, 1.0, 1e3, 1.0])
-    drive(opt, sphere, 40)
+    assert "ill-conditioned" in opt.stop().reason  # the stop criterion names it; driven on regardless:
+    for _ in range(40):
+        X = opt.ask()
+        opt.tell(X, sphere(X))
+        assert healthy(opt)
+    assert np.abs(opt.mean[1:] - 0.5).max() < 0.2  # the well-scaled coordinates reach the optimum,
+    assert abs(opt.mean[0]) < 1e-4 and opt.dist.chol[2, 2] < 1.0  # the tiny one stays, the huge one shrinks
 
 
 # ------------------------------------------------------------------------------ properties
