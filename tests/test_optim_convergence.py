@@ -116,11 +116,15 @@ def test_bbrl_mean_reaches_1e8_within_budget(name, fname, x0, sigma0, seed, budg
 def test_bbrl_trpl_rosenbrock_progress_with_table_b2_steps():
     # with Table B.2's 100 epochs at lr 3e-4 (the episodic preset's steps) TRPL is slow on Rosenbrock
     # (see the module docstring): stated is the progress in 32 000 evaluations (seeds 0/1 reach
-    # f(mean) 4.12 / 4.14 from f(x0) = 58.5)
-    fm, opt = minimise_mean(
-        "bbrl_trpl", rosenbrock, np.full(10, 0.5), 0.5, 32_000, seed=0, epochs=100, lr=3e-4, advantage="rank"
-    )
-    assert opt.evaluations >= 32_000 and fm < 6.0, f"f(mean) {fm:.3g} after {opt.evaluations} evaluations"
+    # f(mean) 4.12 / 4.14 from f(x0) = 58.5). A regression bound, +-10 % around the measured 4.1234 (seed 0):
+    # a greedy random search reaches 2.8-6.2 in the same budget, so only the bound tells a change apart.
+    # Separately, fitness must drive it: fed standard-normal noise instead, the same run ends at
+    # f(mean) 121 / 151 (seeds 0 / 1), above f(x0).
+    x0 = np.full(10, 0.5)
+    fm, opt = minimise_mean("bbrl_trpl", rosenbrock, x0, 0.5, 32_000, seed=0, epochs=100, lr=3e-4, advantage="rank")
+    assert opt.evaluations >= 32_000, opt.stop()
+    assert fm < 0.5 * rosenbrock(x0[None])[0], f"f(mean) {fm:.3g}: no better than a fitness-blind run"
+    assert fm == pytest.approx(4.1234, rel=0.1), f"f(mean) {fm:.4g} after {opt.evaluations} evaluations"
 
 
 def test_trpl_iterations_satisfy_both_trust_regions():
