@@ -15,7 +15,8 @@ name: swarm_eval_policies
 description: >-
   policies for the swarm evaluation protocols (issue 10). REDUCED budgets (2-core machine), one seed,
   4 copies x 1024 steps per iteration: pursuit NN+ 409 600 env steps (100 iterations), rendezvous local
-  81 920 (20), pursuit local 81 920 (20), multi-evader 32 768 (8) per representation; thesis 1e7.
+  81 920 (20) and 163 840 (40), pursuit local 81 920 (20), multi-evader 32 768 (8) per representation;
+  thesis 1e7.
 seeds: [0]
 budget: 81920
 eval: {every: 10, episodes: 10}
@@ -24,9 +25,13 @@ tasks:
     id: pszoo/PursuitGlobal-v0
     kwargs: {obs_model: set, feature_set: extended}
     budget: 409600
-  rendezvous_local:
+  rendezvous_local:                # first try: 20 iterations; it only starts to gather at iteration 16
     id: pszoo/RendezvousLocal-v0
     kwargs: {obs_model: set, feature_set: extended}
+  rendezvous_local_long:           # the Fig 4.5 (c, d) policy
+    id: pszoo/RendezvousLocal-v0
+    kwargs: {obs_model: set, feature_set: extended}
+    budget: 163840
   pursuit_local:
     id: pszoo/PursuitLocal-v0
     kwargs: {obs_model: set, feature_set: comm}
@@ -50,7 +55,7 @@ algorithms:
   trpo_nn:
     algo: trpo
     hyper: {policy: nn_mean, num_envs: 4, horizon: 1024}
-    tasks: [pursuit_nn_plus, rendezvous_local, pursuit_local]
+    tasks: [pursuit_nn_plus, rendezvous_local, rendezvous_local_long, pursuit_local]
   trpo_nn_2x:
     algo: trpo
     hyper: {policy: nn_mean_2x, num_envs: 4, horizon: 1024}
