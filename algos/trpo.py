@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from algos.allocator import keep_buffers_in_heap
 from algos.policies import SwarmPolicy, layout_of, make_policy, obs_to_torch, select
 from algos.policies.checkpoint import observation_settings, save_checkpoint
 from swarm_envs.core import team_reward
@@ -75,10 +76,20 @@ class TRPOConfig:
     alpha: float = 1.0  # softmax pooling temperature
     chunk: int = 1024  # samples per forward pass in the update (cache-sized; speed, not maths)
     torch_threads: int | None = 1  # torch.set_num_threads during learn (None: leave as is)
+    heap_buffers: bool = True  # keep large freed buffers in glibc's heap (algos.allocator; speed, not maths)
 
     def __post_init__(self) -> None:
-        ints = ("num_envs", "horizon", "cg_iters", "fvp_every", "ls_steps", "vf_epochs", "vf_minibatch", "hidden",
-                "chunk")
+        ints = (
+            "num_envs",
+            "horizon",
+            "cg_iters",
+            "fvp_every",
+            "ls_steps",
+            "vf_epochs",
+            "vf_minibatch",
+            "hidden",
+            "chunk",
+        )
         for name in ints:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
@@ -94,6 +105,8 @@ class TRPOConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
                 raise ValueError(f"TRPOConfig.{name} must lie in [0, 1], got {v!r}")
+        if not isinstance(self.heap_buffers, bool):
+            raise ValueError(f"TRPOConfig.heap_buffers must be a bool, got {self.heap_buffers!r}")
         if self.torch_threads is not None and (not isinstance(self.torch_threads, int) or self.torch_threads < 1):
             raise ValueError(f"TRPOConfig.torch_threads must be a positive int or None, got {self.torch_threads!r}")
 
@@ -322,9 +335,7 @@ class TRPO:
             raise ValueError("this learner was set up for another task or observation setting")
 
     # ------------------------------------------------------------------ learn
-    def learn(
-        self, env: Any, total_steps: int, callback: Callable[[Mapping[str, Any]], bool] | None = None
-    ) -> TRPO:
+    def learn(self, env: Any, total_steps: int, callback: Callable[[Mapping[str, Any]], bool] | None = None) -> TRPO:
         """Train for ``total_steps`` env steps (whole iterations).
 
         The callback receives per iteration: ``iteration``, ``steps`` (env steps so far),
@@ -339,6 +350,8 @@ class TRPO:
         """
         if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
             raise ValueError(f"total_steps must be a positive int, got {total_steps!r}")
+        if self.config.heap_buffers:
+            keep_buffers_in_heap()
         with _torch_threads(self.config.torch_threads):
             self._setup(env)
             t0 = time.perf_counter()
@@ -355,8 +368,9 @@ class TRPO:
                 except TrainingDiverged as exc:
                     self.stop_reason = f"diverged at iteration {self.iteration + 1}: {exc}"
                     if callback is not None:
-                        callback({"iteration": self.iteration, "steps": self.env_steps,
-                                  "stop_reason": self.stop_reason})
+                        callback(
+                            {"iteration": self.iteration, "steps": self.env_steps, "stop_reason": self.stop_reason}
+                        )
                     break
                 self.iteration += 1
                 info = {

@@ -156,6 +156,38 @@ def test_same_seed_gives_bitwise_identical_training():
     assert a != c
 
 
+def _curves_in_fresh_process(heap_buffers: bool) -> list:
+    """Training rows of a tiny run in a spawned process (the allocator setting is process wide)."""
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(1) as pool:
+        return pool.apply(_tiny_curves, (heap_buffers,))
+
+
+def _tiny_curves(heap_buffers: bool) -> list:
+    from algos import allocator
+
+    rows = []
+    TRPO(seed=3, num_envs=2, horizon=16, heap_buffers=heap_buffers).learn(
+        _env(2, max_steps=8), 2 * 16 * 2, lambda i: rows.append(_timing_free(i))
+    )
+    return [rows, allocator._applied]
+
+
+def test_heap_buffers_change_where_buffers_live_not_the_numbers():
+    off, on = _curves_in_fresh_process(False), _curves_in_fresh_process(True)
+    assert off[1] is False and on[1] is True  # the setting took effect only where asked for
+    assert off[0] == on[0]
+
+
+def test_keep_buffers_in_heap_checks_its_limit():
+    from algos.allocator import keep_buffers_in_heap
+
+    for bad in (0, -5, 2**31, 1.5, True):
+        with pytest.raises(ValueError, match="limit"):
+            keep_buffers_in_heap(bad)
+
+
 def test_callback_reports_the_iteration_and_can_stop():
     rows = []
     learner = TRPO(seed=0, num_envs=2, horizon=10, sub_agents=3)
@@ -220,6 +252,7 @@ def learner_state(learner, env):
         (dict(horizon=0), ValueError, "horizon"),
         (dict(gamma=1.5), ValueError, "gamma"),
         (dict(sub_agents=0), ValueError, "sub_agents"),
+        (dict(heap_buffers="yes"), ValueError, "heap_buffers"),
         (dict(seed="x"), ValueError, "seed"),
     ],
 )

@@ -14,7 +14,11 @@ Not a timed test. Three measurements on RendezvousGlobal (N = 20, ``feature_set=
   forward pass, Gaussian noise, storing the sampled agents) vs the bare batched env stepped with
   random actions, N = 20, E = 32, alternating blocks of ``T`` steps. Target: >= 0.5.
 * **(c) one thesis-sized iteration** — ``TRPO(num_envs=10, horizon=2048, sub_agents=8)``: 20,480 env
-  steps, 163,840 samples in the update; sampling and update seconds. Target: <= 15 s.
+  steps, 163,840 samples in the update; sampling and update seconds of the second iteration (the
+  first is a warm-up), for three variants each in a fresh process, against the first in the same
+  run: one torch thread with glibc's default allocation (every large tensor its own ``mmap``), one
+  thread with freed buffers kept in the heap (``heap_buffers``, the default; ``algos.allocator``)
+  and, with ``--two-threads``, two threads (the machine's two cores; idle machine only). Target: <= 15 s.
 
 torch runs one thread for both learners (``TRPOConfig.torch_threads = 1``; set globally here for
 SB3), and run as a script or with ``-m`` the module sets ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=
@@ -155,24 +159,70 @@ def bench_rollout(num_envs: int, horizon: int, blocks: int, seed: int = 0) -> di
 
 
 # ------------------------------------------------------- (c) thesis iteration
-def bench_thesis_iteration(num_envs: int, horizon: int, sub_agents: int = 8, seed: int = 0) -> dict:
+#: (label, TRPO hyper-parameters) of the variants timed in (c); the first is the reference
+VARIANTS_C: tuple[tuple[str, dict], ...] = (
+    ("1 thread, mmap'd buffers", dict(torch_threads=1, heap_buffers=False)),
+    ("1 thread, heap buffers (default)", dict(torch_threads=1, heap_buffers=True)),
+)
+#: added with ``--two-threads`` (both cores; only meaningful on an idle machine)
+TWO_THREADS = ("2 threads, heap buffers", dict(torch_threads=2, heap_buffers=True))
+
+
+def _thesis_iteration(num_envs: int, horizon: int, sub_agents: int, iterations: int, seed: int, hyper: dict) -> dict:
+    """Run in a fresh (spawned) process: ``iterations`` iterations; the first is a warm-up."""
     E, T = num_envs, horizon
     env = registry.make_vec(TASK, num_envs=E, **FEATURES)
-    learner = registry.make_learner("trpo", seed=seed, policy="nn_mean", num_envs=E, horizon=T, sub_agents=sub_agents)
-    infos: list[dict] = []
-    wall, cpu = _timed(lambda: learner.learn(env, E * T, infos.append))
-    info = infos[-1]
-    return dict(
-        E=E,
-        T=T,
-        S=sub_agents,
-        samples=info["samples"],
-        wall=wall,
-        cpu=cpu,
-        sample_time=info["sample_time"],
-        update_time=info["update_time"],
-        line_search_steps=info["line_search_steps"],
+    learner = registry.make_learner(
+        "trpo", seed=seed, policy="nn_mean", num_envs=E, horizon=T, sub_agents=sub_agents, **hyper
     )
+    infos: list[dict] = []
+    cpu: list[float] = []
+
+    def cb(info: dict) -> None:
+        infos.append(info)
+        cpu.append(time.process_time())
+
+    c0 = time.process_time()
+    learner.learn(env, E * T * iterations, cb)
+    cpu = list(np.diff([c0, *cpu]))
+    it = [i["sample_time"] + i["update_time"] for i in infos]
+    k = 1 if iterations > 1 else 0
+    return dict(
+        samples=infos[-1]["samples"],
+        wall=float(np.median(it[k:])),
+        cpu=float(np.median(cpu[k:])),
+        sample_time=float(np.median([i["sample_time"] for i in infos[k:]])),
+        update_time=float(np.median([i["update_time"] for i in infos[k:]])),
+        line_search_steps=infos[-1]["line_search_steps"],
+    )
+
+
+def bench_thesis_iteration(
+    num_envs: int,
+    horizon: int,
+    sub_agents: int = 8,
+    iterations: int = 2,
+    rounds: int = 1,
+    seed: int = 0,
+    two_threads: bool = False,
+) -> dict:
+    """Every variant of :data:`VARIANTS_C` in its own fresh process (the allocator setting is process
+    wide), variants alternating round by round; medians over rounds of the per-iteration medians."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    variants = (*VARIANTS_C, TWO_THREADS) if two_threads else VARIANTS_C
+    runs: dict[str, list[dict]] = {label: [] for label, _ in variants}
+    for _ in range(rounds):
+        for label, hyper in variants:
+            with ctx.Pool(1) as pool:
+                runs[label].append(
+                    pool.apply(_thesis_iteration, (num_envs, horizon, sub_agents, iterations, seed, hyper))
+                )
+    rows = []
+    for label, rs in runs.items():
+        rows.append({"label": label, **{k: float(np.median([r[k] for r in rs])) for k in rs[0]}})
+    return dict(E=num_envs, T=horizon, S=sub_agents, iterations=iterations, rounds=rounds, rows=rows)
 
 
 # ---------------------------------------------------------------------- output
@@ -212,11 +262,21 @@ def format_b(r: dict) -> str:
 
 
 def format_c(r: dict) -> str:
-    return (
-        f"(c) one iteration, num_envs={r['E']}, horizon={r['T']}, sub_agents={r['S']} ({r['samples']:,} samples): "
-        f"{r['wall']:.1f} s wall / {r['cpu']:.1f} s CPU (sampling {r['sample_time']:.1f} s, update "
-        f"{r['update_time']:.1f} s, line search steps {r['line_search_steps']}; target {TARGETS['c']} at horizon 2048)"
-    )
+    ref = r["rows"][0]
+    lines = [
+        f"(c) one iteration, num_envs={r['E']}, horizon={r['T']}, sub_agents={r['S']} "
+        f"({int(ref['samples']):,} samples), each variant in a fresh process; median of {r['rounds']} round(s) of "
+        f"iteration {'2' if r['iterations'] > 1 else '1'}..{r['iterations']} (target {TARGETS['c']} at horizon 2048)",
+        "",
+        "| variant | s/iteration (wall / CPU) | sampling / update s (wall) | speed-up vs first (wall / CPU) |",
+        "|---|---:|---:|---:|",
+    ]
+    for row in r["rows"]:
+        lines.append(
+            f"| {row['label']} | {row['wall']:.1f} / {row['cpu']:.1f} | {row['sample_time']:.1f} / "
+            f"{row['update_time']:.1f} | {ref['wall'] / row['wall']:.2f} / {ref['cpu'] / row['cpu']:.2f} |"
+        )
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -227,6 +287,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--horizon", type=int, default=None, help="(a): steps per copy (default 128, quick 64)")
     p.add_argument("--blocks", type=int, default=None, help="alternating blocks for (a) and (b) (default 3 / 7)")
     p.add_argument("--thesis-horizon", type=int, default=None, help="(c): horizon (default 2048, quick 256)")
+    p.add_argument("--two-threads", action="store_true", help="(c): also time torch_threads=2 (idle machine only)")
+    p.add_argument("--rounds", type=int, default=1, help="(c): rounds over the variants (default 1)")
+    p.add_argument("--iterations", type=int, default=2, help="(c): iterations per variant, first = warm-up (2)")
     args = p.parse_args(argv)
     q = args.quick
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
@@ -238,7 +301,14 @@ def main(argv: list[str] | None = None) -> int:
     if "b" in args.only:
         print(format_b(bench_rollout(32, 64 if q else 128, args.blocks or (3 if q else 7))), "\n", flush=True)
     if "c" in args.only:
-        print(format_c(bench_thesis_iteration(10, args.thesis_horizon or (256 if q else 2048))), flush=True)
+        r = bench_thesis_iteration(
+            10,
+            args.thesis_horizon or (256 if q else 2048),
+            iterations=args.iterations,
+            rounds=args.rounds,
+            two_threads=args.two_threads,
+        )
+        print(format_c(r), flush=True)
     return 0
 
 
