@@ -284,6 +284,12 @@ class SwarmTask:
     def _terminated(self, nb: Neighborhood) -> np.ndarray:
         return np.zeros(self.num_envs, dtype=bool)
 
+    def _record_reset(self, mask: np.ndarray) -> None:
+        """After the copies in ``mask`` were reset (observation histories start here)."""
+
+    def _record_step(self, actions: np.ndarray, env_mask: np.ndarray) -> None:
+        """After a step of the copies in ``env_mask`` with the clipped ``actions`` (histories grow here)."""
+
     def _post_step(self, nb: Neighborhood, env_mask: np.ndarray) -> Neighborhood:
         """After the reward (e.g. respawn caught evaders); may return a new neighbourhood."""
         return nb
@@ -390,6 +396,7 @@ class SwarmTask:
         self.last_reward[mask] = 0.0
         self._invalidate()
         self.nb = self.compute_neighborhood()
+        self._record_reset(mask)
         return self.observe(), {"alive": self.alive.copy()}
 
     def set_state(
@@ -471,6 +478,7 @@ class SwarmTask:
         term = self._terminated(nb) & m
         trunc = (self.t >= self.max_steps) & ~term & m
         self.nb = self._post_step(nb, m)
+        self._record_step(a, m)
         self.last_reward = reward
         obs = self.observe()
         rewards = np.where(self.alive, reward[:, None], 0.0)

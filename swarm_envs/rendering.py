@@ -46,6 +46,11 @@ def draw_frame(task: SwarmTask, env_index: int = 0, size: int = FRAME_SIZE) -> n
     def px(p: np.ndarray) -> tuple[int, int]:
         return int(round(p[0] * scale)), int(round(size - 1 - p[1] * scale))
 
+    draw = getattr(task, "draw", None)
+    if draw is not None:  # tasks that draw themselves (edge/link: bodies, IR segments, edges, link path)
+        draw(pygame, surf, px, scale, env_index)
+        return np.ascontiguousarray(pygame.surfarray.array3d(surf).transpose(1, 0, 2))
+
     alive = task.alive[env_index]
     pos, theta = task.pos[env_index], task.theta[env_index]
     nb = task.nb

@@ -18,6 +18,8 @@ SMALL = {  # short episodes so that every copy ends and autoresets during the te
     "pszoo/PursuitGlobal-v0": dict(max_steps=12, capture_distance=30.0),  # early captures
     "pszoo/PursuitLocal-v0": dict(max_steps=12),
     "pszoo/PursuitMulti-v0": dict(max_steps=12, n_agents=12, capture_radius=15.0),
+    "pszoo/Edge-v0": dict(max_steps=12),
+    "pszoo/Link-v0": dict(max_steps=12, obs_model="2DSP"),
 }
 
 

@@ -70,6 +70,18 @@ TASKS: tuple[TaskEntry, ...] = (
         dict(n_agents=50, n_evaders=5, comm_radius=None, capture_radius=3.0),
         "Pursuit of 5 evaders by 50 pursuers, respawn on capture (thesis 4.4.4)",
     ),
+    TaskEntry(
+        "pszoo/Edge-v0",
+        "swarm_envs.tasks.edge:Edge",
+        dict(n_agents=10, obs_model="2D", history=2),
+        "Edge task: 10 Colias-like robots (pymunk) form edges at 10-16 cm, Eq. 3.1 (thesis 3.3.2)",
+    ),
+    TaskEntry(
+        "pszoo/Link-v0",
+        "swarm_envs.tasks.link:Link",
+        dict(n_agents=10, obs_model="2DSP", history=2),
+        "Link task: 10 Colias-like robots connect two points >= 0.75 m apart, d_opt/d_sp (thesis 3.3.2)",
+    ),
 )
 
 
