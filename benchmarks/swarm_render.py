@@ -1,14 +1,25 @@
 """GIFs of swarm episodes under a trained policy, a scripted baseline or random actions
 (``pszoo render TASK --policy CHECKPOINT --baseline voronoi --out ep.gif``).
 
-With both a policy and a baseline the GIF shows them side by side (policy left), both started from
-the same initial state (same seed); the shorter episode holds its last frame. Without either, the
-default is the consensus controller on rendezvous tasks and random actions otherwise.
+With both a policy and a baseline the GIF shows them side by side (policy left, each panel
+labelled), both started from the same initial state (same seed); the shorter episode holds its
+last frame. Without either, the default is the consensus controller on rendezvous tasks and random
+actions otherwise.
+
+``python -m benchmarks.swarm_render MANIFEST.yaml OUT_DIR`` renders a gallery: every entry of the
+manifest (``file``, ``task``, ``policy``, ``baseline``, ``seed``, ``steps``, ``every``, ``n_agents``,
+``caption``) becomes ``OUT_DIR/<file>``, and ``OUT_DIR/gifs.json`` lists them with their captions
+and the equivalent ``pszoo render`` commands (read by the leaderboard).
 """
 
 from __future__ import annotations
 
+import json
 import os
+import shlex
+import sys
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -42,6 +53,18 @@ def controller_frames(
         return episode_frames(env, lambda obs: controller.act(env.task, obs), steps=steps, size=size, every=every)
     finally:
         env.close()
+
+
+def label_frames(frames: list[np.ndarray], text: str) -> list[np.ndarray]:
+    """Write ``text`` into the top-left corner of every frame."""
+    from PIL import Image, ImageDraw
+
+    out = []
+    for f in frames:
+        im = Image.fromarray(f)
+        ImageDraw.Draw(im).text((4, 2), text, fill=(0, 0, 0))
+        out.append(np.asarray(im))
+    return out
 
 
 def side_by_side(panels: list[list[np.ndarray]]) -> list[np.ndarray]:
@@ -84,4 +107,49 @@ def render_episode_gif(
     specs = [s for s in (policy, baseline) if s is not None]
     controllers = [make_controller(s) for s in specs] or [default_controller(task_id)]
     panels = [controller_frames(task_id, c, seed, steps, size, every, **kwargs) for c in controllers]
-    return save_gif(side_by_side(panels) if len(panels) > 1 else panels[0], out, fps=fps)
+    if len(panels) > 1:
+        panels = [label_frames(p, c.name) for p, c in zip(panels, controllers)]
+        return save_gif(side_by_side(panels), out, fps=fps)
+    return save_gif(panels[0], out, fps=fps)
+
+
+GALLERY_KEYS = ("file", "task", "policy", "baseline", "seed", "steps", "every", "n_agents", "caption", "fps")
+
+
+def render_gallery(manifest: str | Path, out_dir: str | Path) -> list[dict[str, Any]]:
+    """Render every entry of a gallery manifest (see the module docstring); returns the listing."""
+    import yaml
+
+    entries = yaml.safe_load(Path(manifest).read_text())
+    if not isinstance(entries, list) or not entries:
+        raise ValueError(f"{manifest}: expected a non-empty list of GIF entries")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    listing = []
+    for i, e in enumerate(entries):
+        bad = sorted(set(e) - set(GALLERY_KEYS)) if isinstance(e, dict) else ["<not a mapping>"]
+        if bad or "file" not in e or "task" not in e:
+            raise ValueError(f"{manifest}: entry {i}: needs file and task; unknown keys {bad}; allowed {GALLERY_KEYS}")
+        opts = {k: e[k] for k in ("policy", "baseline", "seed", "steps", "every", "n_agents", "fps") if k in e}
+        path = out_dir / e["file"]
+        render_episode_gif(e["task"], path, **opts)
+        cmd = ["pszoo", "render", e["task"], "--out", str(path)]
+        for k, v in opts.items():
+            cmd += [f"--{k.replace('_', '-')}", str(v)]
+        listing.append({"file": e["file"], "caption": e.get("caption", ""), "command": shlex.join(cmd)})
+        print(f"wrote {path}", flush=True)
+    (out_dir / "gifs.json").write_text(json.dumps(listing, indent=1) + "\n")
+    return listing
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) != 2:
+        print("usage: python -m benchmarks.swarm_render MANIFEST.yaml OUT_DIR", file=sys.stderr)
+        return 2
+    render_gallery(args[0], args[1])
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -191,3 +192,14 @@ def test_cli_writes_the_results_file_and_reports_bad_input(tmp_path, capsys):
     bad.write_text("name: b\nprotocol: nope\npolicies: {v: voronoi}\nsettings: {a: {task: pszoo/PursuitGlobal-v0}}\n")
     assert cli_main(["swarm-eval", str(bad)]) == 2
     assert "unknown protocol 'nope'" in capsys.readouterr().err
+
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "benchmarks" / "swarm_eval"
+
+
+@pytest.mark.parametrize("path", sorted(p for p in CONFIG_DIR.glob("*.yaml") if p.name != "gifs.yaml"), ids=str)
+def test_committed_protocol_configs_parse(path):
+    from benchmarks.swarm_eval import load_config
+
+    cfg = load_config(path)
+    assert cfg.name == path.stem and cfg.episodes >= cfg.batch >= 1

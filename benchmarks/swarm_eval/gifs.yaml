@@ -1,0 +1,51 @@
+# GIF gallery of the swarm leaderboard page: the trained policy (left) beside its baseline (right),
+# same start. Render: python -m benchmarks.swarm_render benchmarks/swarm_eval/gifs.yaml leaderboard/swarm/gifs
+- file: rendezvous_global.gif
+  task: pszoo/RendezvousGlobal-v0
+  policy: leaderboard/swarm/checkpoints/rendezvous_global_nn_plus.pt
+  baseline: consensus
+  seed: 1
+  steps: 240
+  every: 3
+  caption: "RendezvousGlobal-v0, 20 agents: NN+ (fig4_3a, 147 456 env steps) vs the consensus + PD controller."
+- file: rendezvous_global_n100.gif
+  task: pszoo/RendezvousGlobal-v0
+  policy: leaderboard/swarm/checkpoints/rendezvous_global_nn_plus.pt
+  baseline: consensus
+  n_agents: 100
+  seed: 1
+  steps: 240
+  every: 3
+  caption: "RendezvousGlobal-v0 with 100 agents: the same NN+ policy, trained with 20, vs consensus + PD."
+- file: rendezvous_local.gif
+  task: pszoo/RendezvousLocal-v0
+  policy: leaderboard/swarm/checkpoints/rendezvous_local_nn_plus.pt
+  baseline: consensus
+  seed: 1
+  steps: 300
+  every: 3
+  caption: "RendezvousLocal-v0, 20 agents, d_c = 40 (edges: the comm graph): NN+ (swarm_eval_policies) vs consensus + PD."
+- file: pursuit_global.gif
+  task: pszoo/PursuitGlobal-v0
+  policy: leaderboard/swarm/checkpoints/pursuit_global_nn_plus.pt
+  baseline: voronoi
+  seed: 1
+  steps: 400
+  every: 4
+  caption: "PursuitGlobal-v0, 10 pursuers (blue) vs the Voronoi evader (red, twice as fast): NN+ (swarm_eval_policies) vs the Voronoi pursuit of Zhou et al."
+- file: pursuit_local.gif
+  task: pszoo/PursuitLocal-v0
+  policy: leaderboard/swarm/checkpoints/pursuit_local_nn_plus_plus.pt
+  baseline: voronoi
+  seed: 1
+  steps: 400
+  every: 4
+  caption: "PursuitLocal-v0, 20 pursuers, d_c = 40, d_o = 20: NN++ (swarm_eval_policies) vs Voronoi pursuit (given global information)."
+- file: pursuit_multi.gif
+  task: pszoo/PursuitMulti-v0
+  policy: leaderboard/swarm/checkpoints/multi_nn_plus_2x.pt
+  baseline: random
+  seed: 1
+  steps: 400
+  every: 4
+  caption: "PursuitMulti-v0, 50 pursuers, 5 respawning evaders: NN+ 2x (32 768 env steps) vs random actions (the Voronoi strategy is for one evader)."
