@@ -271,7 +271,7 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
                   for r in _runs(doc, s["key"]) if r["policy"] == pol]  # fmt: skip
             if len(ps) >= 2:
                 vals = [p for _, p in ps]
-                rising = all(b >= a for a, b in zip(vals, vals[1:]))
+                rising = all(b >= a for a, b in zip(vals, vals[1:])) and vals[-1] > vals[0]
                 verdicts.append(rising)
                 parts.append(f"{pol}: " + ", ".join(f"{k.split()[-1]} {fmt(p)}" for k, p in ps))
         any_catch = any(r["p_final"] > 0 for r in doc["runs"] if r["policy"] == "nn_plus")
