@@ -12,7 +12,7 @@ friction force cancels the sideways velocity within a sub-step, up to Coulomb's
 
 Constants (documented choices where the thesis is silent): mass 50 g, ``v_max = 0.35`` m/s (the
 Colias top speed), ``tau = 0.1`` s, ``mu = 0.8``, body-body friction 0.3 and elasticity 0.1,
-env step 0.1 s in 5 physics sub-steps of 0.02 s, 10 solver iterations.
+env step 0.1 s in 5 physics sub-steps of 0.02 s, 10 solver iterations, 0.5 mm contact slop.
 
 Batched: env copy ``e`` lives in its own ``pymunk.Space`` (its walls and its robots only), so copy
 ``e`` of a batch is bitwise the single env with its seed: in one shared space, Chipmunk's contact
@@ -44,6 +44,7 @@ WALL_RADIUS = 0.002  # m, wall segments' half thickness
 ENV_DT = 0.1  # s per env step
 SUBSTEPS = 5
 SOLVER_ITERATIONS = 10
+COLLISION_SLOP = 5e-4  # m of overlap the contact solver tolerates
 OMEGA_MAX = V_MAX / ROBOT_RADIUS  # rad/s at opposite full wheel commands
 
 
@@ -84,6 +85,7 @@ class ColiasDynamics:
         for _ in range(num_envs):
             space = pymunk.Space()
             space.iterations = SOLVER_ITERATIONS
+            space.collision_slop = COLLISION_SLOP  # pymunk's default 0.1 is in pixels; ours are metres
             for a, b in zip(corners, corners[1:] + corners[:1]):
                 wall = pymunk.Segment(space.static_body, a, b, WALL_RADIUS)
                 wall.friction, wall.elasticity = BODY_FRICTION, BODY_ELASTICITY
