@@ -242,7 +242,7 @@ def test_full_episode_batched_copy_equals_single_env_and_seeds_matter():
     oobs, _ = other.reset(seed=9)
     rng = np.random.default_rng(0)
     ret = np.zeros(2)
-    for t in range(500):
+    for _ in range(500):
         a = rng.uniform(-1, 1, vec.action_space.shape)
         vobs, vr, _, vtr, _ = vec.step(a)
         sobs, sr, _, str_, _ = single.step(a[1:])
