@@ -111,6 +111,7 @@ class ColiasDynamics:
         self._rows = np.array([index[b.id] for b in self.bodies[0]])
         self._read_fields = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
         self._read_fields |= pb.BodyFields.ANGULAR_VELOCITY
+        self._write_fields = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
         self._read_bufs = [pb.Buffer() for _ in range(num_envs)]
         self._forces = np.zeros((num_envs, self._records, 3))  # FORCE x, y, TORQUE per record
         self._write_bufs = []
@@ -171,7 +172,7 @@ class ColiasDynamics:
             rows[..., 2] = np.where(drive, (f_r - f_l) * ROBOT_RADIUS, 0.0)
             self._forces[:, self._rows] = rows
             for e in stepped:
-                pb.set_space_bodies(self.spaces[e], pb.BodyFields.FORCE | pb.BodyFields.TORQUE, self._write_bufs[e])
+                pb.set_space_bodies(self.spaces[e], self._write_fields, self._write_bufs[e])
                 self.spaces[e].step(h)
         st = self._read()
         new_theta = st[..., 0] % (2.0 * np.pi)
