@@ -1,4 +1,10 @@
-"""The MORE family as combinations of the shared parts (thesis 5.2–5.4, 6.1, 6.2.1).
+"""The MORE family as compositions of shared parts (thesis 5.2–5.4, 6.1, 6.2.1).
+
+Every variant is the one ask/tell loop of :class:`MOREFamily` (buffer → surrogate → update rule →
+entropy control) with two parts plugged in: an **update rule** (:class:`JointUpdate`,
+:class:`DecoupledUpdate`) and an **entropy control** (:class:`ScheduleBound`,
+:class:`ScheduleRescale`, :class:`PathStepSize`). A new variant is a ``Params`` class and one class
+declaration naming its parts.
 
 =================  ==========================  ==========================  ============================
 variant            surrogate (5.4)             update (duals.py)           entropy control
@@ -25,7 +31,7 @@ reinforcement learning", JMLR (CAS-MORE); thesis chapters 5 and 6.
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from scipy.linalg import lapack
@@ -42,10 +48,35 @@ ZERO_MULTIPLIER = 1e-12  # a multiplier at or below this counts as "≈ 0" (boun
 MAX_CHOL_RATIO = 1e7  # stop() once the Cholesky diagonal spans more than this (cond(Σ) ≥ ratio²)
 
 
-class _MOREFamily(BlackBoxOptimizer):
-    """Shared ask/tell loop: buffer → surrogate → duals → entropy control. Subclasses pick the parts."""
+class UpdateRule(Protocol):
+    """Solves the variant's duals on the surrogate's spectrum and sets ``opt.dist``; returns diagnostics."""
 
-    Params: ClassVar[type[SurrogateParams]] = SurrogateParams
+    def __call__(self, opt: MOREFamily, spec: Spectrum) -> dict[str, Any]: ...
+
+
+class EntropyControl(Protocol):
+    """What keeps the search distribution from collapsing: a bound inside the duals and/or a step after."""
+
+    def log_det_floor(self, opt: MOREFamily) -> float | None:
+        """``Σ log r_i`` floor (standard frame) passed to the duals, or ``None`` for no entropy bound."""
+        ...
+
+    def after_update(self, opt: MOREFamily, old: Gaussian, diag: dict[str, Any]) -> dict[str, Any]:
+        """Adjust ``opt.dist`` after the update (``old``: the distribution before it); diagnostics."""
+        ...
+
+
+class MOREFamily(BlackBoxOptimizer):
+    """Shared ask/tell loop: buffer → surrogate → update rule → entropy control.
+
+    A variant sets ``Params``, ``name``, ``update_rule`` (a class following :class:`UpdateRule`, built
+    as ``self.rule``) and ``entropy_control`` (a class following :class:`EntropyControl`, built per
+    optimizer as ``self.control``: it may keep state, e.g. the evolution path).
+    """
+
+    Params: ClassVar[type[SurrogateParams]]
+    update_rule: ClassVar[type]
+    entropy_control: ClassVar[type]
     name = "more_family"
 
     def __init__(self, dim: int, x0: Any = None, sigma0: float = 1.0, seed: int | None = None, **hyper: Any):
@@ -66,11 +97,12 @@ class _MOREFamily(BlackBoxOptimizer):
             if self.hp.incremental_fit
             else None
         )
-        min_std = getattr(self.hp, "min_entropy_std", 1e-12)
-        self.min_entropy = Gaussian.isotropic(self.x0, min_std * self.sigma0).entropy
+        self.min_entropy = Gaussian.isotropic(self.x0, self.hp.min_entropy_std * self.sigma0).entropy
         self._warm: dict[str, float | None] = {"mean": None, "cov": None, "joint": None}
         self._flat_count = 0
         self.last_model_kind = "none"
+        self.rule = self.update_rule()
+        self.control = self.entropy_control(self)
 
     # -- protocol ---------------------------------------------------------------------
     @property
@@ -123,7 +155,7 @@ class _MOREFamily(BlackBoxOptimizer):
                     self.fitter.kind = None  # its state may be half-updated: rebuild next time
                 diag.update(model_failure=repr(exc), accepted_mean=False, accepted_cov=False)
         if "model_failure" not in diag:
-            diag.update(self._entropy_control(old, diag))
+            diag.update(self.control.after_update(self, old, diag))
         if not self.dist.is_valid():  # last line of defence: never leave a broken distribution
             self.dist = old
             diag.update(accepted_mean=False, accepted_cov=False, reverted=True)
@@ -143,34 +175,25 @@ class _MOREFamily(BlackBoxOptimizer):
         A_z, a_z, _ = model.in_frame(old.chol, old.mean)
         if not (np.isfinite(A_z).all() and np.isfinite(a_z).all()):
             return {"model_failure": "non-finite surrogate"}
-        return self._update(Spectrum.from_model(A_z, a_z, blocks))
+        return self.rule(self, Spectrum.from_model(A_z, a_z, blocks))
 
-    # -- parts a variant combines ---------------------------------------------------------
-    def _update(self, spec: Spectrum) -> dict[str, Any]:
-        raise NotImplementedError
+    # -- helpers the parts share -----------------------------------------------------------
+    def schedule_target(self, H_t: float) -> float:
+        """The entropy schedule's next value β = γ(H_t − H₀) + H₀ (5.2.2.2)."""
+        return self.hp.entropy_gamma * (H_t - self.min_entropy) + self.min_entropy
 
-    def _entropy_control(self, old: Gaussian, diag: dict[str, Any]) -> dict[str, Any]:
-        return {}
-
-    def _entropy_log_det_floor(self) -> float | None:
-        """``Σ log r_i`` floor in the standard frame from the schedule β = γ(H_t − H₀) + H₀ (5.2.2.2)."""
-        gamma = getattr(self.hp, "entropy_gamma", None)
-        if gamma is None:
-            return None
-        H_t = self.dist.entropy
-        beta = gamma * (H_t - self.min_entropy) + self.min_entropy
-        return 2.0 * min(beta - H_t, 0.0)
-
-    def _accept(self, sol: DualSolution, kl: float, eps: float) -> bool:
+    def accept(self, sol: DualSolution, kl: float, eps: float) -> bool:
+        """Accept iff the dual succeeded and the achieved KL is on the bound (or the bound is inactive)."""
         if not (sol.success and math.isfinite(kl)):
             return False
         tol = self.hp.kl_tol
         return kl <= eps * (1 + tol) and (kl >= eps * (1 - tol) or sol.multiplier <= ZERO_MULTIPLIER)
 
-    def _new_mean(self, step: np.ndarray, spec: Spectrum) -> np.ndarray:
+    def new_mean(self, step: np.ndarray, spec: Spectrum) -> np.ndarray:
+        """The mean after a step given in the spectrum's (standard) frame."""
         return self.dist.mean + self.dist.chol @ (spec.V @ step)
 
-    def _new_chol(self, scale: np.ndarray, spec: Spectrum) -> np.ndarray:
+    def new_chol(self, scale: np.ndarray, spec: Spectrum) -> np.ndarray:
         """Cholesky factor of ``L V diag(r) Vᵀ Lᵀ``: ``L K`` with ``K`` the Cholesky factor of ``V diag(r) Vᵀ``
         (a product of lower-triangular factors is lower triangular; ``V diag(r) Vᵀ`` is as well
         conditioned as the trust region allows, max r / min r). Falls back to a QR of ``(L V √r)ᵀ``."""
@@ -188,137 +211,166 @@ class _MOREFamily(BlackBoxOptimizer):
         return L
 
 
-class _JointUpdate(_MOREFamily):
+# ------------------------------------------------------------------------------ update rules
+class JointUpdate:
     """Original MORE's joint KL bound with the entropy lower bound (5.2.2)."""
 
-    def _update(self, spec: Spectrum) -> dict[str, Any]:
-        old = self.dist
-        floor = self._entropy_log_det_floor()
-        sol = solve_joint(spec, self.hp.eps, 0.0 if floor is None else floor, self._warm["joint"])
+    def __call__(self, opt: MOREFamily, spec: Spectrum) -> dict[str, Any]:
+        old = opt.dist
+        floor = opt.control.log_det_floor(opt)
+        sol = solve_joint(spec, opt.hp.eps, 0.0 if floor is None else floor, opt._warm["joint"])
         out: dict[str, Any] = {"eta": sol.multiplier, "omega": sol.omega}
         if not sol.success:
             return out
         with np.errstate(all="ignore"):
-            cand = Gaussian(self._new_mean(sol.step, spec), self._new_chol(sol.scale, spec))
+            cand = Gaussian(opt.new_mean(sol.step, spec), opt.new_chol(sol.scale, spec))
         if not cand.is_valid():
             return out
         kl_m = kl_mean_part(cand.mean, old.mean, old.chol)
         kl_c = kl_cov_part(cand.chol, old.chol)
-        ok = self._accept(sol, kl_m + kl_c, self.hp.eps)
+        ok = opt.accept(sol, kl_m + kl_c, opt.hp.eps)
         out.update(kl_mean=kl_m, kl_cov=kl_c, accepted_mean=ok, accepted_cov=ok)
         if ok:
-            self._warm["joint"] = sol.multiplier
-            self.dist = cand
+            opt._warm["joint"] = sol.multiplier
+            opt.dist = cand
         return out
 
 
-class _DecoupledUpdate(_MOREFamily):
-    """Coordinate ascent: the mean dual (5.3.1.1) and the covariance dual (5.3.1.2), each with its bound."""
+class DecoupledUpdate:
+    """Coordinate ascent: the mean dual (5.3.1.1) and the covariance dual (5.3.1.2), each with its bound.
 
-    def _update(self, spec: Spectrum) -> dict[str, Any]:
-        old = self.dist
-        hp = self.hp
+    Keeps the last mean step in the standard frame (``last_step_z``, zero when rejected) for the
+    step-size control."""
+
+    def __init__(self) -> None:
+        self.last_step_z: np.ndarray | None = None
+
+    def __call__(self, opt: MOREFamily, spec: Spectrum) -> dict[str, Any]:
+        old = opt.dist
+        hp = opt.hp
         out: dict[str, Any] = {}
-        ms = solve_mean(spec, hp.eps_mu, self._warm["mean"])
-        cs = solve_cov(spec, hp.eps_sigma, hp.entropy_bonus, self._entropy_log_det_floor(), self._warm["cov"])
+        ms = solve_mean(spec, hp.eps_mu, opt._warm["mean"])
+        cs = solve_cov(spec, hp.eps_sigma, hp.entropy_bonus, opt.control.log_det_floor(opt), opt._warm["cov"])
         out.update(lambda_mean=ms.multiplier, nu_cov=cs.multiplier)
         new_mean, new_chol = old.mean, old.chol
-        step_z = np.zeros(self.dim)
+        step_z = np.zeros(opt.dim)
         old_inv = lower_inverse(old.chol)  # shared by the two KL checks
         if ms.success:
-            cand = self._new_mean(ms.step, spec)
+            cand = opt.new_mean(ms.step, spec)
             if np.isfinite(cand).all():
                 kl_m = kl_mean_part(cand, old.mean, old.chol, old_inv)
                 out["kl_mean"] = kl_m
-                if self._accept(ms, kl_m, hp.eps_mu):
+                if opt.accept(ms, kl_m, hp.eps_mu):
                     new_mean, step_z = cand, spec.V @ ms.step
                     out["accepted_mean"] = True
-                    self._warm["mean"] = ms.multiplier
+                    opt._warm["mean"] = ms.multiplier
         if cs.success:
             with np.errstate(all="ignore"):
-                cand_L = self._new_chol(cs.scale, spec)
+                cand_L = opt.new_chol(cs.scale, spec)
             if np.isfinite(cand_L).all() and cand_L.diagonal().min() > 0:
                 kl_c = kl_cov_part(cand_L, old.chol, old_inv)
                 out["kl_cov"] = kl_c
-                if self._accept(cs, kl_c, hp.eps_sigma):
+                if opt.accept(cs, kl_c, hp.eps_sigma):
                     new_chol = cand_L
                     out["accepted_cov"] = True
-                    self._warm["cov"] = cs.multiplier
-        self.dist = Gaussian(new_mean, new_chol)
-        self._last_step_z = step_z
+                    opt._warm["cov"] = cs.multiplier
+        opt.dist = Gaussian(new_mean, new_chol)
+        self.last_step_z = step_z
         return out
 
 
-class _PathStepSize(_DecoupledUpdate):
-    """Evolution-path step-size control after the decoupled updates (5.3.2)."""
+# --------------------------------------------------------------------------- entropy controls
+class ScheduleBound:
+    """The entropy schedule as a lower bound inside the duals (5.2.2.2); nothing after the update.
 
-    def __init__(self, dim: int, x0: Any = None, sigma0: float = 1.0, seed: int | None = None, **hyper: Any):
-        super().__init__(dim, x0, sigma0, seed, **hyper)
-        self.path = EvolutionPath(self.dim, self.hp.c_sigma, self.hp.eps_mu, self.hp.alpha, self.hp.theta)
-        self._last_step_z = np.zeros(self.dim)
+    Without ``entropy_gamma`` (``None``) there is no bound."""
 
-    def _entropy_control(self, old: Gaussian, diag: dict[str, Any]) -> dict[str, Any]:
-        if not self.hp.step_size_control or diag["model_type"] == "none":
+    def __init__(self, opt: MOREFamily) -> None:
+        del opt  # stateless
+
+    def log_det_floor(self, opt: MOREFamily) -> float | None:
+        if opt.hp.entropy_gamma is None:
+            return None
+        H_t = opt.dist.entropy
+        return 2.0 * min(opt.schedule_target(H_t) - H_t, 0.0)
+
+    def after_update(self, opt: MOREFamily, old: Gaussian, diag: dict[str, Any]) -> dict[str, Any]:
+        return {}
+
+
+class ScheduleRescale:
+    """Fixed entropy schedule after the update: H_{t+1} = β = γ(H_t − H₀) + H₀ (5.2.2.2, 5.3.3).
+
+    The covariance the dual returns is rescaled so that its entropy equals the schedule (the dual
+    shapes the covariance, the schedule sets its size); no bound inside the duals."""
+
+    def __init__(self, opt: MOREFamily) -> None:
+        del opt  # stateless
+
+    def log_det_floor(self, opt: MOREFamily) -> float | None:
+        return None
+
+    def after_update(self, opt: MOREFamily, old: Gaussian, diag: dict[str, Any]) -> dict[str, Any]:
+        if opt.hp.entropy_gamma is None or diag["model_type"] == "none":
             return {}
-        step_z = self._last_step_z if diag.get("accepted_mean") else np.zeros(self.dim)
-        delta = self.path.update(step_z)
-        sigma = self.path.factor(delta)
-        self.dist = Gaussian(self.dist.mean, self.dist.chol * sigma)
-        return {"step_size_factor": sigma, "path_length": math.sqrt(float(self.path.path @ self.path.path))}
-
-
-class _ScheduledEntropy(_DecoupledUpdate):
-    """Fixed entropy schedule after the decoupled updates: H_{t+1} = β = γ(H_t − H₀) + H₀ (5.2.2.2, 5.3.3).
-
-    The covariance returned by the covariance dual is rescaled so that its entropy equals the schedule
-    (the dual shapes the covariance, the schedule sets its size).
-    """
-
-    def _entropy_log_det_floor(self) -> float | None:
-        return None  # the schedule is applied by rescaling, not as a bound inside the dual
-
-    def _entropy_control(self, old: Gaussian, diag: dict[str, Any]) -> dict[str, Any]:
-        if self.hp.entropy_gamma is None or diag["model_type"] == "none":
-            return {}
-        beta = self.hp.entropy_gamma * (old.entropy - self.min_entropy) + self.min_entropy
-        sigma = math.exp((beta - self.dist.entropy) / self.dim)
-        self.dist = Gaussian(self.dist.mean, self.dist.chol * sigma)
+        sigma = math.exp((opt.schedule_target(old.entropy) - opt.dist.entropy) / opt.dim)
+        opt.dist = Gaussian(opt.dist.mean, opt.dist.chol * sigma)
         return {"step_size_factor": sigma}
 
 
-class MORE(_JointUpdate):
+class PathStepSize(ScheduleBound):
+    """Evolution-path step-size control after the decoupled updates (5.3.2); also the schedule bound
+    inside the duals when ``entropy_gamma`` is set (``None`` by default)."""
+
+    def __init__(self, opt: MOREFamily) -> None:
+        hp = opt.hp
+        self.path = EvolutionPath(opt.dim, hp.c_sigma, hp.eps_mu, hp.alpha, hp.theta)
+
+    def after_update(self, opt: MOREFamily, old: Gaussian, diag: dict[str, Any]) -> dict[str, Any]:
+        if not opt.hp.step_size_control or diag["model_type"] == "none":
+            return {}
+        last = opt.rule.last_step_z
+        step_z = last if diag.get("accepted_mean") and last is not None else np.zeros(opt.dim)
+        delta = self.path.update(step_z)
+        sigma = self.path.factor(delta)
+        opt.dist = Gaussian(opt.dist.mean, opt.dist.chol * sigma)
+        return {"step_size_factor": sigma, "path_length": math.sqrt(float(self.path.path @ self.path.path))}
+
+
+# ----------------------------------------------------------------------------------- variants
+class MORE(MOREFamily):
     """Original MORE (Abdolmaleki et al. 2015; thesis 5.2.2) with a least-squares surrogate."""
 
-    Params = MOREParams
-    name = "more"
+    Params, name = MOREParams, "more"
+    update_rule, entropy_control = JointUpdate, ScheduleBound
 
 
-class MORELS(_JointUpdate):
+class MORELS(MOREFamily):
     """MORE with the least-squares surrogate and data pre-processing of 5.4 (MORE-LS)."""
 
-    Params = MORELSParams
-    name = "more_ls"
+    Params, name = MORELSParams, "more_ls"
+    update_rule, entropy_control = JointUpdate, ScheduleBound
 
 
-class CAMORE(_ScheduledEntropy):
+class CAMORE(MOREFamily):
     """Coordinate-ascent MORE: decoupled trust regions, fixed entropy schedule (5.3.1)."""
 
-    Params = CAMOREParams
-    name = "ca_more"
+    Params, name = CAMOREParams, "ca_more"
+    update_rule, entropy_control = DecoupledUpdate, ScheduleRescale
 
 
-class CASMORE(_PathStepSize):
+class CASMORE(MOREFamily):
     """CAS-MORE: CA-MORE with evolution-path step-size control (5.3, Table B.1 defaults)."""
 
-    Params = CASMOREParams
-    name = "cas_more"
+    Params, name = CASMOREParams, "cas_more"
+    update_rule, entropy_control = DecoupledUpdate, PathStepSize
 
 
-class FactorizedMORE(_PathStepSize):
+class FactorizedMORE(MOREFamily):
     """Factorized (block-diagonal) CAS-MORE, one block per agent (6.1); ``blocks=[n_1, n_2, …]``."""
 
-    Params = FactorizedMOREParams
-    name = "factorized_more"
+    Params, name = FactorizedMOREParams, "factorized_more"
+    update_rule, entropy_control = DecoupledUpdate, PathStepSize
 
 
-__all__ = ["CAMORE", "CASMORE", "MORE", "MORELS", "FactorizedMORE"]
+__all__ = ["CAMORE", "CASMORE", "MORE", "MORELS", "FactorizedMORE", "MOREFamily"]
