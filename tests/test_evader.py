@@ -145,6 +145,8 @@ def test_evader_on_torus_half_line_is_handled() -> None:
     # the reference crashes at an evader coordinate of exactly W/2; here it is simply not shifted
     got = direction([50.0, 50.0], [[55.0, 50.0], [50.0, 44.0]], torus=True)
     assert np.linalg.norm(got) == pytest.approx(1.0)
+    # pinned (this implementation; shifting the half line as well gives (-0.106, 0.994))
+    np.testing.assert_allclose(got, [-0.03399395, 0.99942204], atol=1e-7)
 
 
 # --- batching and invariances -------------------------------------------------------------------------------

@@ -12,6 +12,7 @@ import pytest
 from golden_data import require_golden
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from render_checks import arm_drawn_at_joints, arm_mask
 
 import registry  # noqa: F401  (registers the ids)
 from episodic_envs import planar
@@ -259,7 +260,10 @@ def test_evaluate_rows_equal_steps(kwargs: dict) -> None:
     base = env.unwrapped
     env.reset(seed=42)
     params = np.random.default_rng(1).normal(scale=0.4, size=(6, base.param_dim))
-    infos = [env.step(p) for p in params]
+    infos = []
+    for p in params:  # one episode per reset (a contextual env needs it: fancy observes its context)
+        infos.append(env.step(p))
+        env.reset()
     batch = base.evaluate(params, seeds=[i[4]["episode_seed"] for i in infos])
     for k, (_, ret, _, _, info) in enumerate(infos):
         assert batch["return"][k] == ret
@@ -342,6 +346,12 @@ def test_golden_promp_episodes(variant: str, group: str) -> None:
     final_ee = out["joints"][rows, out["length"] - 1, -1]
     np.testing.assert_allclose(final_ee, g["final_ee"], atol=1e-5)
     np.testing.assert_allclose(np.nan_to_num(out["step_reward"]), np.nan_to_num(g["step_rewards"]), atol=1e-5)
+    # the context observation fancy_gym's black-box wrapper returns at reset (18 values; fixed: 2)
+    ctx_obs = env.context_observation(g["reset_seed"].astype(np.int64))
+    np.testing.assert_allclose(ctx_obs, g["context_obs"], atol=1e-5)
+    obs, info = env.reset(seed=0)
+    np.testing.assert_array_equal(obs, env.context_observation([info["episode_seed"]])[0])
+    assert env.observation_space.contains(obs) and obs.shape == g["context_obs"].shape[1:]
 
 
 @pytest.mark.parametrize("variant", ["v0", "fixed"])
@@ -387,6 +397,28 @@ def test_render_frames_and_rgb_array() -> None:
     step_env.reset(seed=0)
     step_env.step(step_env.action_space.sample())
     assert step_env.render().shape == frame.shape
+    params = np.random.default_rng(1).uniform(-1, 1, 15)  # the end effector travels ~4.3 m in 200 steps
+    moving = env.unwrapped.render_frames(params, seed=0, every=50)
+    assert (arm_mask(moving[0]) != arm_mask(moving[-1])).sum() > 100  # the arm moved across the frames
+
+
+def test_render_draws_the_arm_where_its_joints_are() -> None:
+    env = HoleReacherEnv(render_mode="rgb_array", **FIXED)
+    env.reset(seed=0)
+    first = env.render()
+    joints0 = env.model.joints(env._q, env._ctx)[0][0]
+    arm_drawn_at_joints(env, first, joints0)
+    for _ in range(15):
+        env.step(np.array([1.0, -1.0, 0.5, 0.0, 0.0], dtype=np.float32))
+    last = env.render()
+    joints1 = env.model.joints(env._q, env._ctx)[0][0]
+    arm_drawn_at_joints(env, last, joints1)
+    assert np.abs(joints1[-1] - joints0[-1]).max() > 0.2  # the end effector moved, and so do its pixels
+    assert (arm_mask(first) != arm_mask(last)).sum() > 100
+    soil = np.array([0x8D, 0x6E, 0x4F])  # the ground to the left of the hole, below y = 0
+    ax = env._renderer._fig.axes[0]
+    x, y = ax.transData.transform([[FIXED["hole_x"] - 1.0, -0.3]])[0]
+    assert np.abs(first[int(round(first.shape[0] - y)), int(round(x))].astype(int) - soil).sum() < 10
 
 
 def test_pszoo_render_cli(tmp_path: Path) -> None:
@@ -397,3 +429,30 @@ def test_pszoo_render_cli(tmp_path: Path) -> None:
     res = subprocess.run(cmd + ["--params", str(params), "--out", str(out)], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     assert out.stat().st_size > 1000 and out.read_bytes()[:3] == b"GIF"
+
+
+def test_fancy_step_twin_executes_out_of_range_actions_as_fancy_gym() -> None:
+    """fancy_gym's HoleReacher integrates the given velocity unclipped; the thesis twin clips it."""
+    fancy, thesis = HoleReacherEnv(config="fancy"), HoleReacherEnv()
+    big = np.full(5, 3 * np.pi, np.float32)  # 1.5x the 2 pi bound
+    for env in (fancy, thesis):
+        env.reset(seed=1)
+    q_f = fancy.step(big)[0][:5] - fancy.reset(seed=1)[0][:5]
+    q_t = thesis.step(big)[0][:5] - thesis.reset(seed=1)[0][:5]
+    np.testing.assert_allclose(q_f, 0.01 * big, rtol=1e-5)  # q += dt * a, as given (float32 obs)
+    np.testing.assert_allclose(q_t, 0.01 * 2 * np.pi, rtol=1e-5)  # clipped to 2 pi
+    with pytest.raises(ValueError, match="clip_actions"):
+        HoleReacherEnv(clip_actions="no")
+
+
+def test_thesis_promp_env_stays_non_contextual() -> None:
+    env = HoleReacherProMPEnv(noisy=True)
+    obs, info = env.reset(seed=0)
+    assert not env.contextual and obs.tolist() == [0.0] and "episode_seed" not in info
+    env.step(np.zeros(15))
+    env.step(np.zeros(15))  # non-contextual: steps without a reset in between stay allowed
+    fancy = HoleReacherProMPEnv(config="fancy")
+    fancy.reset(seed=0)
+    fancy.step(np.zeros(25))
+    with pytest.raises(RuntimeError, match="reset"):
+        fancy.step(np.zeros(25))  # contextual: the observed episode was used up

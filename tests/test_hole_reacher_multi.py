@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from render_checks import arm_drawn_at_joints, arm_mask
 
 import registry  # noqa: F401
 from episodic_envs import planar
@@ -133,3 +134,12 @@ def test_render_frames() -> None:
     env = MultiHoleReacherProMPEnv(n_arms=4, render_mode="rgb_array")
     frames = env.render_frames(np.zeros(60), seed=0, every=100)
     assert len(frames) == 3 and frames[0].dtype == np.uint8
+    step = MultiHoleReacherEnv(n_arms=4, render_mode="rgb_array")
+    step.reset(seed=0)
+    first = step.render()
+    arm_drawn_at_joints(step, first, step.model.joints(step._q, step._ctx)[0][0])  # all four arms
+    for _ in range(10):
+        step.step(np.full(step.action_space.shape, 0.8, dtype=np.float32))
+    last = step.render()
+    arm_drawn_at_joints(step, last, step.model.joints(step._q, step._ctx)[0][0])
+    assert (arm_mask(first) != arm_mask(last)).sum() > 100
