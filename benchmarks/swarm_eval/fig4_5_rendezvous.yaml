@@ -1,17 +1,17 @@
 # Thesis Fig. 4.5: mean distance between agents over time in rendezvous, the best learned policies
 # (trained with 20 agents) against the consensus protocol with the PD conversion (App. A.4), from
-# identical starts: (a) global N = 20, (b) global N = 100, (c) local N = 20, (d) local N = 10.
+# identical starts: (a) global N = 20 here; (b) global N = 100 in fig4_5b_rendezvous_n100.yaml,
+# (c) local N = 20 and (d) local N = 10 in fig4_5cd_rendezvous_local.yaml.
 # Policies: the best seed (deterministic return) of each representation of fig4_3a_rendezvous
-# (NN+, NN, RBF; 147 456 env steps each) and the local NN+ policy of swarm_eval_policies
-# (81 920 env steps); checkpoints in leaderboard/swarm/checkpoints/ (see its README).
+# (NN+, NN, RBF; 147 456 env steps each); checkpoints in leaderboard/swarm/checkpoints/ (see its README).
 # REDUCED for the shared 2-core machine: the first 400 of the 1024 steps (the curves are flat
-# after ~200 steps, thesis 4.4.2), 128 episodes per panel at N <= 20 and 16 at N = 100 (thesis: 1000).
+# after ~200 steps, thesis 4.4.2), 128 episodes (thesis: 1000).
 # Run: pszoo swarm-eval benchmarks/swarm_eval/fig4_5_rendezvous.yaml --out-dir leaderboard/swarm/eval
 name: fig4_5_rendezvous
 protocol: distance
 description: >-
-  thesis Fig. 4.5 — mean inter-agent distance, policies trained with 20 agents vs the consensus + PD
-  controller. REDUCED: 400 steps, 128 episodes (16 at N = 100; thesis 1000).
+  thesis Fig. 4.5a — mean inter-agent distance, global rendezvous policies trained and run with 20 agents
+  vs the consensus + PD controller. REDUCED: 400 steps, 128 episodes (thesis 1000).
 seed: 0
 episodes: 128
 batch: 64
@@ -20,19 +20,9 @@ policies:
   nn_plus: checkpoint:leaderboard/swarm/checkpoints/rendezvous_global_nn_plus.pt
   nn: checkpoint:leaderboard/swarm/checkpoints/rendezvous_global_nn.pt
   rbf: checkpoint:leaderboard/swarm/checkpoints/rendezvous_global_rbf.pt
-  nn_plus_local: checkpoint:leaderboard/swarm/checkpoints/rendezvous_local_nn_plus.pt
   consensus: consensus
   random: random
 settings:
   (a) global N=20:
     task: pszoo/RendezvousGlobal-v0
     kwargs: {n_agents: 20}
-    policies: [nn_plus, nn, rbf, consensus, random]
-  (c) local N=20:
-    task: pszoo/RendezvousLocal-v0
-    kwargs: {n_agents: 20}
-    policies: [nn_plus_local, consensus, random]
-  (d) local N=10:
-    task: pszoo/RendezvousLocal-v0
-    kwargs: {n_agents: 10}
-    policies: [nn_plus_local, consensus, random]
