@@ -1,3 +1,6 @@
-"""Episodic movement-primitive tasks (Gymnasium); importing registers every id."""
+"""Episodic movement-primitive tasks (Gymnasium).
 
-import registry  # noqa: F401  (registers the pszoo/* ids with Gymnasium)
+This package does not register anything: the ``pszoo/*`` ids are registered by the project's one
+wiring point, ``registry``. Use ``import registry`` first, or name it in the id, which Gymnasium
+imports for you: ``gymnasium.make("registry:pszoo/HoleReacherProMP-v0")``.
+"""

@@ -17,15 +17,20 @@ A subclass of :class:`BlackBoxEnv`
   Physically invalid episodes (joint limits, simulator instability) must end with a documented
   penalty; a non-finite return is a bug and raises ``RuntimeError`` here;
 * implements ``_render_frames(params (D,), seed, every) -> list[np.ndarray (H, W, 3) uint8]``
-  for rendering (frames of steps 0, every, 2*every, ... and always the final step).
+  for rendering (frames of steps 0, every, 2*every, ... and always the final step);
+* optionally (contextual tasks) sets ``observation_space`` and implements
+  ``_context_observation(seeds (K,)) -> (K, *obs_shape)``: what a contextual learner sees of the
+  episodes with those seeds before acting (e.g. the hole's position); ``contextual = True``.
 
 The base class provides
 
 * input validation: params of the wrong shape or with NaN/inf raise ``ValueError`` naming the
   expected shape; params outside ``±B`` are clipped (as fancy_gym does);
 * ``reset(seed=...)``: seeds ``self.np_random``; the observation is a constant ``[0.]``
-  (the tasks are non-contextual);
-* ``step(params (D,))``: draws ``episode_seed = self.np_random.integers(2**63)``, runs
+  (non-contextual tasks). A contextual task draws the next episode's seed here and observes its
+  context; the following ``step`` runs that episode (a second ``step`` needs a new ``reset``);
+* ``step(params (D,))``: draws ``episode_seed = self.np_random.integers(2**63)`` (contextual tasks:
+  the one drawn by ``reset``), runs
   ``_rollout(params[None], [np.random.default_rng(episode_seed)], ...)`` and returns
   ``(obs, return, terminated=True, truncated=False, info)``; ``info`` holds ``episode_seed``,
   ``is_success``, ``length``, every metric (as Python scalars) and, if
@@ -36,6 +41,9 @@ The base class provides
   K state words, so row k's seed does not depend on K); a sequence gives one seed per row.
   Row k equals ``step`` with the same params and seed:
   ``evaluate(p[None], seeds=[info["episode_seed"]])`` reproduces a ``step`` exactly;
+* ``context_observation(seeds)``: the ``(K, *obs_shape)`` context observations of the episodes
+  with those seeds (what ``reset`` returns before such an episode), for batched contextual
+  learners; non-contextual tasks give zeros;
 * ``render_frames(params, seed, every=1)`` (validated) and ``render()`` for
   ``render_mode="rgb_array"`` (the final frame of the last episode, or the start pose).
 """
@@ -125,8 +133,16 @@ class BlackBoxEnv(gym.Env):
         self.action_space = gym.spaces.Box(-bound, bound, (self.param_dim,), np.float64)
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
         self._last_episode: tuple[np.ndarray, int] | None = None
+        self._pending_seed: int | None = None
+        self._context_obs: np.ndarray | None = None
+
+    #: whether ``reset`` observes the next episode's context (see the module docstring)
+    contextual: bool = False
 
     # ------------------------------------------------------------------ subclass hooks
+    def _context_observation(self, seeds: np.ndarray) -> np.ndarray:
+        raise NotImplementedError(f"{type(self).__name__} is contextual but does not implement _context_observation")
+
     def _rollout(
         self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool
     ) -> dict[str, np.ndarray]:
@@ -171,11 +187,35 @@ class BlackBoxEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
-        return np.zeros(1, np.float32), {}
+        if not self.contextual:
+            return np.zeros(1, np.float32), {}
+        self._pending_seed = int(self.np_random.integers(_SEED_HIGH))
+        self._context_obs = self.context_observation([self._pending_seed])[0]
+        return self._context_obs.copy(), {"episode_seed": self._pending_seed}
+
+    def context_observation(self, seeds: Sequence[int] | np.ndarray) -> np.ndarray:
+        """Context observations ``(K, *obs_shape)`` of the episodes with ``seeds`` (zeros if non-contextual)."""
+        seed_arr = episode_seeds(len(seeds), seeds, self.np_random)
+        space = self.observation_space
+        assert space.shape is not None
+        if not self.contextual:
+            return np.zeros((len(seed_arr), *space.shape), dtype=space.dtype)
+        obs = np.asarray(self._context_observation(seed_arr), dtype=space.dtype)
+        if obs.shape != (len(seed_arr), *space.shape):
+            raise RuntimeError(
+                f"{type(self).__name__}._context_observation returned shape {obs.shape}, "
+                f"expected {(len(seed_arr), *space.shape)}"
+            )
+        return obs
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         params = self._check_params(action, batched=False)
-        seed = int(self.np_random.integers(_SEED_HIGH))
+        if self.contextual:
+            if self._pending_seed is None:
+                raise RuntimeError(f"{type(self).__name__} is contextual: call reset() before each step()")
+            seed, self._pending_seed = self._pending_seed, None
+        else:
+            seed = int(self.np_random.integers(_SEED_HIGH))
         out = self._run(params[None], np.array([seed], dtype=np.int64), self.return_trajectories)
         info: dict[str, Any] = {}
         trajectories: dict[str, np.ndarray] = {}
@@ -188,7 +228,8 @@ class BlackBoxEnv(gym.Env):
         if self.return_trajectories:
             info["trajectories"] = trajectories
         self._last_episode = (params, seed)
-        return np.zeros(1, np.float32), float(info.pop("return")), True, False, info
+        obs = np.zeros(1, np.float32) if self._context_obs is None else self._context_obs.copy()
+        return obs, float(info.pop("return")), True, False, info
 
     def evaluate(
         self,

@@ -134,9 +134,15 @@ def add_joint_actuators(
         )
 
 
-def add_contact_sensor(spec: mujoco.MjSpec, name: str, geom1: str, geom2: str | None = None) -> None:
-    """A ``contact`` sensor counting contacts of ``geom1`` (with ``geom2``, or with anything)."""
-    sens = spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_GEOM)
+def add_contact_sensor(
+    spec: mujoco.MjSpec, name: str, geom1: str, geom2: str | None = None, *, subtree: bool = False
+) -> None:
+    """A ``contact`` sensor counting contacts of ``geom1`` (with ``geom2``, or with anything).
+
+    ``subtree=True``: ``geom1`` names a body and every geom of its subtree counts.
+    """
+    objtype = mujoco.mjtObj.mjOBJ_XBODY if subtree else mujoco.mjtObj.mjOBJ_GEOM
+    sens = spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=objtype)
     sens.objname = geom1
     if geom2 is not None:
         sens.reftype = mujoco.mjtObj.mjOBJ_GEOM

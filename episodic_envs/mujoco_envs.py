@@ -21,9 +21,10 @@ Action cost (thesis App. B.5): ``tau_t = sum_i a_{t,i}^2`` with ``a`` the *norma
 
 Invalid episodes end at the first offending control step ``t_end`` with return
 ``-invalid_penalty - excess - c * sum_{t <= t_end} tau_t`` and ``is_success=False``, where
-``excess`` is the time integral (rad s) of the desired trajectory's joint-limit excess (0 for an unstable
-simulation). Invalid: a desired joint position outside the joint range (tasks with
-``check_joint_limits``) or a simulator instability (:func:`~episodic_envs.mujoco_core.first_unstable_step`).
+``excess`` is the time integral (rad s) of the desired trajectory's joint-limit excess (0 otherwise).
+Invalid: a desired joint position outside the joint range (tasks with ``check_joint_limits``), a
+simulator instability (:func:`~episodic_envs.mujoco_core.first_unstable_step`) or a contact the task
+forbids (:meth:`MujocoTask.forbidden_contact`, e.g. the arm on the table).
 """
 
 from __future__ import annotations
@@ -103,6 +104,14 @@ class MujocoTask(ABC):
     def apply_event(self, sim: mc.BatchedSim, index: int, states: np.ndarray, eps: Episodes) -> np.ndarray:
         """Modify the states ``(K, nstate)`` before control step ``events[index]`` (default: none)."""
         return states
+
+    def forbidden_contact(self, sim: mc.BatchedSim, rec: mc.Recording) -> np.ndarray:
+        """Bool ``(K, nstep)``: physics steps with a contact the task forbids (default: none).
+
+        Such a contact makes the episode invalid from its control step on (e.g. the arm touching the
+        table in table tennis).
+        """
+        return np.zeros(rec.state.shape[:2], dtype=bool)
 
     def interaction_over(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> bool:
         """Step twin: whether the agent's part of the episode is over (the rest runs without it)."""
@@ -197,7 +206,8 @@ class MujocoTask(ABC):
         rec = self.simulate(sim, eps, mc.hold(ctrl, self.frame_skip))
         t0 = float(sim.part(eps.init_state, "time")[0, 0])
         unstable_step = mc.first_unstable_step(sim, rec, t0) // self.frame_skip
-        end = np.minimum(limit_step, unstable_step)
+        contact_step = mc.first_true(self.forbidden_contact(sim, rec)) // self.frame_skip
+        end = np.minimum(np.minimum(limit_step, unstable_step), contact_step)
         invalid = end < self.n_steps
         tau = np.nan_to_num(self.action_cost_terms(sim, rec.sensordata), nan=0.0, posinf=0.0)
         steps = np.arange(self.n_steps)
@@ -212,6 +222,7 @@ class MujocoTask(ABC):
         out["action_cost"] = cost
         out["joint_limit_violation"] = limit_step < self.n_steps
         out["unstable"] = unstable_step < self.n_steps
+        out["forbidden_contact"] = contact_step < self.n_steps
         if return_trajectories:
             at_steps = rec.state[:, self.frame_skip - 1 :: self.frame_skip]
             out["des_pos"], out["des_vel"] = q_des, qd_des
@@ -269,8 +280,12 @@ class MujocoStepEnv(gym.Env):
     """Step-based twin of a :class:`MujocoTask` (see the module docstring).
 
     Observation ``[q (n), qd (n), t / T]`` of the MP-driven joints; action: normalised torques in
-    ``[-1, 1]^n`` of those joints (other actuators get 0). The episode terminates after
-    ``n_steps`` control steps or at a simulator instability (reward ``-invalid_penalty``).
+    ``[-1, 1]^n`` of those joints (other actuators get 0; actions outside are clipped to the box).
+    Gymnasium's semantics: ``truncated=True`` at the time limit (``n_steps`` control steps, also the
+    registered ``spec.max_episode_steps``), ``terminated=True`` at a simulator instability or a
+    forbidden contact (reward ``-invalid_penalty`` that step, ``is_success=False``) and when the
+    task's interaction is over (e.g. after the table-tennis hit; the rest of the episode is then
+    simulated at once and its task reward paid in that step).
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 25}
@@ -290,6 +305,7 @@ class MujocoStepEnv(gym.Env):
         self._data: mujoco.MjData | None = None
         self._renderer: mujoco.Renderer | None = None
         self._t = 0
+        self._done = False
 
     def _obs(self) -> np.ndarray:
         d = self._data
@@ -310,6 +326,7 @@ class MujocoStepEnv(gym.Env):
         self._states = np.zeros((1, n_phys, self.sim.nstate))
         self._sens = np.zeros((1, n_phys, self._model.nsensordata))
         self._t = 0
+        self._done = False
         self._t0 = float(self._data.time)
         return self._obs(), {"episode_seed": episode_seed}
 
@@ -321,7 +338,7 @@ class MujocoStepEnv(gym.Env):
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a}")
-        if self._t >= self.task.n_steps:
+        if self._done:
             raise RuntimeError("episode is over; call reset()")
         self._advance(np.clip(a, -1.0, 1.0))
         task, fs = self.task, self.task.frame_skip
@@ -329,23 +346,35 @@ class MujocoStepEnv(gym.Env):
         tau = float(task.action_cost_terms(self.sim, seg.sensordata[:, -fs:])[0, 0])
         reward = -task.action_cost_weight * np.nan_to_num(tau)
         info: dict[str, Any] = {}
-        unstable = mc.first_unstable_step(self.sim, seg, self._t0)[0] < seg.state.shape[1]
-        if not unstable and self._t < task.n_steps and task.interaction_over(self.sim, seg, self._eps):
+        unstable, forbidden = self._invalid(seg)
+        over = False
+        if not (unstable or forbidden) and self._t < task.n_steps and task.interaction_over(self.sim, seg, self._eps):
+            over = True
             while self._t < task.n_steps:  # the rest of the episode without the agent (zero torques)
                 self._advance(np.zeros(task.n_dof))
             seg = mc.Recording(self._states, self._sens)
-            unstable = mc.first_unstable_step(self.sim, seg, self._t0)[0] < seg.state.shape[1]
-        terminated = bool(unstable or self._t >= task.n_steps)
-        if unstable:
+            unstable, forbidden = self._invalid(seg)
+        terminated = bool(unstable or forbidden or over)
+        truncated = bool(not terminated and self._t >= task.n_steps)
+        if unstable or forbidden:
             reward -= task.invalid_penalty
-            info.update(is_success=False, unstable=True)
-            mujoco.mj_resetData(self._model, self._data)  # keep the observation finite
+            info.update(is_success=False, unstable=unstable, forbidden_contact=forbidden)
+            if unstable:
+                mujoco.mj_resetData(self._model, self._data)  # keep the observation finite
         elif self._t >= task.n_steps:
             out = task.task_reward(self.sim, seg, self._eps)
             reward += float(out.pop("task_reward")[0])
             info.update({key: np.asarray(v)[0].item() for key, v in out.items()})
-            info["unstable"] = False
-        return self._obs(), float(reward), terminated, False, info
+            info.update(unstable=False, forbidden_contact=False)
+        self._done = terminated or truncated
+        return self._obs(), float(reward), terminated, truncated, info
+
+    def _invalid(self, seg: mc.Recording) -> tuple[bool, bool]:
+        """Whether the recorded part of the episode became unstable / had a forbidden contact."""
+        n = seg.state.shape[1]
+        unstable = bool(mc.first_unstable_step(self.sim, seg, self._t0)[0] < n)
+        forbidden = bool(self.task.forbidden_contact(self.sim, seg)[0].any())
+        return unstable, forbidden
 
     def _advance(self, torques: np.ndarray) -> None:
         """Simulate one control step with normalised ``torques`` of the MP joints and record it."""

@@ -44,11 +44,16 @@ def _quat_about_x(angle: float) -> list[float]:
 
 
 def add_wam(
-    parent: mujoco.MjsBody, pos: tuple[float, float, float], quat: tuple[float, float, float, float] = (1, 0, 0, 0)
+    parent: mujoco.MjsBody,
+    pos: tuple[float, float, float],
+    quat: tuple[float, float, float, float] = (1, 0, 0, 0),
+    link_contype: int = 0,
 ) -> mujoco.MjsBody:
     """Add the WAM (base + 7 links) under ``parent``; returns the last link (the flange is at z = d_7).
 
     The base frame is DH frame 0 (joint 1 turns about its z axis); ``pos``/``quat`` place it.
+    ``link_contype``: contact type bits of the 7 link geoms (their affinity stays 0: they collide
+    only with geoms whose ``conaffinity`` shares a bit, never with each other or the ball).
     """
     base = parent.add_body(name="wam_base", pos=list(pos), quat=list(quat))
     base.add_geom(
@@ -74,12 +79,12 @@ def add_wam(
         if np.linalg.norm(nxt) > 1e-9:
             body.add_geom(
                 name=f"wam_link{i + 1}_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, *nxt.tolist()],
-                size=[r, 0, 0], mass=LINK_MASS[i], contype=0, conaffinity=0, rgba=list(_ARM_RGBA),
+                size=[r, 0, 0], mass=LINK_MASS[i], contype=link_contype, conaffinity=0, rgba=list(_ARM_RGBA),
             )  # fmt: skip
         else:
             body.add_geom(
                 name=f"wam_link{i + 1}_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0],
-                mass=LINK_MASS[i], contype=0, conaffinity=0, rgba=list(_ARM_RGBA),
+                mass=LINK_MASS[i], contype=link_contype, conaffinity=0, rgba=list(_ARM_RGBA),
             )  # fmt: skip
         offset, alpha = nxt, DH_ALPHA[i]
     body.add_site(name="wam_flange", pos=[0, 0, DH_D[6]])

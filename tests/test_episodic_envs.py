@@ -114,3 +114,27 @@ def test_step_based_episode_ends_cleanly(task_id: str) -> None:
         assert terminated or truncated, f"{task_id}: no episode end within {limit} steps"
     finally:
         env.close()
+
+
+def test_episodic_envs_never_import_the_registry() -> None:
+    """Layering (issue 15.1): the tasks package knows nothing above it; Gymnasium finds the ids via
+    ``registry:`` in the id (it imports the wiring module itself)."""
+    import pkgutil
+    import subprocess
+    import sys
+
+    import episodic_envs
+
+    modules = [m.name for m in pkgutil.walk_packages(episodic_envs.__path__, "episodic_envs.")]
+    code = (
+        "import importlib, sys\n"
+        f"for m in {modules!r}: importlib.import_module(m)\n"
+        "bad = sorted(m for m in sys.modules if m == 'registry' or m.split('.')[0] == 'benchmarks')\n"
+        "assert not bad, bad\n"
+        "import gymnasium as gym\n"
+        "env = gym.make('registry:pszoo/HoleReacherProMP-v0')\n"
+        "assert env.spec.id == 'pszoo/HoleReacherProMP-v0'\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert len(modules) >= 10

@@ -182,14 +182,24 @@ def test_step_twin_full_episode(task_id: str) -> None:
     np.testing.assert_array_equal(obs, obs2)
     assert obs.shape == (2 * n_act + 1,) and env.action_space.shape == (n_act,)
     rng = np.random.default_rng(0)
-    total, steps, terminated = 0.0, 0, False
-    while not terminated:
+    assert env.spec is not None and env.spec.max_episode_steps == n_steps == env.unwrapped.task.n_steps
+    total, steps, terminated, truncated = 0.0, 0, False, False
+    while not (terminated or truncated):
         obs, r, terminated, truncated, info = env.step(rng.uniform(-0.05, 0.05, n_act))
-        assert np.isfinite(r) and np.all(np.isfinite(obs)) and not truncated
+        assert np.isfinite(r) and np.all(np.isfinite(obs))
         total += r
         steps += 1
-    assert obs[-1] == 1.0 and "is_success" in info and not info["unstable"]
-    assert steps == n_steps or (task_id == "pszoo/TableTennis-v0" and info["hit"])
+    assert "is_success" in info and not info["unstable"]
+    if info["forbidden_contact"]:  # table tennis: the drifting arm touched the table; that ends the episode
+        assert task_id == "pszoo/TableTennis-v0" and terminated and not truncated and not info["is_success"]
+        assert r < -1.0 + 1e-9 and steps < n_steps
+    else:
+        hit = task_id == "pszoo/TableTennis-v0" and info["hit"]
+        # Gymnasium semantics: the time limit truncates; the table-tennis hand-over at the hit terminates
+        assert (terminated, truncated) == ((True, False) if hit else (False, True))
+        assert obs[-1] == 1.0 and (steps == n_steps or hit)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(n_act))  # the episode is over
     with pytest.raises(ValueError, match="finite"):
         env.reset(seed=1)
         env.step(np.full(n_act, np.nan))

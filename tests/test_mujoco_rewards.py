@@ -69,21 +69,45 @@ def test_beerpong_four_conditions() -> None:
     d_min, d_fin = a(1.0, 1.0, 0.0, 0.0), a(3.0, 3.0, 0.0, 1.0)
     in_cup = a(False, False, True, True).astype(bool)
     first_table = a(False, True, False, True).astype(bool)
-    table_any = a(True, True, False, True).astype(bool)
-    reward, cond = beerpong_reward(d_min, d_fin, in_cup, first_table, table_any)
+    bounces = a(2, 1, 0, 1).astype(int)
+    reward, cond = beerpong_reward(d_min, d_fin, in_cup, first_table, bounces)
     assert cond.tolist() == [1, 2, 3, 4]
     assert reward.tolist() == pytest.approx([0.2 * 0.5 + 0.1 * 0.25, 0.5 + 0.5 * 0.25, 1 + 2 + 1, 1 + 2 * 0.5 + 3])
 
 
-def test_beerpong_cup_after_other_contact_but_table_later_is_cond4() -> None:
-    """In the cup with a table contact at any time counts as cond. 4 even if the first contact was a wall."""
-    _, cond = beerpong_reward(a(0.0), a(0.0), a(True).astype(bool), a(False).astype(bool), a(True).astype(bool))
-    assert cond.tolist() == [4]
+def test_beerpong_cup_needs_exactly_one_bounce_first() -> None:
+    """Into the cup after 2 or 3 bounces is a bounce-and-miss (cond. 2), not a success."""
+    n = 4
+    in_cup = np.ones(n, bool)
+    _, cond = beerpong_reward(np.zeros(n), np.zeros(n), in_cup, np.ones(n, bool), a(0, 1, 2, 3).astype(int))
+    assert cond.tolist() == [3, 4, 2, 2]
+    _, cond = beerpong_reward(a(0.0), a(0.0), a(True).astype(bool), a(False).astype(bool), a(1).astype(int))
+    assert cond.tolist() == [4]  # a wall graze first, then one bounce, then the cup: one bounce first
+
+
+@given(st.integers(1, 40), st.integers(1, 6), st.integers(0, 2**31 - 1))
+def test_contact_starts_counts_separated_contacts(n_contacts: int, gap: int, seed: int) -> None:
+    from episodic_envs.tasks.beerpong import contact_starts
+
+    rng = np.random.default_rng(seed)
+    lengths = rng.integers(1, 6, n_contacts)
+    gaps = rng.integers(1, 3 * gap + 2, n_contacts)
+    row: list[bool] = []
+    expected = 0
+    for k, (ln, g) in enumerate(zip(lengths, gaps)):
+        if k == 0 or g >= gap:  # at least `gap` free steps separate two contacts
+            expected += 1
+        row += [False] * int(g) + [True] * int(ln)
+    starts = contact_starts(np.array([row]), gap)
+    assert starts.sum() == expected
+    assert not starts[0, ~np.array(row)].any()  # a start is always a contact step
 
 
 # ----------------------------------------------------------------------------- hopper
 def _hopper(**kw: object) -> dict[str, np.ndarray]:
-    base = dict(h_max=1.5, h_final=1.2, d_min=0.5, d_final=1.0, healthy=True, on_box=False, vx_final=0.0)
+    base = dict(
+        h_max=1.5, h_final=1.2, d_min=0.5, d_final=1.0, healthy=True, standing=False, touching_box=False, vx_final=0.0
+    )
     base.update(kw)
     return hopper_reward_terms(**{k: np.atleast_1d(np.asarray(v)) for k, v in base.items()})
 
@@ -97,31 +121,47 @@ def test_hopper_low_jump_terms() -> None:
     assert r["task_reward"][0] == pytest.approx(7.5 - 5.0 - 1.0 + 1.0)
 
 
-def test_hopper_high_jump_landed_on_box() -> None:
-    r = _hopper(h_max=2.2, h_final=1.7, d_min=0.1, d_final=0.2, on_box=True, vx_final=0.1)
-    assert r["r_height"][0] == pytest.approx(10 + 1.7)  # cond. 1: did not fall
+def test_hopper_standing_on_the_box_terms() -> None:
+    r = _hopper(h_max=1.9, h_final=1.45, d_min=0.1, d_final=0.2, standing=True, vx_final=0.1)
+    assert r["r_height"][0] == pytest.approx(10 + 1.45)  # cond. 1, also below h_max = 2
     assert r["r_dist"][0] == pytest.approx(-1.0)
-    assert r["r_box"][0] == 5.0  # on the box with h_T > 1.6
+    assert r["r_box"][0] == 5.0
     assert r["r_box_vel"][0] == pytest.approx(-0.1)  # -min(10 * 0.01, 1)
     assert r["is_success"][0]
 
 
-def test_hopper_high_jump_falling_and_box_velocity_cap() -> None:
-    r = _hopper(h_max=2.5, h_final=0.5, healthy=False, on_box=True, vx_final=2.0)
-    assert r["r_height"][0] == pytest.approx(5.0)  # cond. 2: 2 h_max
-    assert r["r_healthy"][0] == 0.0
-    assert r["r_box"][0] == 0.0  # h_T <= 1.6
-    assert r["r_box_vel"][0] == -1.0  # capped
-    assert not r["is_success"][0]
+def test_hopper_high_miss_is_capped_and_a_box_touch_pays_the_velocity_penalty() -> None:
+    high = _hopper(h_max=3.0, h_final=1.2, d_final=0.6)
+    assert high["r_height"][0] == 10.0 and high["r_dist"][0] == pytest.approx(-3.0)
+    kneel = _hopper(h_max=1.8, h_final=0.98, touching_box=True, vx_final=2.0)
+    assert kneel["r_box_vel"][0] == -1.0 and kneel["r_box"][0] == 0.0 and not kneel["is_success"][0]
 
 
-def test_hopper_success_needs_box_and_health_but_not_the_bonus_height() -> None:
-    low = _hopper(h_max=1.9, h_final=1.5, on_box=True)
-    assert low["r_box"][0] == 0.0 and low["is_success"][0]  # standing on the box, below the bonus height
-    fallen = _hopper(h_max=1.9, h_final=0.6, on_box=True, healthy=False)
-    assert not fallen["is_success"][0]
-    missed = _hopper(h_max=1.9, h_final=1.2, on_box=False)
-    assert not missed["is_success"][0]
+_unit = st.floats(0.0, 5.0, allow_nan=False)
+
+
+@settings(max_examples=300)
+@given(
+    st.floats(0.0, 6.0), _unit, _unit, _unit, st.booleans(), st.booleans(), st.floats(-10, 10),
+    st.floats(0.95, 3.0), st.floats(0.0, 0.41), st.floats(0.0, 0.41), st.floats(0.0, 6.0), st.floats(-10, 10),
+)  # fmt: skip
+def test_hopper_every_landing_ranks_above_every_miss(
+    h_max: float, h_fin: float, d_min: float, d_fin: float, healthy: bool, touching: bool, vx: float,
+    s_h_fin: float, s_d_min: float, s_d_fin: float, s_h_max: float, s_vx: float,
+) -> None:  # fmt: skip
+    """Any non-standing end (miss, fall, kneel; any height, distance, velocity) scores below any landing.
+
+    A landing has its torso >= 0.7 m above a >= 0.25 m box top (h_T >= 0.95) and its sole within
+    0.41 m of the top's centre; the gap (> 2) also exceeds the largest possible action cost (0.075).
+    """
+    miss = _hopper(
+        h_max=h_max, h_final=h_fin, d_min=d_min, d_final=d_fin, healthy=healthy, touching_box=touching, vx_final=vx
+    )
+    land = _hopper(
+        h_max=s_h_max, h_final=s_h_fin, d_min=min(s_d_min, s_d_fin), d_final=s_d_fin, standing=True, vx_final=s_vx
+    )
+    assert not miss["is_success"][0] and land["is_success"][0]
+    assert miss["task_reward"][0] <= 11.0 < 13.0 < land["task_reward"][0]
 
 
 # ----------------------------------------------------------------------------- constructed physics
@@ -142,9 +182,26 @@ def test_hopper_standing_on_the_box_is_detected() -> None:
     sim.close()
     assert out["on_box"].tolist() == [True, False] and out["healthy"].all()
     assert out["is_success"].tolist() == [True, False]
+    assert out["foot_on_box_top"].tolist() == [True, False] and not out["other_part_on_box"].any()
     assert out["min_box_distance"][0] < 0.05 < out["min_box_distance"][1]
-    assert out["r_box"][0] == 0.0  # standing on a 0.275 m box: h_T = 1.48 < 1.6, no bonus
-    assert out["r_height"][0] == pytest.approx(5 * out["max_height"][0])
+    assert out["r_box"].tolist() == [5.0, 0.0]  # paid for standing on the box
+    assert out["r_height"][0] == pytest.approx(10 + out["final_height"][0])
+    assert out["r_height"][1] == pytest.approx(5 * out["max_height"][1])
+
+
+def test_hopper_kneeling_on_the_box_edge_is_no_success() -> None:
+    """The former documented "solution": shin and thigh on the box's edge, the foot hanging in front."""
+    import gymnasium as gym
+
+    import registry  # noqa: F401
+
+    kneel = np.array([-2.331, 2.125, 0.861, 1.406, 0.743, -1.626, 2.392, -2.893, -2.328])
+    env = gym.make("pszoo/HopperJumpProMP-v0", noisy=False, n_threads=1).unwrapped
+    out = env.evaluate(kneel[None], seeds=0)
+    env.close()
+    assert out["other_part_on_box"][0] and not out["foot_on_box_top"][0]
+    assert out["healthy"][0] and out["final_height"][0] > 0.7 + out["box_height"][0]  # thesis-healthy, yet kneeling
+    assert not out["is_success"][0] and out["return"][0] < 11.0
 
 
 def test_beerpong_contacts_classified() -> None:
@@ -157,19 +214,30 @@ def test_beerpong_contacts_classified() -> None:
     init = eps.init_state.copy()
     adr = sim.slices["qpos"].start + sim.model.jnt_qposadr[sim.model.joint("ball_free").id]
     # row 0: dropped into the cup just above its rim (settles before the release step: no table contact)
-    # row 1: dropped from high onto the table (first contact after the release is the table)
+    # row 1: dropped from 1.5 m onto the table (first contact after the release is the table; a 3 m
+    # drop would hit at 7 m/s, faster than any throw, and tunnel through the 4 cm top at a 2 ms step)
     # row 2: dropped from high onto the floor beside the table
-    for k, pos in enumerate([(*bp.CUP_POS, bp.TABLE_HEIGHT + 0.15), (-1.0, 0.1, 3.0), (-1.0, 1.0, 3.0)]):
+    for k, pos in enumerate([(*bp.CUP_POS, bp.TABLE_HEIGHT + 0.15), (-1.0, 0.1, 1.5), (-1.0, 1.0, 3.0)]):
         init[k, adr : adr + 3] = pos
     control = np.zeros((3, task.n_steps * task.frame_skip, sim.model.nu + 1))  # grip off (eq_active = 0)
     rec = sim.run(init, control, None, task.control_spec)
     out = task.task_reward(sim, rec, eps)
+    z = sim.sensor(rec.sensordata, "ball_pos")[1, :, 2]
     sim.close()
     assert out["condition"].tolist() == [3, 2, 1]
     assert out["in_cup"].tolist() == [True, False, False]
     assert out["first_contact_table"].tolist() == [False, True, False]
     assert out["final_cup_distance"][0] < 0.01
     assert not out["is_success"].any()
+    # independent check on the recorded trajectory: bounces = upward reversals of the ball's vertical
+    # motion at the table top (a dropped ball bounces several times: never a success). The soft
+    # restitution contact lets the ball's centre sink up to ~5 mm below the top; the floor is far lower.
+    vz = np.diff(z)
+    low = (z[1:-1] > bp.TABLE_HEIGHT - 0.03) & (z[1:-1] < bp.TABLE_HEIGHT + bp.BALL_RADIUS + 0.01)
+    release = bp.RELEASE_STEP * task.frame_skip
+    reversals = int(((vz[:-1] < 0) & (vz[1:] >= 0) & low)[release:].sum())
+    assert reversals >= 2 and out["table_bounces"][1] == reversals
+    assert out["cup_entry_step"].tolist()[1:] == [-1, -1] and 0 <= out["cup_entry_step"][0] <= bp.RELEASE_STEP
 
 
 def test_table_tennis_resting_racket_returns_ball_short() -> None:

@@ -1,14 +1,20 @@
 # Thesis Fig. 5.7: hole reacher {dense, sparse} x {deterministic, noisy} (thesis 5.5.2.1, App. B.5.1).
-# Algorithms and hyper-parameters of thesis 5.5.2 / Table B.1 / Table B.2: 64 samples per
-# iteration; the MORE family with the episodic preset (eps_mu 0.05, eps_sigma 0.005, CAS-MORE
-# alpha 0.1, standard target normalisation); BBRL with Table B.2 (100 epochs, minibatch 64, lr 1e-3 /
-# 3e-4, clip 0.2 / eps 0.05, 0.005); initial std 1.0, initial mean 0.
-# REDUCED for 2 cores: 10 seeds (thesis: 20) and 200 iterations = 12 800 episodes per run.
+# Algorithms and hyper-parameters of thesis 5.5.2 / Table B.1: 64 samples per iteration, 1000
+# iterations (64 000 episodes per run, the thesis's budget); the MORE family with the episodic
+# preset (eps_mu 0.05, eps_sigma 0.005, CAS-MORE alpha 0.1, standard target normalisation);
+# initial std 1.0, initial mean 0.
+# REDUCED for the shared 2-core machine (6 engineers, load ~12): 3 seeds (thesis: 20) and the four
+# optimizers the thesis's Fig. 5.7 shows (xNES is not in that figure). Seeds are independent runs,
+# so `pszoo bench benchmarks/configs/hole_reacher.yaml --seeds 0:20` adds the other 17 to the store.
+# The mean is evaluated every 10 iterations (noisy depth: 16 episodes).
+# BBRL-PPO / BBRL-TRPL (Table B.2, 100 epochs per iteration) are not in this grid: at this budget
+# one run took 470 s of optimizer time here (BBRL-PPO, dense noisy, seed 0), 160 runs ~ 21 core-hours.
+# Run them with: pszoo bench benchmarks/configs/hole_reacher_bbrl.yaml
 name: hole_reacher
-description: thesis Fig. 5.7 — hole reacher, dense/sparse reward x deterministic/noisy depth
-seeds: 10
-budget: 12800                      # episodes per run = 200 iterations x 64
-eval: {every: 2, episodes: 1}
+description: thesis Fig. 5.7 — hole reacher, dense/sparse reward x deterministic/noisy depth, 1000 iterations x 64 samples
+seeds: 3
+budget: 64000                      # episodes per run = 1000 iterations x 64
+eval: {every: 10, episodes: 1}
 tasks:
   dense_deterministic:
     id: pszoo/HoleReacherProMP-v0
@@ -20,7 +26,7 @@ tasks:
     kwargs: {reward: dense, noisy: true}
     sigma0: 1.0
     hyper: {popsize: 64}
-    eval: {every: 2, episodes: 16}   # noisy depth: average the mean over 16 episodes
+    eval: {every: 10, episodes: 16}   # noisy depth: average the mean over 16 episodes
   sparse_deterministic:
     id: pszoo/HoleReacherProMP-v0
     kwargs: {reward: sparse, noisy: false}
@@ -31,12 +37,9 @@ tasks:
     kwargs: {reward: sparse, noisy: true}
     sigma0: 1.0
     hyper: {popsize: 64}
-    eval: {every: 2, episodes: 16}
+    eval: {every: 10, episodes: 16}
 algorithms:
   cas_more: {hyper: {preset: episodic}}
   more: {hyper: {preset: episodic}}
   more_ls: {hyper: {preset: episodic}}
   cma_es: {}
-  xnes: {}
-  bbrl_ppo: {hyper: {preset: episodic}}     # the paper's normalised-return advantages
-  bbrl_trpl: {hyper: {preset: episodic}}

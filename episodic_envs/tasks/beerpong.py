@@ -42,21 +42,40 @@ KP = np.array([200.0, 300.0, 100.0, 100.0, 10.0, 10.0, 2.5]) / wam.TORQUE_LIMIT
 KD = np.array([7.0, 15.0, 5.0, 2.5, 0.3, 0.3, 0.05]) / wam.TORQUE_LIMIT
 
 
+BOUNCE_MIN_GAP = 5  # physics steps (10 ms) without table contact that separate two bounces
+
+
 def beerpong_reward(
     d_min: np.ndarray,
     d_final: np.ndarray,
     in_cup: np.ndarray,
     first_contact_table: np.ndarray,
-    table_contact: np.ndarray,
+    bounces: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(R_task, condition 1..4)`` of App. B.5.3 for arrays over episodes.
 
+    ``in_cup``: the ball entered the cup (at any step after the release); ``bounces``: the number of
+    table bounces before that entry (before the end of the episode if it never entered);
+    ``first_contact_table``: the first contact after the release is the table. ``d_min`` is the
+    ball's minimum distance to the cup over the flight that can still succeed, from the release to
+    the second table bounce (the thesis takes the whole episode; a ball rolling into the cup after
+    three bounces would otherwise score as close as a one-bounce throw that just misses).
+
     cond. 1: the ball first touches anything but the table -> ``0.2 rho(d_min) + 0.1 rho(d_T)``;
-    cond. 2: first contact is the table, not in the cup -> ``rho(d_min) + 0.5 rho(d_T)``;
-    cond. 3: in the cup without table contact -> ``rho(d_min) + 2 rho(d_T) + 1``;
-    cond. 4: in the cup after table contact -> ``rho(d_min) + 2 rho(d_T) + 3``.
+    cond. 2: first contact is the table, no valid cup entry -> ``rho(d_min) + 0.5 rho(d_T)``;
+    cond. 3: into the cup without a table bounce -> ``rho(d_min) + 2 rho(d_T) + 1``;
+    cond. 4: into the cup after exactly one table bounce -> ``rho(d_min) + 2 rho(d_T) + 3``.
+
+    "Bounce once, then into the cup" (thesis 5.5.2.3): a ball that enters the cup after two or more
+    bounces is not cond. 4; it scores as the bounce-and-miss it is (cond. 2 if its first contact was
+    the table, else cond. 1).
     """
-    cond = np.where(in_cup, np.where(table_contact, 4, 3), np.where(first_contact_table, 2, 1))
+    bounces = np.asarray(bounces)
+    cond = np.where(
+        in_cup & (bounces == 1),
+        4,
+        np.where(in_cup & (bounces == 0), 3, np.where(first_contact_table, 2, 1)),
+    )
     r_min, r_fin = rho(d_min), rho(d_final)
     reward = np.select(
         [cond == 1, cond == 2, cond == 3],
@@ -64,6 +83,22 @@ def beerpong_reward(
         r_min + 2.0 * r_fin + 3.0,
     )
     return reward, cond
+
+
+def contact_starts(contact: np.ndarray, min_gap: int) -> np.ndarray:
+    """Bool ``(K, n)``: steps where a contact starts after at least ``min_gap`` steps without one.
+
+    Rising edges of ``contact (K, n)`` (a contact at step 0 counts as a start); gaps shorter than
+    ``min_gap`` steps (contact chatter within one impact) do not start a new contact.
+    """
+    if min_gap < 1:
+        raise ValueError(f"min_gap must be >= 1, got {min_gap}")
+    c = np.asarray(contact, dtype=bool)
+    k, n = c.shape
+    idx = np.broadcast_to(np.arange(n), (k, n))
+    last_on = np.maximum.accumulate(np.where(c, idx, -(10**9)), axis=1)  # last contact step <= t
+    prev_on = np.concatenate([np.full((k, 1), -(10**9)), last_on[:, :-1]], axis=1)  # last contact step < t
+    return c & (idx - prev_on > min_gap)
 
 
 class BeerPongTask(MujocoTask):
@@ -166,18 +201,28 @@ class BeerPongTask(MujocoTask):
         first = mc.first_true(contact)
         rows = np.arange(ball.shape[0])
         first_table = (first < n) & table[rows, np.minimum(first, n - 1)]
-        b = ball[:, -1]
-        radial = np.hypot(b[:, 0] - CUP_POS[0], b[:, 1] - CUP_POS[1])
-        in_cup = (radial < CUP_RADIUS) & (b[:, 2] > TABLE_HEIGHT) & (b[:, 2] < TABLE_HEIGHT + CUP_HEIGHT)
-        table_any = table.any(axis=1)
-        reward, cond = beerpong_reward(dist[:, release:].min(axis=1), dist[:, -1], in_cup, first_table, table_any)
+        radial = np.hypot(ball[..., 0] - CUP_POS[0], ball[..., 1] - CUP_POS[1])
+        inside = (radial < CUP_RADIUS) & (ball[..., 2] > TABLE_HEIGHT) & (ball[..., 2] < TABLE_HEIGHT + CUP_HEIGHT)
+        entry = mc.first_true(inside & after)  # n: never entered
+        in_cup = entry < n
+        starts = contact_starts(table, BOUNCE_MIN_GAP)
+        steps = np.arange(n)[None, :]
+        bounces = (starts & (steps < entry[:, None])).sum(axis=1)
+        # d_min over the flight that can still succeed: from the release to the second bounce
+        second = np.where(starts.sum(axis=1) >= 2, np.argmax(np.cumsum(starts, axis=1) >= 2, axis=1), n)
+        d_min = np.where((steps >= release) & (steps < np.maximum(second, release + 1)[:, None]), dist, np.inf).min(
+            axis=1
+        )
+        reward, cond = beerpong_reward(d_min, dist[:, -1], in_cup, first_table, bounces)
         return {
             "task_reward": reward,
             "is_success": cond == 4,
             "in_cup": in_cup,
-            "table_contact": table_any,
+            "cup_entry_step": np.where(in_cup, entry // self.frame_skip, -1).astype(np.int64),
+            "table_bounces": bounces.astype(np.int64),
+            "table_contact": table.any(axis=1),
             "first_contact_table": first_table,
-            "min_cup_distance": dist[:, release:].min(axis=1),
+            "min_cup_distance": d_min,
             "final_cup_distance": dist[:, -1],
             "condition": cond.astype(np.int64),
             "release_noise": np.linalg.norm(eps.ctx["release_noise"], axis=-1),
@@ -200,10 +245,15 @@ _DOC = """
     ## Rewards
     Thesis App. B.5.3 (see :func:`beerpong_reward`): from the minimum (after release) and final
     distance of the ball to the cup centre (on the cup's axis, one ball radius above its bottom),
-    whether the first contact after release is the table, and whether the ball is in the cup at
-    the end. Sparse in time: ``-0.1 tau_t`` per control step (``tau_t``: sum of squared normalised
-    torques of the 7 joints), ``R_task`` at the last step. Success: in the cup after a bounce on the
-    table (cond. 4).
+    whether the first contact after release is the table (the minimum distance is taken up to
+    the second table bounce, see :func:`beerpong_reward`), how often the ball bounced on the table
+    and whether (and when) it entered the cup: the ball's centre inside the cup's inner radius,
+    below its rim, at any step after the release (``cup_entry_step`` in ``info``; it need not still
+    be there at the end). Table bounces are counted up to the entry (``table_bounces``; contacts
+    separated by less than 10 ms are one bounce). Sparse in time: ``-0.1 tau_t`` per control step
+    (``tau_t``: sum of squared normalised torques of the 7 joints), ``R_task`` at the last step.
+    Success: into the cup after exactly one bounce on the table (cond. 4); a ball that enters after
+    two or more bounces is a miss.
 
     ## Starting State
     Fixed arm posture; ``noisy=True`` adds N(0, {noise}^2) m/s to each component of the ball's
@@ -269,8 +319,8 @@ class BeerPongEnv(MujocoStepEnv):
     ``Box(-inf, inf, (13,))``: 6 joint angles, 6 joint velocities and ``t / 300``.
 
     ## Episode End
-    After 300 control steps (reward ``-0.1 tau_t`` each step plus ``R_task`` at the last), or at a
-    simulator instability (reward ``-2``).
+    ``truncated`` after 300 control steps (reward ``-0.1 tau_t`` each step plus ``R_task`` at the
+    last); ``terminated`` at a simulator instability (reward ``-2``).
 
     ## Arguments
     ``noisy=True``, ``render_mode=None|"rgb_array"``.

@@ -84,6 +84,8 @@ class HoleReacherConfig:
     weight_scale: float = 1.0
     mp_velocity: Literal["analytic", "forward_difference"] = "analytic"
     param_bound: float = 2 * math.pi
+    #: whether the step twin clips actions to ``±max_action`` (fancy_gym's HoleReacher does not)
+    clip_actions: bool = True
 
     def __post_init__(self) -> None:
         if self.max_action is None and self.control in CONTROL_LIMITS:
@@ -127,6 +129,9 @@ def _check_config(c: HoleReacherConfig) -> None:
             raise bad("depth_noise", "None or (low, high) with 0 < low <= high")
     if c.collision_samples is not None and (not isinstance(c.collision_samples, int) or c.collision_samples < 2):
         raise bad("collision_samples", "None (continuous) or an int >= 2")
+    for name in ("random_start", "zero_start", "clip_actions"):
+        if not isinstance(getattr(c, name), bool):
+            raise bad(name, "a bool")
 
 
 THESIS = HoleReacherConfig()
@@ -148,6 +153,7 @@ FANCY = HoleReacherConfig(
     weight_scale=2.0,
     mp_velocity="forward_difference",
     param_bound=1e6,  # fancy_gym's bound is +-inf; ours must be finite
+    clip_actions=False,  # fancy_gym's step env executes out-of-range velocities as given
 )
 _PRESETS = {"thesis": THESIS, "fancy": FANCY}
 NOISY_DEPTH = (0.98, 1.02)
@@ -414,7 +420,14 @@ class HoleReacherProMPEnv(BlackBoxEnv):
     beyond ``±B`` are clipped.
 
     ## Observation Space
-    ``Box(-1, 1, (1,))``, always 0: the task is non-contextual.
+    ``Box(-1, 1, (1,))``, always 0, when the hole and the start are fixed (``thesis``; depth noise
+    is not observed). With a random context (random start angle, hole width or position) or the
+    ``fancy`` reward, the context is observed as fancy_gym's black-box wrapper does (its
+    HoleReacher observation at reset, under its MP wrapper's context mask): ``[cos q0, sin q0,
+    qd0]`` (``random_start``), the hole width (random width), and the end-effector minus the goal,
+    float32 (``fancy``: 18 values; with hole and start fixed: 2). ``reset`` draws the episode and
+    observes it; ``step`` then runs that episode; ``context_observation(seeds)`` gives the
+    observations of ``evaluate``'s episodes.
 
     ## Rewards
     ``thesis`` (App. B.5.1), with d_g the distance of the end-effector to the goal and
@@ -470,6 +483,40 @@ class HoleReacherProMPEnv(BlackBoxEnv):
             render_mode=render_mode,
             return_trajectories=return_trajectories,
         )
+        c = self.config
+        # fancy_gym's tasks observe their context (even a fixed one); the thesis's fixed task does not
+        self.contextual = bool(c.reward == "fancy" or c.random_start or c.hole_x is None or c.hole_width is None)
+        if self.contextual:
+            n = c.n_links
+            lo: list[float] = []
+            hi: list[float] = []
+            if c.random_start:  # cos, sin of the start angles and the (zero) start velocities
+                lo += [-1.0] * (2 * n) + [-np.inf] * n
+                hi += [1.0] * (2 * n) + [np.inf] * n
+            if c.hole_width is None:
+                lo, hi = lo + [0.0], hi + [np.inf]
+            lo, hi = lo + [-np.inf] * 2, hi + [np.inf] * 2  # end-effector minus goal
+            self.observation_space = gym.spaces.Box(
+                np.array(lo, np.float32), np.array(hi, np.float32), dtype=np.float32
+            )
+
+    def _context_observation(self, seeds: np.ndarray) -> np.ndarray:
+        """fancy_gym's context: its HoleReacher observation at reset under its MP wrapper's context mask.
+
+        ``[cos q0, sin q0, qd0 (= 0)]`` if the start angle is random, the hole width if it is random,
+        and the end-effector position minus the goal (which holds the hole's position) — in that order.
+        """
+        c = self.config
+        ctx = self.model.contexts([np.random.default_rng(int(s)) for s in seeds])
+        q0 = ctx["q0"]
+        ee = self.model.joints(q0, ctx)[0][:, -1]
+        parts = []
+        if c.random_start:
+            parts += [np.cos(q0), np.sin(q0), np.zeros_like(q0)]
+        if c.hole_width is None:
+            parts.append(ctx["hole_width"][:, None])
+        parts.append(ee - ctx["goal"])
+        return np.concatenate(parts, axis=1).astype(np.float32)
 
     def _rollout(
         self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool
@@ -509,7 +556,9 @@ class HoleReacherEnv(gym.Env):
 
     ## Action Space
     ``Box(-max_action, max_action, (n_links,), float32)``: joint velocity commands (|a| <= 2 pi;
-    with ``control="torque"`` joint torques, |u| <= 100). Actions are clipped to the bounds.
+    with ``control="torque"`` joint torques, |u| <= 100). Actions are clipped to the bounds
+    (``clip_actions=True``), except under ``config="fancy"``, which executes them as given, as
+    fancy_gym's HoleReacher does (its reward then sees the out-of-range command too).
 
     ## Observation Space
     ``Box((2 n_links + 1,), float32)``: joint angles, joint velocities, normalised time t / n_steps.
@@ -584,7 +633,7 @@ class HoleReacherEnv(gym.Env):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a}")
         c = self.config
-        u = np.clip(a, -c.max_action, c.max_action)[None]
+        u = (np.clip(a, -c.max_action, c.max_action) if c.clip_actions else a)[None]
         self._q, self._qd = planar.integrate(self._q, self._qd, u, c.dt, c.control)
         joints, angles = self.model.joints(self._q, self._ctx)
         flags = self.model.collisions(joints, angles, self._q, self._ctx)

@@ -33,10 +33,11 @@ BOX_X_NOMINAL = 0.75
 BOX_HEIGHT_NOMINAL = 0.275
 
 HEIGHT_THRESHOLD = 2.0  # h_max threshold of R_height / R_dist
-BOX_HEIGHT_BONUS_THRESHOLD = 1.6  # h_T threshold of R_box
-HEALTHY_Z = 0.7
+MISS_HEIGHT_CAP = 10.0  # R_height of an episode that does not end standing on the box is at most this
+HEALTHY_Z = 0.7  # torso z at T (thesis R_healthy); standing on the box: torso this far above the box top
 HEALTHY_STATE = 100.0
-ON_BOX_TOLERANCE = 0.05  # m: the foot touches the box and its sole is within this of the box top
+ON_BOX_TOLERANCE = 0.05  # m: the sole is within this of the box top
+OTHER_GEOMS = ("torso_geom", "thigh_geom", "leg_geom")  # hopper parts that must not touch the box
 
 
 def hopper_reward_terms(
@@ -45,28 +46,47 @@ def hopper_reward_terms(
     d_min: np.ndarray,
     d_final: np.ndarray,
     healthy: np.ndarray,
-    on_box: np.ndarray,
+    standing: np.ndarray,
+    touching_box: np.ndarray,
     vx_final: np.ndarray,
 ) -> dict[str, np.ndarray]:
-    """The reward terms of thesis App. B.5.4 (arrays over episodes).
+    """The reward terms of thesis App. B.5.4 (arrays over episodes), made to rank every landing first.
 
-    ``R_height = 5 h_max`` if ``h_max < 2``; else ``10 + h_T`` if the hopper did not fall (healthy at
-    T, cond. 1) and ``2 h_max`` if it is falling over (cond. 2). ``R_dist = -5`` if ``h_max < 2``
-    else ``-5 d_{f,c,T}``; ``R_min_dist = -2 d_{f,c}``; ``R_healthy`` in {0, 1};
-    ``R_box = 5`` on the box with ``h_T > 1.6``; ``R_box_vel = -min(10 v_x^2, 1)`` on the box.
-    ``is_success``: standing on the box at T without having fallen (on the box and healthy).
+    ``standing``: at T the foot stands on the box top (foot touches the box, sole within 5 cm of the
+    top, foot centre over the top), no other part touches the box and the torso is upright (at least
+    0.7 m above the box top, joint angles/velocities within 100); this is cond. 1 and ``is_success``.
+    ``touching_box``: any part of the hopper touches the box at T (cond. 4; cond. 2 when not standing).
+
+    * standing: ``R_height = 10 + h_T``, ``R_dist = -5 d_{f,c,T}``, ``R_box = 5``,
+      ``R_box_vel = -min(10 v_x^2, 1)``;
+    * otherwise ``R_height = min(5 h_max, 10)``, ``R_dist = -5`` if ``h_max < 2`` else
+      ``-5 d_{f,c,T}``, ``R_box = 0``, and ``R_box_vel`` as above if the hopper touches the box;
+    * always ``R_min_dist = -2 d_{f,c}`` and ``R_healthy = 1`` if healthy at T (torso z >= 0.7, ...).
+
+    Deviations from the thesis's table, so that landing ranks above any miss (a high jump that
+    misses scored more than a landing under the literal reading): the thesis gates ``10 + h_T`` on
+    ``h_max >= 2`` and reads "did not fall" as healthy; here it needs standing on the box, whatever
+    ``h_max`` (a 0.3 m box can be landed with a lower torso peak). ``R_box`` is paid for standing on
+    the box (the thesis's ``h_T > 1.6`` cannot hold for this hopper, whose torso stands 1.21 m above
+    its sole). A fall on the box (cond. 2) scores as a miss (``5 h_max`` capped at 10) plus
+    ``R_box_vel``, not ``2 h_max``: the box's near edge is within 1-8 cm of the toe, so touching it
+    is common on the way to a landing and a cliff there would only hide the gradient. Bounds: a non-standing episode has
+    ``R_task <= 10 + 1 = 11``; a standing one ``R_task >= 10 + 0.95 - 5(0.41) - 2(0.41) + 1 + 5 - 1 > 13``
+    (sole within 0.41 m of the top centre, box top >= 0.25 m), more than the whole action cost apart.
     """
+    standing = np.asarray(standing, dtype=bool)
+    touching_box = np.asarray(touching_box, dtype=bool) | standing
     high = h_max >= HEIGHT_THRESHOLD
-    r_height = np.where(high, np.where(healthy, 10.0 + h_final, 2.0 * h_max), 5.0 * h_max)
-    r_dist = np.where(high, -5.0 * d_final, -5.0)
+    r_height = np.where(standing, 10.0 + h_final, np.minimum(5.0 * h_max, MISS_HEIGHT_CAP))
+    r_dist = np.where(standing | high, -5.0 * d_final, -5.0)
     r_min_dist = -2.0 * d_min
-    r_healthy = healthy.astype(np.float64)
-    r_box = np.where(on_box & (h_final > BOX_HEIGHT_BONUS_THRESHOLD), 5.0, 0.0)
-    r_box_vel = np.where(on_box, -np.minimum(10.0 * vx_final**2, 1.0), 0.0)
+    r_healthy = np.asarray(healthy, dtype=np.float64)
+    r_box = np.where(standing, 5.0, 0.0)
+    r_box_vel = np.where(touching_box, -np.minimum(10.0 * vx_final**2, 1.0), 0.0)
     total = r_height + r_dist + r_min_dist + r_healthy + r_box + r_box_vel
     return {
         "task_reward": total,
-        "is_success": on_box & healthy,
+        "is_success": standing.copy(),
         "r_height": r_height,
         "r_dist": r_dist,
         "r_min_dist": r_min_dist,
@@ -112,9 +132,13 @@ class HopperJumpTask(MujocoTask):
         foot = spec.body("foot")
         # sole: the bottom of the foot capsule (geom centre (-0.065, 0, 0.1), radius 0.06)
         foot.add_site(name="sole", pos=[-0.065, 0.0, 0.04])
+        foot.add_site(name="foot_centre", pos=[-0.065, 0.0, 0.1])
         mc.add_position_sensor(spec, "sole", "sole")
+        mc.add_position_sensor(spec, "foot_centre", "foot_centre")
         mc.add_position_sensor(spec, "box_top", "box_top")
         mc.add_contact_sensor(spec, "foot_box", "foot_geom", "box_geom")
+        for g in OTHER_GEOMS:
+            mc.add_contact_sensor(spec, f"{g}_box", g, "box_geom")
         return mc.compile_spec(spec)
 
     def sample_box(self, rng: np.random.Generator) -> tuple[float, float]:
@@ -136,29 +160,43 @@ class HopperJumpTask(MujocoTask):
         qpos = sim.part(rec.state, "qpos")
         qvel = sim.part(rec.state, "qvel")
         torso_z = qpos[:, :, 1]
-        box_top = np.stack([eps.ctx["box_x"], np.zeros_like(eps.ctx["box_x"]), eps.ctx["box_height"]], axis=-1)
+        box_x, box_h = eps.ctx["box_x"], eps.ctx["box_height"]
+        box_top = np.stack([box_x, np.zeros_like(box_x), box_h], axis=-1)
         sole = sim.sensor(rec.sensordata, "sole")
         dist = np.linalg.norm(sole - box_top[:, None, :], axis=-1)
         h_final = torso_z[:, -1]
-        healthy = (
-            (h_final >= HEALTHY_Z)
-            & (np.abs(qpos[:, -1, 2:]) <= HEALTHY_STATE).all(axis=-1)
-            & (np.abs(qvel[:, -1]) <= HEALTHY_STATE).all(axis=-1)
+        state_ok = (np.abs(qpos[:, -1, 2:]) <= HEALTHY_STATE).all(axis=-1) & (np.abs(qvel[:, -1]) <= HEALTHY_STATE).all(
+            axis=-1
         )
-        touching = sim.sensor(rec.sensordata, "foot_box")[:, -1, 0] > 0
-        on_box = touching & (np.abs(sole[:, -1, 2] - eps.ctx["box_height"]) <= ON_BOX_TOLERANCE)
+        healthy = (h_final >= HEALTHY_Z) & state_ok
+        foot_touch = sim.sensor(rec.sensordata, "foot_box")[:, -1, 0] > 0
+        other_touch = np.stack(
+            [sim.sensor(rec.sensordata, f"{g}_box")[:, -1, 0] > 0 for g in OTHER_GEOMS], axis=-1
+        ).any(axis=-1)
+        foot_x = sim.sensor(rec.sensordata, "foot_centre")[:, -1, 0]
+        foot_on_top = (
+            foot_touch
+            & (np.abs(sole[:, -1, 2] - box_h) <= ON_BOX_TOLERANCE)
+            & (np.abs(foot_x - box_x) <= BOX_HALF_LENGTH)
+        )
+        upright = (h_final - box_h >= HEALTHY_Z) & state_ok
+        standing = foot_on_top & ~other_touch & upright
+        touching = foot_touch | other_touch
         out = hopper_reward_terms(
-            torso_z.max(axis=1), h_final, dist.min(axis=1), dist[:, -1], healthy, on_box, qvel[:, -1, 0]
+            torso_z.max(axis=1), h_final, dist.min(axis=1), dist[:, -1], healthy, standing, touching, qvel[:, -1, 0]
         )
         out.update(
             max_height=torso_z.max(axis=1),
             final_height=h_final,
             min_box_distance=dist.min(axis=1),
             final_box_distance=dist[:, -1],
-            on_box=on_box,
+            on_box=standing,
+            foot_on_box_top=foot_on_top,
+            other_part_on_box=other_touch,
+            touching_box=touching,
             healthy=healthy,
-            box_x=eps.ctx["box_x"],
-            box_height=eps.ctx["box_height"],
+            box_x=box_x,
+            box_height=box_h,
         )
         return out
 
@@ -171,7 +209,7 @@ _DOC = """
 
     ## Description
     Gymnasium's Hopper (its installed ``hopper.xml``, loaded with ``mujoco.MjSpec``) stands in front
-    of a box (0.5 m x 0.5 m top, centre x ~ U{box_x}, top height ~ U{box_h}) and must jump onto it
+    of a box (0.8 m x 0.8 m top, centre x ~ U{box_x}, top height ~ U{box_h}) and must jump onto it
     (thesis 5.5.2.4). MuJoCo timestep 2 ms (RK4, as Gymnasium), control step 8 ms (frame skip 4),
     250 control steps (2 s).
 
@@ -179,15 +217,24 @@ _DOC = """
     Thesis App. B.5.4 (see :func:`hopper_reward_terms`): ``R_task = R_height + R_dist + R_min_dist
     + R_healthy + R_box + R_box_vel`` from the torso's maximum height ``h_max`` and final height
     ``h_T``, the minimum and final distance of the sole to the box's top centre, healthiness at T
-    (torso z >= 0.7, |joint angles|, |velocities| <= 100) and whether the foot stands on the box at T.
-    Per control step ``-1e-4 * tau_t`` (``tau_t``: sum of squared normalised torques), plus
-    ``R_task`` at the last step. Success: the foot stands on the box at T and the hopper is healthy.
+    (torso z >= 0.7, |joint angles|, |velocities| <= 100) and whether the hopper stands on the box at
+    T. Per control step ``-1e-4 * tau_t`` (``tau_t``: sum of squared normalised torques), plus
+    ``R_task`` at the last step. Every episode that ends standing on the box scores above every
+    episode that does not (``R_task > 13`` against ``<= 11``; the deviations from the thesis's table
+    that this takes are listed in :func:`hopper_reward_terms`).
+
+    Success (``is_success``, ``on_box``): standing on the box at T: the foot touches the box with its
+    sole within 5 cm of the top and its centre over the top, no other part (torso, thigh, leg)
+    touches the box, and the torso is at least 0.7 m above the box top with joint angles and
+    velocities within 100. ``info`` also has ``foot_on_box_top``, ``other_part_on_box`` and
+    ``touching_box`` (any part touches the box at T).
 
     ## Starting State
     Gymnasium's standing pose, no reset noise; noise (``noisy=True``) on the box distance and height.
 
     ## Episode End
-    After 250 control steps; a simulator instability ends it early with return ``-10 - cost``.
+    After 250 control steps (the step twin: ``truncated``); a simulator instability ends it early
+    with return ``-10 - cost`` (the step twin: ``terminated``, reward ``-10``).
 """
 
 

@@ -43,6 +43,9 @@ PARAM_BOUND = 1.5  # rad
 #: normalised PD gains (per rad, per rad/s): fancy_gym's WAM gains divided by the torque limits
 KP = np.array([200.0, 300.0, 100.0, 100.0, 10.0, 10.0, 2.5]) / wam.TORQUE_LIMIT
 KD = np.array([7.0, 15.0, 5.0, 2.5, 0.3, 0.3, 0.05]) / wam.TORQUE_LIMIT
+#: contact bit of the arm and racket: they collide with the table and the net (not with the ball,
+#: the floor or each other; the racket's own bit 2 is its contact with the ball)
+ARM_CONTACT_BIT = 4
 
 
 def rho(x: np.ndarray) -> np.ndarray:
@@ -94,11 +97,12 @@ class TableTennisTask(MujocoTask):
         (hx, hy), top = TABLE_HALF, TABLE_HEIGHT
         world.add_geom(
             name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, 0.02], pos=[0, 0, top - 0.02],
-            rgba=[0.05, 0.25, 0.55, 1], contype=1, conaffinity=1,
+            rgba=[0.05, 0.25, 0.55, 1], contype=1, conaffinity=1 | ARM_CONTACT_BIT,
         )  # fmt: skip
         world.add_geom(
             name="net", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.005, hy + 0.15, NET_HEIGHT / 2],
-            pos=[0, 0, top + NET_HEIGHT / 2], rgba=[0.9, 0.9, 0.9, 0.6], contype=1, conaffinity=1,
+            pos=[0, 0, top + NET_HEIGHT / 2], rgba=[0.9, 0.9, 0.9, 0.6], contype=1,
+            conaffinity=1 | ARM_CONTACT_BIT,
         )  # fmt: skip
         for sx in (-1, 1):
             for sy in (-1, 1):
@@ -108,16 +112,16 @@ class TableTennisTask(MujocoTask):
                     rgba=[0.2, 0.2, 0.2, 1],
                 )  # fmt: skip
         world.add_site(name="goal", pos=GOAL.tolist(), size=[0.02, 0, 0], rgba=[0, 1, 0, 0.5])
-        flange = wam.add_wam(world, WAM_BASE, WAM_BASE_QUAT)
+        flange = wam.add_wam(world, WAM_BASE, WAM_BASE_QUAT, link_contype=ARM_CONTACT_BIT)
         racket = flange.add_body(name="racket", pos=[0, 0, wam.DH_D[6]])
         racket.add_geom(
             name="handle", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, RACKET_OFFSET - RACKET_RADIUS],
-            size=[0.012, 0, 0], mass=0.05, contype=0, conaffinity=0, rgba=[0.55, 0.35, 0.2, 1],
+            size=[0.012, 0, 0], mass=0.05, contype=ARM_CONTACT_BIT, conaffinity=0, rgba=[0.55, 0.35, 0.2, 1],
         )  # fmt: skip
         racket.add_geom(
             name="racket", type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=[0, 0, RACKET_OFFSET],
             quat=[np.sqrt(0.5), 0, np.sqrt(0.5), 0], size=[RACKET_RADIUS, 0.008, 0], mass=0.1,
-            contype=2, conaffinity=2, rgba=[0.8, 0.1, 0.1, 1],
+            contype=2 | ARM_CONTACT_BIT, conaffinity=2, rgba=[0.8, 0.1, 0.1, 1],
         )  # fmt: skip
         racket.add_site(name="racket_center", pos=[0, 0, RACKET_OFFSET])
         wam.add_ball(spec, BALL_POS, radius=BALL_RADIUS)
@@ -127,6 +131,8 @@ class TableTennisTask(MujocoTask):
         mc.add_contact_sensor(spec, "ball_racket", "ball", "racket")
         mc.add_contact_sensor(spec, "ball_table", "ball", "table")
         mc.add_contact_sensor(spec, "ball_floor", "ball", "floor")
+        mc.add_contact_sensor(spec, "arm_table", "wam_base", "table", subtree=True)
+        mc.add_contact_sensor(spec, "arm_net", "wam_base", "net", subtree=True)
         return mc.compile_spec(spec)
 
     def sample_ball_velocity(self, rng: np.random.Generator) -> np.ndarray:
@@ -182,6 +188,11 @@ class TableTennisTask(MujocoTask):
             "ball_vx": eps.ctx["ball_vx"],
         }
 
+    def forbidden_contact(self, sim: mc.BatchedSim, rec: mc.Recording) -> np.ndarray:
+        """The arm or racket touches the table or the net (the episode is invalid from then on)."""
+        table = sim.sensor(rec.sensordata, "arm_table")[..., 0] > 0
+        return table | (sim.sensor(rec.sensordata, "arm_net")[..., 0] > 0)
+
     def interaction_over(self, sim: mc.BatchedSim, rec: mc.Recording, eps: Episodes) -> bool:
         """Step twin (thesis 5.5.2.2): the agent acts until the racket touches the ball."""
         return bool((sim.sensor(rec.sensordata, "ball_racket")[..., 0] > 0).any())
@@ -213,6 +224,11 @@ _DOC = """
     ## Starting State
     The arm at a fixed posture (racket near the ball's path); the ball's initial x-velocity is
     ``{vx} + U(-{noise}, {noise})`` m/s when ``noisy=True``.
+
+    ## Contacts
+    The arm's links and the racket (blade and handle) collide with the table and the net, as a real
+    robot would; touching either is forbidden and ends the episode (``forbidden_contact`` in
+    ``info``). They do not collide with the ball (except the blade), the floor or each other.
 """
 
 
@@ -230,9 +246,10 @@ class TableTennisProMPEnv(MujocoProMPEnv):
     ``Box(-1, 1, (1,))``, constantly 0 (non-contextual).
 
     ## Episode End
-    After 350 control steps. A desired joint position outside the joint range, or a simulator
-    instability, ends the episode at that step with return ``-1 - excess - cost`` (``excess``:
-    time integral of the limit excess, rad s) and no success.
+    After 350 control steps. A desired joint position outside the joint range, the arm or racket
+    touching the table or net, or a simulator instability ends the episode at that step with return
+    ``-1 - excess - cost`` (``excess``: time integral of the limit excess, rad s; 0 for the others)
+    and no success.
 
     ## Arguments
     ``noisy=True``, ``n_threads=None`` (rollout threads), ``render_mode=None|"rgb_array"``,
@@ -277,8 +294,9 @@ class TableTennisEnv(MujocoStepEnv):
     ## Episode End
     As in thesis 5.5.2.2, the agent acts until the racket touches the ball (reward ``-1e-3 tau_t``
     per step); that step then simulates the rest of the 350 control steps without the agent (zero
-    torques) and returns ``R_task`` as well, ending the episode. Without a hit the episode ends
-    after 350 steps with ``R_task``. A simulator instability ends it with reward ``-1``.
+    torques) and returns ``R_task`` as well, ending the episode (``terminated``). Without a hit the
+    episode is ``truncated`` after 350 steps with ``R_task``. The arm or racket touching the table
+    or net, or a simulator instability, ends it (``terminated``) with reward ``-1``.
 
     ## Arguments
     ``noisy=True``, ``render_mode=None|"rgb_array"``.
