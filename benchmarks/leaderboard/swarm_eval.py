@@ -248,6 +248,24 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
         out.append(Claim(st, measured, verdict))
     else:
         out.append(Claim(st, "fig4_5_rendezvous not run", "not measured"))
+    # 1b. the thesis's own comparison: NN+ vs the NN and RBF embeddings
+    st = ("NN+ reaches the mean distance of the NN and RBF embeddings 20–30 steps earlier and ends at about half "
+          "their steady-state distance (4.4.2, Fig. 4.5a)")
+    others = {k: _run(results, "fig4_5_rendezvous", "(a)", k) for k in ("nn", "rbf")}
+    if nn and all(others.values()):
+        m_nn = np.array(nn["mean"])
+        parts, ok = [], []
+        for k, r in others.items():
+            m = np.array(r["mean"])
+            level = 1.1 * float(m[-50:].mean())
+            t_k, t_nn = _first(m <= level), _first(m_nn <= level)
+            ratio = float(m_nn[-50:].mean() / m[-50:].mean())
+            parts.append(f"{k}: reaches 1.1 × its final distance ({fmt(level)}) at step {t_k}, NN+ at step {t_nn}; "
+                         f"NN+ / {k} steady-state distance {fmt(ratio)}")  # fmt: skip
+            ok.append(t_nn is not None and t_k is not None and t_k - t_nn >= 20 and ratio <= 0.6)
+        out.append(Claim(st, "; ".join(parts), "holds" if all(ok) else "does not hold"))
+    else:
+        out.append(Claim(st, "fig4_5_rendezvous (NN+, NN, RBF) not run", "not measured"))
     # 2. policies trained at N=20 work at N=100
     st = "policies trained with N = 20 work with N = 100 (Fig. 4.5b)"
     r100 = _run(results, "fig4_5b_rendezvous_n100", "(b)", "nn_plus")
