@@ -106,7 +106,9 @@ def test_histograms_equal_literal_loops(model):
     o = task._step_observation(task.nb)
     local = 9 + 3 * task.n_points
     np.testing.assert_allclose(o[..., local:], np.concatenate(expect, axis=-1), atol=1e-12)
-    assert task.obs_model.pair.size == o.shape[-1] - local
+    names = task.obs_model.local.names
+    assert len(names) == 2 + o.shape[-1] and names[:2] == ("a_prev_left", "a_prev_right")
+    assert task.obs_model.pair.size == 0
 
 
 def _nx_paths(task, e):

@@ -9,6 +9,7 @@
 | ``nn_max`` | ``set`` | max pooling (4.3.5) |
 | ``nn_mean_2x`` | ``set`` with evaders | two mean embeddings, pursuers and evaders (Fig. 4.10 "NN+ 2x") |
 | ``mlp`` | ``hist2d``, ``rbf``, ``concat``, ``moments`` | linear 64, concat local, 64 ReLU (A.6.4) |
+| ``history`` | chapter-3 tasks (edge, link) | eta records through shared 128, 16 ReLU, concatenated, output (3.3.3) |
 
 ``mlp`` needs ``local_dim`` (the number of local features at the end of the flat observation;
 ``task.obs_model.local.size``). Keywords: ``hidden`` (64), ``alpha`` (softmax temperature, 1),
@@ -29,6 +30,7 @@ POLICY_KINDS: dict[str, tuple[str | None, bool]] = {
     "nn_max": ("max", False),
     "nn_mean_2x": ("mean", True),
     "mlp": (None, False),
+    "history": (None, False),  # algos.policies.history: eta (a_{k-1}, o_k) records, 128-16 shared (thesis 3.3.3)
 }
 
 
@@ -84,10 +86,19 @@ def make_policy(
         raise ValueError(f"swarm policies need a 1-D Box action space, got {action_space}")
     if not isinstance(hidden, int) or isinstance(hidden, bool) or hidden < 1:
         raise ValueError(f"hidden must be a positive int, got {hidden!r}")
-    return SwarmPolicy(
+    return policy_class(kind)(
         kind, layout, action_space.shape[0], pooling=POLICY_KINDS[kind][0], hidden=hidden, alpha=alpha, seed=seed
     )
 
 
+def policy_class(kind: str) -> type[SwarmPolicy]:
+    """The network class of a policy kind (``history``: :class:`~algos.policies.history.HistoryPolicy`)."""
+    if kind == "history":
+        from algos.policies.history import HistoryPolicy
+
+        return HistoryPolicy
+    return SwarmPolicy
+
+
 __all__ = ["POLICY_KINDS", "POOLINGS", "ObsLayout", "SetEmbedding", "SwarmPolicy", "layout_of", "make_policy",
-           "obs_to_torch", "select"]
+           "obs_to_torch", "policy_class", "select"]

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from algos.policies import policy_class
 from algos.policies.networks import SwarmPolicy
 
 FORMAT = "pszoo-swarm-policy"
@@ -128,7 +129,7 @@ def load_checkpoint(path: str | Path, task: Any = None) -> LoadedPolicy:
     if payload.get("version") != VERSION:
         raise CheckpointError(f"checkpoint {path} has version {payload.get('version')!r}, expected {VERSION}")
     try:
-        policy = SwarmPolicy.from_config(payload["policy"])
+        policy = policy_class(payload["policy"]["kind"]).from_config(payload["policy"])
         policy.load_state_dict(payload["state_dict"])
     except Exception as exc:
         raise CheckpointError(f"checkpoint {path} is corrupt: cannot rebuild the policy ({exc})") from None

@@ -66,19 +66,27 @@ class ColiasObservation:
     """The observation model of the chapter-3 tasks (what :func:`~algos.policies.checkpoint.
     observation_settings` reads: ``model``, ``pair``, ``evaders``, ``local``, ``space``).
 
-    ``pair`` names the histogram part, ``local`` the sensor readings and point features; ``space``
-    is the Box of the whole history."""
+    ``local`` names one history record ``(a_{k-1}, o_k)``: the previous action, the sensor
+    readings (and point features), then the histogram part; ``space`` is the Box of ``history``
+    such records, oldest first. There are no per-neighbour rows (``pair`` is empty), so a flat
+    policy's ``local_dim = local.size`` is the newest record and a history policy reads
+    ``history = dim / local.size`` records."""
 
     evaders = None
 
-    def __init__(self, model: str, history: int, pair: FeatureBlock, local: FeatureBlock) -> None:
-        self.model, self.history, self.pair, self.local = model, history, pair, local
-        self.step_dim = pair.size + local.size
-        act_lo, act_hi = np.full(ACTION_DIM, -1.0), np.ones(ACTION_DIM)
-        one_lo = np.concatenate([act_lo, local.low, pair.low])
-        one_hi = np.concatenate([act_hi, local.high, pair.high])
-        low = np.tile(one_lo, history).astype(np.float32)
-        high = np.tile(one_hi, history).astype(np.float32)
+    def __init__(self, model: str, history: int, readings: FeatureBlock, histograms: FeatureBlock) -> None:
+        act = unit_block(("a_prev_left", "a_prev_right"), (True, True))
+        self.model, self.history = model, history
+        self.pair = FeatureBlock((), (), ())
+        self.local = FeatureBlock(
+            act.names + readings.names + histograms.names,
+            act.low + readings.low + histograms.low,
+            act.high + readings.high + histograms.high,
+        )
+        #: size of o_k (without the action)
+        self.step_dim = readings.size + histograms.size
+        low = np.tile(np.asarray(self.local.low, np.float32), history)
+        high = np.tile(np.asarray(self.local.high, np.float32), history)
         self.space = spaces.Box(low, high, low.shape, np.float32)
 
 
@@ -129,9 +137,9 @@ class ColiasTask(SwarmTask):
             names += [f"hist_d{i}_b{j}" for i in range(D) for j in range(B)]
         if model == "2DSP":
             names += [f"sp{p}_d{i}_b{j}" for p in range(self.n_points) for i in range(D) for j in range(B)]
-        pair = unit_block(tuple(names), (False,) * len(names))
-        self._hist = np.zeros((self.num_envs, self.n_agents, self.history, ACTION_DIM + pair.size + local.size))
-        return ColiasObservation(model, self.history, pair, local)
+        hists = unit_block(tuple(names), (False,) * len(names))
+        self._hist = np.zeros((self.num_envs, self.n_agents, self.history, ACTION_DIM + hists.size + local.size))
+        return ColiasObservation(model, self.history, local, hists)
 
     def pair_features(self) -> list:
         return []  # the histograms are built by _step_observation
