@@ -96,7 +96,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if cmd not in COMMANDS:
         print(f"pszoo: unknown command {cmd!r}; choose from {', '.join(COMMANDS)}", file=sys.stderr)
         return 2
-    return int(registry.load_entry_point(COMMANDS[cmd][0])(rest) or 0)
+    from benchmarks.runner.store import StoreError
+
+    try:
+        return int(registry.load_entry_point(COMMANDS[cmd][0])(rest) or 0)
+    except StoreError as exc:  # a corrupt or newer results database: say which file, no traceback
+        print(f"pszoo {cmd}: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

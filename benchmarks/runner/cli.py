@@ -16,7 +16,7 @@ from benchmarks.runner.config import ConfigError, EvalSchedule, check_buildable,
 from benchmarks.runner.executors import make_executor
 from benchmarks.runner.grid import expand
 from benchmarks.runner.runner import run_grid, summarize
-from benchmarks.runner.store import Store
+from benchmarks.runner.store import GridTaken, Store
 from benchmarks.runner.trial import execute_trial, trial_payload
 
 DEFAULT_DB = "results/bench.sqlite"
@@ -94,10 +94,18 @@ def bench_main(argv: Sequence[str]) -> int:
             print(f"{s.task:<28} {s.algo:<16} seed {s.seed:<4} budget {s.budget} {s.budget_unit}  {s.config_hash}")
         print(f"{len(specs)} runs -> {db}")
         return 0
-    with Store(db) as store:
+    try:
+        store = Store(db)
+    except RuntimeError as exc:  # a corrupt file, a newer schema
+        print(f"pszoo bench: {exc}", file=sys.stderr)
+        return 2
+    with store:
         store.note_experiment(exp.name, exp.source, exp.description, shlex.join(["pszoo", "bench", *argv]))
         try:
             report = run_grid(specs, store, executor, progress=not args.no_progress, rerun=args.rerun)
+        except GridTaken as exc:
+            print(f"pszoo bench: {exc}", file=sys.stderr)
+            return 3
         except KeyboardInterrupt:
             msg = "interrupted; finished runs are stored, rerun the same command to resume"
             if args.rerun:

@@ -15,13 +15,21 @@ never a duplicate run (``run_id`` is the primary key), a half-written run, or a 
 On resume ``done`` runs without a pending claim are skipped; ``running`` (interrupted), ``failed``
 and claimed (interrupted rerun) runs are run again.
 
-The store is single-writer: the runner's parent process does all writes; workers only compute.
-Schema: see ``benchmarks/README.md``. Version 1 stores (no ``claims`` table) are migrated on open.
+Within one runner, the parent process does all writes; workers only compute. Several runners may
+share one database: each claim carries its runner's identity (``owner``: host, pid, process start)
+and a lease (``lease_until``) that the runner renews while it works. A runner skips runs whose claim
+belongs to another runner that is alive — on the same host its process is checked, on another host
+its lease must not have expired — and takes over claims of runners that died. So concurrent runners
+share a grid instead of computing runs twice, and a runner whose grid is entirely held by others
+refuses (:class:`GridTaken`). Schema: see ``benchmarks/README.md``. Version 1 and 2 stores are
+migrated on open (2 added ``claims``, 3 the lease columns and ``runs.origin_json``).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import socket
 import sqlite3
 import time
 from collections.abc import Iterable, Iterator, Sequence
@@ -29,9 +37,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-SCHEMA_VERSION = 2
-#: versions :meth:`Store.__init__` upgrades in place (2 only added the ``claims`` table)
-MIGRATABLE_VERSIONS = (1,)
+SCHEMA_VERSION = 3
+#: versions :meth:`Store.__init__` upgrades in place (2 added ``claims``, 3 the lease columns and
+#: ``runs.origin_json``: only added tables and nullable columns)
+MIGRATABLE_VERSIONS = (1, 2)
+#: columns added after version 1, added in place to older stores
+ADDED_COLUMNS = (("claims", "owner", "TEXT"), ("claims", "lease_until", "REAL"), ("runs", "origin_json", "TEXT"))
+#: seconds a claim stays reserved for its runner without renewal (the runner renews it every quarter)
+LEASE_SECONDS = 120.0
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -69,6 +82,7 @@ CREATE TABLE IF NOT EXISTS runs (
     final_sample_return REAL,
     final_success_rate REAL,
     final_collision_rate REAL,
+    origin_json TEXT,
     UNIQUE (experiment, task, algo, seed, config_hash)
 );
 CREATE TABLE IF NOT EXISTS iterations (
@@ -99,7 +113,9 @@ CREATE TABLE IF NOT EXISTS claims (
     attempt INTEGER NOT NULL,
     git_sha TEXT,
     versions_json TEXT,
-    claimed_at REAL NOT NULL
+    claimed_at REAL NOT NULL,
+    owner TEXT,
+    lease_until REAL
 );
 CREATE INDEX IF NOT EXISTS runs_by_group ON runs (experiment, task, algo, status);
 """
@@ -121,6 +137,66 @@ ITERATION_COLUMNS = (
 TIMING_COLUMNS = ("wall_time", "opt_time")
 
 
+class StoreError(RuntimeError):
+    """A results database that cannot be used (corrupt, not SQLite, a newer schema)."""
+
+
+class GridTaken(RuntimeError):
+    """Every run a runner would start is claimed by another live runner."""
+
+
+class LeaseLost(RuntimeError):
+    """A runner's claim was taken over by another runner (its lease had expired)."""
+
+
+def _process_start(pid: int) -> str:
+    """The start time of process ``pid`` in clock ticks (Linux ``/proc``), ``""`` where unknown."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rpartition(")")[2].split()[19]
+    except (OSError, IndexError):
+        return ""
+
+
+def process_owner() -> str:
+    """This process as a claim owner: ``host:pid:start``."""
+    return f"{socket.gethostname()}:{os.getpid()}:{_process_start(os.getpid())}"
+
+
+def owner_alive(owner: str) -> bool | None:
+    """Whether the runner ``owner`` (same host) still runs; ``None`` for another host's runner."""
+    host, _, rest = owner.partition(":")
+    pid_s, _, start = rest.partition(":")
+    if host != socket.gethostname() or not pid_s.isdigit():
+        return None
+    pid = int(pid_s)
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            stat = f.read().rpartition(")")[2].split()
+        return stat[0] != "Z" and (not start or stat[19] == start)  # a zombie or a reused pid is gone
+    except FileNotFoundError:
+        return False
+    except OSError:
+        pass
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _held_by_other(claim: sqlite3.Row | None, owner: str, now: float) -> bool:
+    """Whether ``claim`` belongs to another runner that is alive (its lease counts across hosts)."""
+    if claim is None or claim["owner"] is None or claim["owner"] == owner:
+        return False
+    alive = owner_alive(claim["owner"])
+    if alive is None:
+        return (claim["lease_until"] or 0.0) > now
+    return alive
+
+
 class Store:
     """A results database at ``path`` (created with its parent folder if missing)."""
 
@@ -129,6 +205,20 @@ class Store:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.conn = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
         self.conn.row_factory = sqlite3.Row
+        self.owner = process_owner()
+        try:
+            self._open()
+        except sqlite3.DatabaseError as exc:  # e.g. "file is not a database", "database disk image is malformed"
+            self.conn.close()
+            raise StoreError(
+                f"{self.path}: not a usable results database ({exc}); the file is corrupt or not SQLite — "
+                "move it away and run again, or point --db at another file"
+            ) from None
+        except BaseException:
+            self.conn.close()
+            raise
+
+    def _open(self) -> None:
         mode = self.conn.execute("PRAGMA journal_mode=WAL").fetchone()[0]
         if mode.lower() != "wal":
             raise RuntimeError(f"{self.path}: could not switch SQLite to WAL mode (got {mode!r})")
@@ -141,10 +231,14 @@ class Store:
             row = self.conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
             if row is None:
                 self.conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
-            elif int(row[0]) in MIGRATABLE_VERSIONS:  # v1 -> v2: the CREATE ... IF NOT EXISTS above added `claims`
+            elif int(row[0]) in MIGRATABLE_VERSIONS:  # the CREATE ... IF NOT EXISTS above added `claims`
+                for table, column, decl in ADDED_COLUMNS:
+                    have = {r[1] for r in self.conn.execute(f"PRAGMA table_info({table})")}
+                    if column not in have:
+                        self.conn.execute(f"ALTER TABLE {table} ADD COLUMN {column} {decl}")
                 self.conn.execute("UPDATE meta SET value=? WHERE key='schema_version'", (str(SCHEMA_VERSION),))
             elif int(row[0]) != SCHEMA_VERSION:
-                raise RuntimeError(f"{self.path}: schema version {row[0]}, this code writes {SCHEMA_VERSION}")
+                raise StoreError(f"{self.path}: schema version {row[0]}, this code writes {SCHEMA_VERSION}")
 
     def close(self) -> None:
         self.conn.close()
@@ -191,26 +285,41 @@ class Store:
         """Claim a new attempt of the run of ``spec`` (see :meth:`claim_many`)."""
         self.claim_many([spec], git_sha, versions)
 
-    def claim_many(self, specs: Sequence[Any], git_sha: str | None, versions: dict[str, str]) -> None:
-        """Claim a new attempt of each spec's run, all in one transaction.
+    def claim_many(
+        self,
+        specs: Sequence[Any],
+        git_sha: str | None,
+        versions: dict[str, str],
+        lease: float = LEASE_SECONDS,
+    ) -> list[tuple[Any, str]]:
+        """Claim a new attempt of each spec's run for this store's runner, all in one transaction.
 
-        A new run is inserted with status ``running``; an unfinished or failed one is set back to
-        ``running``. A ``done`` run keeps its status, totals, provenance and iterations until
-        :meth:`record` swaps a complete new result in. Every claimed run gets ``attempts + 1`` and a
-        row in ``claims`` with the attempt's provenance.
+        Runs claimed by another live runner (see the module docstring) are left alone and returned
+        as ``(spec, owner)``; the others are claimed, with a lease of ``lease`` seconds. A new run is
+        inserted with status ``running``; an unfinished or failed one is set back to ``running``. A
+        ``done`` run keeps its status, totals, provenance and iterations until :meth:`record` swaps a
+        complete new result in. Every claimed run gets ``attempts + 1`` and a row in ``claims`` with
+        the attempt's provenance and owner.
         """
         now = time.time()
         versions_json = json.dumps(versions, sort_keys=True)
+        taken: list[tuple[Any, str]] = []
         with self.transaction() as c:
             for spec in specs:
+                held = c.execute("SELECT owner, lease_until FROM claims WHERE run_id=?", (spec.run_id,)).fetchone()
+                if _held_by_other(held, self.owner, now):
+                    taken.append((spec, held["owner"]))
+                    continue
+                origin = getattr(spec, "origin", None)
+                origin_json = json.dumps(origin, sort_keys=True) if origin else None
                 row = c.execute("SELECT status, attempts FROM runs WHERE run_id=?", (spec.run_id,)).fetchone()
                 if row is None:
                     attempt = 1
                     c.execute(
                         """INSERT INTO runs (run_id, experiment, task, task_id, algo, algo_name, kind, seed, budget,
                                budget_unit, config_hash, config_json, status, attempts, git_sha, versions_json,
-                               claimed_at)
-                           VALUES (?,?,?,?,?,?,?,?,?,?,?,?,'running',1,?,?,?)""",
+                               claimed_at, origin_json)
+                           VALUES (?,?,?,?,?,?,?,?,?,?,?,?,'running',1,?,?,?,?)""",
                         (
                             spec.run_id,
                             spec.experiment,
@@ -227,6 +336,7 @@ class Store:
                             git_sha,
                             versions_json,
                             now,
+                            origin_json,
                         ),
                     )
                 elif row["status"] == "done":  # a rerun: the finished result stays until the new one is complete
@@ -236,22 +346,48 @@ class Store:
                     attempt = row["attempts"] + 1
                     c.execute(
                         """UPDATE runs SET status='running', attempts=?, git_sha=?, versions_json=?, claimed_at=?,
-                               error=NULL, started_at=NULL, finished_at=NULL WHERE run_id=?""",
-                        (attempt, git_sha, versions_json, now, spec.run_id),
+                               error=NULL, started_at=NULL, finished_at=NULL, origin_json=? WHERE run_id=?""",
+                        (attempt, git_sha, versions_json, now, origin_json, spec.run_id),
                     )
                 c.execute(
-                    """INSERT INTO claims (run_id, attempt, git_sha, versions_json, claimed_at) VALUES (?,?,?,?,?)
+                    """INSERT INTO claims (run_id, attempt, git_sha, versions_json, claimed_at, owner, lease_until)
+                       VALUES (?,?,?,?,?,?,?)
                        ON CONFLICT (run_id) DO UPDATE SET attempt=excluded.attempt, git_sha=excluded.git_sha,
-                           versions_json=excluded.versions_json, claimed_at=excluded.claimed_at""",
-                    (spec.run_id, attempt, git_sha, versions_json, now),
+                           versions_json=excluded.versions_json, claimed_at=excluded.claimed_at,
+                           owner=excluded.owner, lease_until=excluded.lease_until""",
+                    (spec.run_id, attempt, git_sha, versions_json, now, self.owner, now + lease),
                 )
+        return taken
+
+    def renew(self, run_ids: Iterable[str], lease: float = LEASE_SECONDS) -> int:
+        """Extend this runner's leases on ``run_ids``; how many it still holds."""
+        ids, n = list(run_ids), 0
+        until = time.time() + lease
+        with self.transaction() as c:
+            for i in range(0, len(ids), 500):
+                chunk = ids[i : i + 500]
+                q = f"UPDATE claims SET lease_until=? WHERE owner=? AND run_id IN ({','.join('?' * len(chunk))})"
+                n += c.execute(q, (until, self.owner, *chunk)).rowcount
+        return n
+
+    def release(self, run_ids: Iterable[str]) -> None:
+        """Give up this runner's claims on ``run_ids`` (they stay pending, free for any runner)."""
+        ids = list(run_ids)
+        with self.transaction() as c:
+            for i in range(0, len(ids), 500):
+                chunk = ids[i : i + 500]
+                marks = ",".join("?" * len(chunk))
+                q = f"UPDATE claims SET owner=NULL, lease_until=NULL WHERE owner=? AND run_id IN ({marks})"
+                c.execute(q, (self.owner, *chunk))
 
     def record(self, run_id: str, result: dict[str, Any]) -> bool:
         """Write a finished attempt in one transaction; ``False`` if a ``done`` result was kept instead.
 
         A ``done`` result (or any result of a run that has none) replaces the run's totals and all
         its iterations and drops its claim. A failed attempt of a ``done`` run leaves the finished
-        result in place: only ``error`` notes the failure, and the claim stays (resume retries it).
+        result in place: only ``error`` notes the failure, and the claim stays, released (resume
+        retries it). Raises :class:`LeaseLost` (writing nothing) if another runner has taken the
+        claim over meanwhile.
         """
         rows = result["iterations"]
         last = rows[-1] if rows else {}
@@ -260,10 +396,13 @@ class Store:
             run = c.execute("SELECT status FROM runs WHERE run_id=?", (run_id,)).fetchone()
             if run is None:
                 raise KeyError(f"run {run_id!r} was not claimed in {self.path}")
+            claim = c.execute("SELECT * FROM claims WHERE run_id=?", (run_id,)).fetchone()
+            if claim is not None and claim["owner"] not in (None, self.owner):
+                raise LeaseLost(f"run {run_id!r} was taken over by runner {claim['owner']} (lease expired)")
             if run["status"] == "done" and result["status"] != "done":
                 c.execute("UPDATE runs SET error=? WHERE run_id=?", (result.get("error"), run_id))
+                c.execute("UPDATE claims SET owner=NULL, lease_until=NULL WHERE run_id=?", (run_id,))
                 return False
-            claim = c.execute("SELECT * FROM claims WHERE run_id=?", (run_id,)).fetchone()
             c.execute(
                 """UPDATE runs SET status=?, error=?, stop_reason=?, host=?, started_at=?, finished_at=?,
                        wall_time=?, opt_time=?, n_iterations=?, evaluations=?, has_collision=?,
