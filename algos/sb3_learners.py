@@ -189,6 +189,8 @@ class SB3Learner:
 
     name: ClassVar[str] = ""
     on_policy: ClassVar[bool] = True
+    #: the task kinds it trains on (the runner's config check reads it)
+    task_kinds: ClassVar[tuple[str, ...]] = ("episodic", "swarm")
 
     def __init__(
         self,
@@ -277,6 +279,21 @@ class SB3Learner:
         pk.update(kw.pop("policy_kwargs", None) or {})
         return pk
 
+    def check_env(self, env: Any) -> None:
+        """Raise unless this learner can train on ``env`` (a Gymnasium env or a batched swarm env):
+        continuous actions with ``low < high`` (finite for SAC / TD3), Box observations on Gymnasium
+        envs; any observation model on swarm envs (``set`` through the mean embedding)."""
+        if _is_swarm(env):
+            _check_action_space(self.name, env.task.action_space, bounded=not self.on_policy)
+            return
+        if not hasattr(env, "step") or not hasattr(env, "action_space"):
+            raise TypeError(f"{self.name} trains on a Gymnasium env or a batched swarm env, got {type(env).__name__}")
+        if not isinstance(env.observation_space, spaces.Box):
+            raise TypeError(
+                f"{self.name} on a Gymnasium env needs a Box observation space, got {env.observation_space}"
+            )
+        _check_action_space(self.name, env.action_space, bounded=not self.on_policy)
+
     def _wrap(self, env: Any) -> tuple[VecEnv, int]:
         """The SB3 ``VecEnv`` for ``env`` and the agents per env step (N on swarm tasks, else 1)."""
         if _is_swarm(env):
@@ -285,14 +302,9 @@ class SB3Learner:
             return venv, int(env.task.n_agents)
         if isinstance(env, VecEnv):
             return env, 1
-        if not hasattr(env, "step") or not hasattr(env, "action_space"):
-            raise TypeError(f"{self.name} trains on a Gymnasium env or a batched swarm env, got {type(env).__name__}")
         from stable_baselines3.common.monitor import Monitor
 
-        if isinstance(env.observation_space, spaces.Dict) or not isinstance(env.observation_space, spaces.Box):
-            raise TypeError(
-                f"{self.name} on a Gymnasium env needs a Box observation space, got {env.observation_space}"
-            )
+        self.check_env(env)
         monitored = Monitor(env, info_keywords=())
         return DummyVecEnv([lambda: monitored]), 1
 

@@ -21,7 +21,11 @@ import registry
 from benchmarks.runner import tasks as task_adapters
 from benchmarks.runner.plugins import import_plugins, resolve_imports
 
-TOP_KEYS = ("name", "description", "db", "imports", "seeds", "budget", "eval", "tasks", "algorithms", "thesis_ordering")
+TOP_KEYS = (
+    "name", "description", "db", "imports", "allow_override", "seeds", "budget", "eval", "tasks", "algorithms",
+    "thesis_ordering",
+)  # fmt: skip
+#: ``allow_override``: built-in task ids / algorithm names the config's plug-ins may replace
 #: ``thesis_ordering``: the task labels the thesis reports as best / worst (the leaderboard says whether it holds)
 ORDERING_KEYS = ("best", "worst")
 TASK_KEYS = ("id", "kwargs", "budget", "sigma0", "x0", "hyper", "eval")
@@ -84,6 +88,7 @@ class Experiment:
     db: str | None = None
     imports: tuple[str, ...] = ()
     thesis_ordering: Mapping[str, str] = field(default_factory=dict)
+    allow_override: tuple[str, ...] = ()
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -246,8 +251,11 @@ def parse_config(raw: Any, source: str = "<config>", base: Path | None = None) -
         raise _err(source, "imports", f"expected a list of module names or .py paths, got {imports!r}")
     base = base or Path.cwd()
     imports_t = resolve_imports(imports, base)
+    allow = top.get("allow_override") or []
+    if not isinstance(allow, list) or not all(isinstance(i, str) for i in allow):
+        raise _err(source, "allow_override", f"expected a list of built-in task ids / algorithm names, got {allow!r}")
     try:
-        import_plugins(imports_t)
+        import_plugins(imports_t, allow_override=allow)
     except Exception as exc:
         raise _err(source, "imports", f"cannot import plug-in: {exc!r}") from None
     tasks_raw = _mapping(source, "tasks", top["tasks"])
@@ -275,6 +283,7 @@ def parse_config(raw: Any, source: str = "<config>", base: Path | None = None) -
         db=db,
         imports=imports_t,
         thesis_ordering=ordering,
+        allow_override=tuple(allow),
     )
 
 
@@ -365,7 +374,13 @@ def check_buildable(exp: Experiment) -> None:
                         x0, sigma0 = task_adapters.initial_distribution(task, s["x0"], s["sigma0"])
                         registry.make_optimizer(a.algo, task.dim, x0=x0, sigma0=sigma0, seed=1, **s["hyper"])
                     else:
-                        registry.make_learner(a.algo, seed=1, **s["hyper"])
+                        learner = registry.make_learner(a.algo, seed=1, **s["hyper"])
+                        if callable(getattr(learner, "check_env", None)):  # the learner says if it can train here
+                            env = registry.make(t.id, **t.kwargs)
+                            try:
+                                learner.check_env(env)
+                            finally:
+                                env.close()
                 except Exception as exc:
                     raise _err(
                         exp.source, f"algorithms.{a.label}", f"cannot build {a.algo!r} for task {t.label!r}: {exc!r}"
@@ -391,7 +406,8 @@ def _check_swarm_pair(exp: Experiment, t: TaskEntry, a: AlgoEntry, s: Mapping[st
         learner = registry.make_learner(a.algo, seed=1, **s["hyper"])
     except Exception as exc:
         raise _err(exp.source, where, f"cannot build {a.algo!r} for task {t.label!r}: {exc!r}") from None
-    if not hasattr(learner, "act") or getattr(learner, "env_kind", None) != "swarm_batched":
+    swarm_ok = getattr(learner, "env_kind", None) == "swarm_batched" or "swarm" in getattr(learner, "task_kinds", ())
+    if not hasattr(learner, "act") or not swarm_ok:
         raise _err(
             exp.source, where, f"{a.algo!r} does not train on batched swarm envs (env_kind 'swarm_batched'); {what}"
         )
