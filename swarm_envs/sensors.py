@@ -21,6 +21,17 @@ from swarm_envs.neighbors import Neighborhood
 from swarm_envs.world import wrap_angle
 
 
+def pair_geometry(pos: np.ndarray, theta: np.ndarray, alive: np.ndarray, body_radius: float):
+    """Surface gaps ``(E, i, j)`` between bodies (``inf`` for pairs with an inactive robot and on the
+    diagonal) and the CCW bearing of ``j`` in ``i``'s frame; shared by all sensor groups of a step."""
+    diff = pos[:, None, :, :] - pos[:, :, None, :]  # (E, i, j, 2): j relative to i
+    gap = np.hypot(diff[..., 0], diff[..., 1]) - 2.0 * body_radius
+    phi = wrap_angle(np.arctan2(diff[..., 1], diff[..., 0]) - theta[..., None])
+    n = pos.shape[1]
+    other = alive[:, None, :] & alive[:, :, None] & ~np.eye(n, dtype=bool)
+    return np.where(other, gap, np.inf), phi
+
+
 def proximity(
     pos: np.ndarray,
     theta: np.ndarray,
@@ -30,17 +41,15 @@ def proximity(
     half_width: float,
     max_range: float,
     body_radius: float,
+    pairs: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
-    """Readings ``(E, N, S)`` in [0, 1] of ``S`` ring-segment sensors per agent (0 for inactive agents)."""
+    """Readings ``(E, N, S)`` in [0, 1] of ``S`` ring-segment sensors per agent (0 for inactive agents).
+
+    ``pairs``: :func:`pair_geometry` of this state, when already computed."""
     directions = np.asarray(directions, dtype=np.float64)
-    diff = pos[:, None, :, :] - pos[:, :, None, :]  # (E, i, j, 2): j relative to i
-    dist = np.hypot(diff[..., 0], diff[..., 1])
-    gap = dist - 2.0 * body_radius
-    phi = wrap_angle(np.arctan2(diff[..., 1], diff[..., 0]) - theta[..., None])  # (E, i, j)
-    n = pos.shape[1]
-    other = alive[:, None, :] & alive[:, :, None] & ~np.eye(n, dtype=bool)
+    gap, phi = pair_geometry(pos, theta, alive, body_radius) if pairs is None else pairs
     in_seg = np.abs(wrap_angle(phi[..., None] - directions)) <= half_width  # (E, i, j, S)
-    robot_gap = np.where(in_seg & other[..., None], gap[..., None], np.inf).min(axis=2)  # (E, i, S)
+    robot_gap = np.where(in_seg, gap[..., None], np.inf).min(axis=2)  # (E, i, S)
     # wall along the segment's axis
     ang = theta[..., None] + directions  # (E, i, S)
     ux, uy = np.cos(ang), np.sin(ang)

@@ -209,15 +209,18 @@ class ColiasTask(SwarmTask):
 
     def sensor_readings(self) -> np.ndarray:
         """``(E, N, 9)``: short-range then long-range IR readings."""
-        short = sensors.proximity(
-            self.pos, self.theta, self.alive, self.geom.size, SHORT_IR_DIRECTIONS, SHORT_IR_HALF_WIDTH,
-            SHORT_IR_RANGE, ROBOT_RADIUS,
-        )  # fmt: skip
-        long = sensors.proximity(
-            self.pos, self.theta, self.alive, self.geom.size, LONG_IR_DIRECTIONS, LONG_IR_HALF_WIDTH,
-            self.comm_radius, ROBOT_RADIUS,
-        )  # fmt: skip
-        return np.concatenate([short, long], axis=-1)
+        pairs = sensors.pair_geometry(self.pos, self.theta, self.alive, ROBOT_RADIUS)
+        groups = (
+            (SHORT_IR_DIRECTIONS, SHORT_IR_HALF_WIDTH, SHORT_IR_RANGE),
+            (LONG_IR_DIRECTIONS, LONG_IR_HALF_WIDTH, self.comm_radius),
+        )
+        return np.concatenate(
+            [
+                sensors.proximity(self.pos, self.theta, self.alive, self.geom.size, d, w, r, ROBOT_RADIUS, pairs)
+                for d, w, r in groups
+            ],
+            axis=-1,
+        )
 
     def _step_observation(self, nb: Neighborhood) -> np.ndarray:
         """``o_k`` of every agent ``(E, N, dim o)``: local part (sensors, points), then histograms."""
