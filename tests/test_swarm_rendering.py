@@ -95,3 +95,23 @@ def test_render_policy_beside_baseline_and_bad_input(tmp_path, capsys):
     assert "does not fit this task's observations" in capsys.readouterr().err
     assert cli_main(["render", "pszoo/RendezvousGlobal-v0", "--out", str(out), "--baseline", "voronoi"]) == 2
     assert "baseline 'voronoi' cannot drive" in capsys.readouterr().err
+
+
+def test_swarm_envs_never_imports_registry_benchmarks_or_algos():
+    """Layering (issue 15.1): the env package sits below the registry and the algorithms."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent / "swarm_envs"
+    bad = []
+    for f in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            else:
+                continue
+            bad += [f"{f.relative_to(root.parent)}: {n}" for n in names
+                    if n.split(".")[0] in ("registry", "benchmarks", "algos")]  # fmt: skip
+    assert not bad, bad
