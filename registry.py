@@ -19,14 +19,24 @@ that is called once with this module, e.g. ``def register(reg): reg.register_tas
 
 Entry points of built-in tasks and algorithms are ``"module:attr"`` strings, imported only when
 the task or algorithm is made, so ``import registry`` stays cheap.
+
+Plug-ins (entry points, and the runner's config ``imports``) register inside
+:func:`plugin_context`: every spec records its ``origin`` (``"builtin"``, the plug-in, or
+``"python"`` for code that calls ``register_*`` itself); a plug-in may not replace a built-in name
+even with ``override=True`` unless that name is allowed explicitly (``allow_override``, or the
+environment variable ``PSZOO_ALLOW_OVERRIDE=name,name``); a plug-in that fails — also by
+``sys.exit`` — leaves no registration behind, and its ``SystemExit`` becomes a :class:`PluginError`
+naming it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import importlib
 import inspect
-from collections.abc import Callable, Mapping
+import os
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Any, Literal
@@ -59,6 +69,7 @@ class TaskSpec:
     kwargs: Mapping[str, Any] = field(default_factory=dict)
     description: str = ""
     max_episode_steps: int | None = None
+    origin: str = "builtin"
 
 
 @dataclass(frozen=True)
@@ -69,11 +80,64 @@ class AlgoSpec:
     kind: AlgoKind
     entry_point: str | Callable[..., Any]
     description: str = ""
+    origin: str = "builtin"
 
 
 _TASKS: dict[str, TaskSpec] = {}
 _ALGOS: dict[str, AlgoSpec] = {}
 _PLUGINS_LOADED = False
+#: who registers now: "builtin" while this module registers its own, a plug-in's name inside
+#: :func:`plugin_context`, "python" otherwise
+_ORIGIN = "builtin"
+_ALLOWED_OVERRIDES: frozenset[str] = frozenset()
+ALLOW_OVERRIDE_ENV = "PSZOO_ALLOW_OVERRIDE"
+
+
+class PluginError(RuntimeError):
+    """A plug-in failed to load (its registrations were rolled back)."""
+
+
+def env_allowed_overrides() -> frozenset[str]:
+    """Built-in names that plug-ins may replace, from ``$PSZOO_ALLOW_OVERRIDE`` (comma-separated)."""
+    return frozenset(n.strip() for n in os.environ.get(ALLOW_OVERRIDE_ENV, "").split(",") if n.strip())
+
+
+@contextlib.contextmanager
+def plugin_context(origin: str, allow_override: Iterable[str] = ()) -> Iterator[None]:
+    """Run a plug-in's registrations as ``origin``: all of them or, if it raises, none.
+
+    ``allow_override`` (plus ``$PSZOO_ALLOW_OVERRIDE``) names the built-in tasks/algorithms it may
+    replace. A ``SystemExit`` raised by the plug-in becomes a :class:`PluginError` naming it.
+    """
+    global _ORIGIN, _ALLOWED_OVERRIDES
+    saved = (_ORIGIN, _ALLOWED_OVERRIDES, dict(_TASKS), dict(_ALGOS), dict(gym.registry))
+    _ORIGIN, _ALLOWED_OVERRIDES = origin, frozenset(allow_override) | env_allowed_overrides()
+    try:
+        yield
+    except BaseException as exc:
+        _TASKS.clear()
+        _TASKS.update(saved[2])
+        _ALGOS.clear()
+        _ALGOS.update(saved[3])
+        gym.registry.clear()
+        gym.registry.update(saved[4])
+        if isinstance(exc, SystemExit):
+            raise PluginError(f"plug-in {origin} called sys.exit({exc.code!r}) while loading") from None
+        raise
+    finally:
+        _ORIGIN, _ALLOWED_OVERRIDES = saved[0], saved[1]
+
+
+def _check_replace(what: str, name: str, old: TaskSpec | AlgoSpec | None, override: bool) -> None:
+    if old is None:
+        return
+    if not override:
+        raise ValueError(f"{what} {name!r} is already registered (pass override=True to replace it)")
+    if old.origin == "builtin" and _ORIGIN not in ("builtin", "python") and name not in _ALLOWED_OVERRIDES:
+        raise ValueError(
+            f"plug-in {_ORIGIN} may not replace the built-in {what} {name!r}; allow it explicitly "
+            f"(config key allow_override: [{name}] or {ALLOW_OVERRIDE_ENV}={name})"
+        )
 
 
 def load_entry_point(entry_point: str | Callable[..., Any]) -> Any:
@@ -104,9 +168,8 @@ def register_task(
     """Register a task id. Episodic ids are also registered with Gymnasium."""
     if kind not in ("swarm", "episodic"):
         raise ValueError(f"task {id!r}: kind must be 'swarm' or 'episodic', got {kind!r}")
-    if id in _TASKS and not override:
-        raise ValueError(f"task {id!r} is already registered (pass override=True to replace it)")
-    spec = TaskSpec(id, kind, entry_point, dict(kwargs or {}), description, max_episode_steps)
+    _check_replace("task", id, _TASKS.get(id), override)
+    spec = TaskSpec(id, kind, entry_point, dict(kwargs or {}), description, max_episode_steps, _ORIGIN)
     _TASKS[id] = spec
     if kind == "episodic":
         if id in gym.registry and override:
@@ -224,9 +287,8 @@ def register_algo(
     """Register an algorithm name (``blackbox`` optimizer or step-based ``learner``)."""
     if kind not in ("blackbox", "learner"):
         raise ValueError(f"algorithm {name!r}: kind must be 'blackbox' or 'learner', got {kind!r}")
-    if name in _ALGOS and not override:
-        raise ValueError(f"algorithm {name!r} is already registered (pass override=True to replace it)")
-    spec = AlgoSpec(name, kind, entry_point, description)
+    _check_replace("algorithm", name, _ALGOS.get(name), override)
+    spec = AlgoSpec(name, kind, entry_point, description, _ORIGIN)
     _ALGOS[name] = spec
     return spec
 
@@ -322,12 +384,15 @@ def _load_plugins() -> None:
     this = sys.modules[__name__]
     for group in (TASK_ENTRY_POINT_GROUP, ALGO_ENTRY_POINT_GROUP):
         for ep in metadata.entry_points(group=group):
+            dist = getattr(ep, "dist", None)
+            origin = f"entry point {ep.name!r} ({ep.value}" + (f", {dist.name} {dist.version})" if dist else ")")
             try:
-                ep.load()(this)
-            except Exception as exc:  # a broken plug-in must not break the built-ins
+                with plugin_context(origin):
+                    ep.load()(this)
+            except Exception as exc:  # a broken plug-in must not break the built-ins (nor leave half of itself)
                 import warnings
 
-                warnings.warn(f"plug-in {ep.name!r} ({ep.value}) failed to register: {exc!r}", stacklevel=2)
+                warnings.warn(f"plug-in {origin} failed to register (rolled back): {exc!r}", stacklevel=2)
 
 
 # ------------------------------------------------------------------- built-in tasks
@@ -445,11 +510,22 @@ def _builtin_algos() -> None:
 
 _builtin_tasks()
 _builtin_algos()
+_ORIGIN = "python"
+_BUILTIN_NAMES = frozenset(_TASKS) | frozenset(_ALGOS)
+
+
+def replaces_builtin(name: str) -> bool:
+    """Whether the task id / algorithm name ``name`` is a built-in one now registered by someone else."""
+    spec = _TASKS.get(name) or _ALGOS.get(name)
+    return name in _BUILTIN_NAMES and spec is not None and spec.origin != "builtin"
+
+
 _wrappers.set_name_resolver(OptimizerFactory)
 
 __all__ = [
     "AlgoSpec",
     "OptimizerFactory",
+    "PluginError",
     "TaskSpec",
     "algo_spec",
     "list_algos",
@@ -462,6 +538,7 @@ __all__ = [
     "make_optimizer",
     "make_sb3_vec",
     "make_vec",
+    "plugin_context",
     "register_algo",
     "register_task",
     "task_spec",

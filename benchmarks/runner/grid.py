@@ -4,7 +4,9 @@ Settings are merged in this order (later wins): experiment defaults → task ent
 ``sigma0``, ``x0``, ``hyper``, ``eval``) → algorithm entry (``sigma0``, ``hyper``) → the
 algorithm's ``per_task`` entry for that task. The ``config_hash`` covers every resolved setting of a
 trial except its seed, so changing a hyper-parameter, budget or task kwarg makes new runs while an
-unchanged trial is recognised (and skipped) on rerun.
+unchanged trial is recognised (and skipped) on rerun. ``origin`` records who registered the task and
+the algorithm (``registry``: ``"builtin"``, a plug-in, ``"python"``); it enters the hash only when a
+plug-in replaced a built-in name, so such a run never passes for the genuine one.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
+import registry
 from benchmarks.runner.config import AlgoEntry, Experiment, TaskEntry
 
 
@@ -37,6 +40,8 @@ class TrialSpec:
     eval_every: int
     eval_episodes: int
     imports: tuple[str, ...] = field(default_factory=tuple)
+    origin: Mapping[str, Any] = field(default_factory=dict)
+    allow_override: tuple[str, ...] = field(default_factory=tuple)
 
     @property
     def budget_unit(self) -> str:
@@ -46,8 +51,10 @@ class TrialSpec:
     def settings(self) -> dict[str, Any]:
         """The resolved settings that define the trial (everything but experiment, labels and seed)."""
         d = asdict(self)
-        for k in ("experiment", "task", "algo", "seed", "imports"):
+        for k in ("experiment", "task", "algo", "seed", "imports", "origin", "allow_override"):
             d.pop(k)
+        if self.origin.get("replaces_builtin"):
+            d["origin"] = dict(self.origin)
         return d
 
     @property
@@ -111,6 +118,13 @@ def expand(
             if a.tasks is not None and t.label not in a.tasks:
                 continue
             s = trial_settings(exp, t, a)
+            origin: dict[str, Any] = {
+                "task": registry.task_spec(t.id).origin,
+                "algo": registry.algo_spec(a.algo).origin,
+            }
+            replaced = [name for name in (t.id, a.algo) if registry.replaces_builtin(name)]
+            if replaced:
+                origin["replaces_builtin"] = replaced
             base = TrialSpec(
                 experiment=exp.name,
                 task=t.label,
@@ -121,6 +135,8 @@ def expand(
                 seed=0,
                 task_kwargs=dict(t.kwargs),
                 imports=tuple(exp.imports),
+                origin=origin,
+                allow_override=tuple(getattr(exp, "allow_override", ())),
                 **s,
             )
             if budget is not None:

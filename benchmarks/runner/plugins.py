@@ -2,7 +2,9 @@
 
 They are imported in the parent (before validation) and in every worker (before its trial), so a
 task or algorithm registered by a plug-in exists wherever a trial runs — also on Ray nodes, as long
-as the module or file is reachable there.
+as the module or file is reachable there. Each one registers inside :func:`registry.plugin_context`:
+its specs record it as their origin (a file with its SHA-256), it may replace built-in names only
+if they are allowed explicitly, and if it fails (also by ``sys.exit``) nothing of it stays registered.
 """
 
 from __future__ import annotations
@@ -11,12 +13,17 @@ import hashlib
 import importlib
 import importlib.util
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
+import registry
 
-def import_plugins(imports: Sequence[str], base: Path | None = None) -> None:
-    """Import plug-in modules (``pkg.mod``) or files (``path/to/file.py``) that register tasks/algorithms."""
+
+def import_plugins(imports: Sequence[str], base: Path | None = None, allow_override: Iterable[str] = ()) -> None:
+    """Import plug-in modules (``pkg.mod``) or files (``path/to/file.py``) that register tasks/algorithms.
+
+    ``allow_override`` names the built-in tasks/algorithms they may replace."""
+    allow = tuple(allow_override)
     for item in imports:
         if item.endswith(".py"):
             path = Path(item)
@@ -31,13 +38,21 @@ def import_plugins(imports: Sequence[str], base: Path | None = None) -> None:
                 raise ImportError(f"plug-in file {str(path)!r} not found")
             module = importlib.util.module_from_spec(spec)
             sys.modules[name] = module
+            digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
             try:
-                spec.loader.exec_module(module)
+                with registry.plugin_context(f"plug-in file {str(path)!r} (sha256 {digest})", allow):
+                    spec.loader.exec_module(module)
             except BaseException:
                 del sys.modules[name]  # a failed plug-in must fail again next time, not look imported
                 raise
-        else:
-            importlib.import_module(item)
+        elif item not in sys.modules:
+            try:
+                with registry.plugin_context(f"plug-in module {item!r}", allow):
+                    importlib.import_module(item)
+            except BaseException:
+                for mod in [m for m in sys.modules if m == item or m.startswith(item + ".")]:
+                    del sys.modules[mod]
+                raise
 
 
 def resolve_imports(imports: Sequence[str], base: Path) -> tuple[str, ...]:

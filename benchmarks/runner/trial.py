@@ -92,7 +92,7 @@ def _run(spec: dict[str, Any], rows: list[dict[str, Any]]) -> tuple[str, bool]:
     )
     from benchmarks.runner.tasks import initial_distribution, make_task
 
-    import_plugins(spec.get("imports", ()))
+    import_plugins(spec.get("imports", ()), allow_override=spec.get("allow_override", ()))
     seed = int(spec["seed"])
     common = dict(seed=seed, budget=int(spec["budget"]), eval_every=int(spec["eval_every"]))
     common["eval_episodes"] = int(spec["eval_episodes"])
