@@ -66,7 +66,9 @@ import scipy.optimize
 import torch
 
 from algos.base import BlackBoxOptimizer, StopStatus
-from algos.xnes import check_hyper, decoupled_kl, xnes_utilities
+from algos.common.checks import check_hyper
+from algos.common.gaussian import decoupled_kl
+from algos.common.ranking import xnes_utilities
 
 _DT = torch.float64
 ADVANTAGES = ("rank", "normalised")

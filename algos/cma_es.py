@@ -25,8 +25,8 @@ import cma
 import numpy as np
 
 from algos.base import BlackBoxOptimizer, StopStatus
-from algos.more.gaussian import entropy_from_chol, kl_cov_part, kl_mean_part
-from algos.xnes import check_hyper
+from algos.common.checks import check_hyper
+from algos.common.gaussian import entropy_from_chol, kl_cov_part, kl_mean_part
 
 #: options the adapter owns; ``extra_options`` may not set them
 _RESERVED = ("popsize", "seed", "randn", "verbose", "verb_log", "verb_disp", "verb_plot", "verb_filenameprefix")

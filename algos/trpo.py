@@ -43,6 +43,7 @@ import numpy as np
 import torch
 
 from algos.allocator import keep_buffers_in_heap
+from algos.common.checks import positive_int, positive_number
 from algos.policies import SwarmPolicy, layout_of, make_policy, obs_to_torch, select
 from algos.policies.checkpoint import observation_settings, save_checkpoint
 from swarm_envs.core import team_reward
@@ -91,16 +92,11 @@ class TRPOConfig:
             "chunk",
         )
         for name in ints:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"TRPOConfig.{name} must be a positive int, got {v!r}")
-        sub = self.sub_agents
-        if sub is not None and (isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 1):
-            raise ValueError(f"TRPOConfig.sub_agents must be a positive int or None, got {self.sub_agents!r}")
+            positive_int(f"TRPOConfig.{name}", getattr(self, name))
+        if self.sub_agents is not None:
+            positive_int("TRPOConfig.sub_agents (or None)", self.sub_agents)
         for name in ("max_kl", "cg_damping", "ls_kl_factor", "vf_lr"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"TRPOConfig.{name} must be a positive finite number, got {v!r}")
+            positive_number(f"TRPOConfig.{name}", getattr(self, name))
         for name in ("gamma", "lam"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:

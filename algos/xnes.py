@@ -17,54 +17,21 @@ diagnostics (:func:`decoupled_kl`, :func:`gaussian_entropy`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from algos.base import BlackBoxOptimizer, StopStatus
-from algos.more.gaussian import entropy_from_chol, kl_cov_part, kl_mean_part
-
-
-def gaussian_entropy(cov: np.ndarray) -> float:
-    """Differential entropy of ``N(·, cov)`` in nats."""
-    return entropy_from_chol(np.linalg.cholesky(cov))
-
-
-def decoupled_kl(mean_new: np.ndarray, cov_new: np.ndarray, mean_old: np.ndarray, cov_old: np.ndarray) -> tuple:
-    """The mean and covariance parts of ``KL(new ‖ old)`` (thesis 5.3.1, decoupled trust regions).
-
-    Mean part ``½ Δmᵀ Σ_old⁻¹ Δm``; covariance part ``½ (tr(Σ_old⁻¹ Σ_new) − n + ln|Σ_old| − ln|Σ_new|)``,
-    computed by the shared parts of :mod:`algos.more.gaussian`. Returns ``(kl_mean, kl_cov)``; ``nan``
-    for both when a covariance is not positive definite.
-    """
-    try:
-        L_old = np.linalg.cholesky(cov_old)
-        L_new = np.linalg.cholesky(cov_new)
-    except np.linalg.LinAlgError:
-        return float("nan"), float("nan")
-    return kl_mean_part(mean_new, mean_old, L_old), max(kl_cov_part(L_new, L_old), 0.0)
-
-
-def xnes_utilities(lam: int) -> np.ndarray:
-    """Rank-based utilities of Wierstra et al. (2014) for ``lam`` samples, best first:
-    ``max(0, ln(λ/2 + 1) − ln k)`` normalised to sum 1, minus ``1/λ`` (so they sum to 0)."""
-    u = np.maximum(0.0, math.log(lam / 2.0 + 1.0) - np.log(np.arange(1, lam + 1)))
-    return u / u.sum() - 1.0 / lam
+from algos.common.checks import check_hyper
+from algos.common.gaussian import decoupled_kl, gaussian_entropy
+from algos.common.ranking import xnes_utilities
 
 
 def sym_expm(S: np.ndarray) -> np.ndarray:
     """Matrix exponential of a symmetric matrix, ``V diag(exp(w)) Vᵀ``."""
     w, V = np.linalg.eigh(0.5 * (S + S.T))
     return (V * np.exp(w)) @ V.T
-
-
-def check_hyper(cls: type, overrides: dict[str, Any]) -> None:
-    """Raise ``TypeError`` naming the allowed fields when ``overrides`` has unknown names."""
-    allowed = [f.name for f in fields(cls)]
-    bad = sorted(k for k in overrides if k not in allowed)
-    if bad:
-        raise TypeError(f"{cls.__name__}: unknown hyper-parameter(s) {bad}; allowed: {allowed}")
 
 
 @dataclass(frozen=True)

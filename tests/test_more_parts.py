@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from algos.common.gaussian import Gaussian, chol_from_sqrt, entropy_from_chol, gaussian_kl, kl_cov_part, kl_mean_part
 from algos.more.buffer import SampleBuffer
 from algos.more.duals import Spectrum, cov_dual, mean_dual, solve_cov, solve_joint, solve_mean
-from algos.more.gaussian import Gaussian, chol_from_sqrt, entropy_from_chol, gaussian_kl, kl_cov_part, kl_mean_part
 from algos.more.normalization import Whitening, excess_kurtosis, robust_normalize, standardize_targets
 from algos.more.stepsize import DESIRED_ANGLE, EvolutionPath, desired_length
 from algos.more.surrogate import (

@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import registry
+from algos.common.gaussian import kl_cov_part, kl_mean_part
 from algos.more import CASMORE
 from algos.more.duals import Spectrum, solve_cov, solve_joint, solve_mean
-from algos.more.gaussian import kl_cov_part, kl_mean_part
 
 NAMES = ["more", "more_ls", "ca_more", "cas_more", "factorized_more"]
 

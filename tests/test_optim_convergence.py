@@ -44,7 +44,8 @@ from hypothesis import strategies as st
 
 import registry
 from algos.bbrl import _cov_projection_eta
-from algos.xnes import decoupled_kl, gaussian_entropy, sym_expm
+from algos.common.gaussian import decoupled_kl, gaussian_entropy
+from algos.xnes import sym_expm
 
 
 def sphere(X):

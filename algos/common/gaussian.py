@@ -1,4 +1,4 @@
-"""Gaussian search distribution of the MORE family (thesis 2.4.2, 5.2.2, Appendix B.1).
+"""Gaussian search distributions shared by the optimizers (thesis 2.4.2, 5.2.2, Appendix B.1).
 
 A multivariate normal ``N(mean, L Lᵀ)`` stored by its mean and lower Cholesky factor ``L``,
 with entropy, sampling from a caller-supplied seeded ``numpy.random.Generator``, and the closed-form
@@ -7,8 +7,8 @@ KL divergence split into its mean and covariance parts (Appendix B.1):
     KL(p ‖ q) = ½ (μ_q − μ_p)ᵀ Σ_q⁻¹ (μ_q − μ_p)                         (mean part)
               + ½ (tr(Σ_q⁻¹ Σ_p) − n + log|Σ_q| − log|Σ_p|)              (covariance part)
 
-Everything here is numpy/scipy only (no torch), so other optimizers (e.g. BBRL-TRPL's trust-region
-projection) can reuse :func:`kl_mean_part`, :func:`kl_cov_part` and :func:`gaussian_kl`.
+Everything here is numpy/scipy only (no torch): MORE, xNES, CMA-ES and BBRL share
+:func:`kl_mean_part`, :func:`kl_cov_part`, :func:`decoupled_kl`, :func:`gaussian_kl` and the entropies.
 All functions work with Cholesky factors and triangular solves, never with explicit inverses.
 """
 
@@ -141,3 +141,22 @@ class Gaussian:
 
     def copy(self) -> Gaussian:
         return Gaussian(self.mean.copy(), self.chol.copy())
+
+
+def gaussian_entropy(cov: np.ndarray) -> float:
+    """Differential entropy of ``N(·, cov)`` in nats."""
+    return entropy_from_chol(np.linalg.cholesky(cov))
+
+
+def decoupled_kl(mean_new: np.ndarray, cov_new: np.ndarray, mean_old: np.ndarray, cov_old: np.ndarray) -> tuple:
+    """The mean and covariance parts of ``KL(new ‖ old)`` (thesis 5.3.1, decoupled trust regions).
+
+    Mean part ``½ Δmᵀ Σ_old⁻¹ Δm``; covariance part ``½ (tr(Σ_old⁻¹ Σ_new) − n + ln|Σ_old| − ln|Σ_new|)``.
+    Returns ``(kl_mean, kl_cov)``; ``nan`` for both when a covariance is not positive definite.
+    """
+    try:
+        L_old = np.linalg.cholesky(cov_old)
+        L_new = np.linalg.cholesky(cov_new)
+    except np.linalg.LinAlgError:
+        return float("nan"), float("nan")
+    return kl_mean_part(mean_new, mean_old, L_old), max(kl_cov_part(L_new, L_old), 0.0)

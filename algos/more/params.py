@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from ..common.checks import positive_number
 from .surrogate import DATA_FACTOR, n_parameters
 
 PRESETS = ("bbo", "episodic")
@@ -92,9 +93,7 @@ class SurrogateParams:
 
 def _positive(obj: Any, *names: str) -> None:
     for n in names:
-        v = getattr(obj, n)
-        if not (isinstance(v, (int, float)) and v > 0 and math.isfinite(v)):
-            raise ValueError(f"{type(obj).__name__}: {n} must be a positive finite number, got {v!r}")
+        positive_number(f"{type(obj).__name__}: {n}", getattr(obj, n))
 
 
 @dataclass(frozen=True)

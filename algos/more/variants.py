@@ -37,9 +37,9 @@ import numpy as np
 from scipy.linalg import lapack
 
 from ..base import BlackBoxOptimizer, StopStatus
+from ..common.gaussian import Gaussian, chol_from_sqrt, kl_cov_part, kl_mean_part, lower_inverse
 from .buffer import SampleBuffer
 from .duals import DualSolution, Spectrum, solve_cov, solve_joint, solve_mean
-from .gaussian import Gaussian, chol_from_sqrt, kl_cov_part, kl_mean_part, lower_inverse
 from .params import CAMOREParams, CASMOREParams, FactorizedMOREParams, MORELSParams, MOREParams, SurrogateParams
 from .stepsize import EvolutionPath
 from .surrogate import IncrementalSurrogate, SurrogateConfig, fit_surrogate, select_model_kind
