@@ -64,7 +64,7 @@ class Edge(ColiasTask):
     >>> task = Edge(num_envs=2)
     >>> obs, info = task.reset(seed=0)
     >>> obs.shape
-    (2, 10, 84)
+    (2, 10, 86)
     """
 
     task_name = "edge"

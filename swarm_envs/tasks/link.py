@@ -68,7 +68,7 @@ class Link(ColiasTask):
     >>> from swarm_envs.tasks.link import Link
     >>> task = Link(num_envs=2)
     >>> obs, info = task.reset(seed=0)
-    >>> bool(np.linalg.norm(task.points[:, 0] - task.points[:, 1], axis=-1).min() >= 0.75)
+    >>> bool((np.hypot(*(task.points[:, 0] - task.points[:, 1]).T) >= 0.75).all())
     True
     """
 
