@@ -11,7 +11,6 @@ before the first trial too.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +18,8 @@ import yaml
 
 import registry
 from benchmarks.runner import tasks as task_adapters
+from benchmarks.runner.experiment import AlgoEntry, EvalSchedule, Experiment, TaskEntry
+from benchmarks.runner.grid import trial_settings
 from benchmarks.runner.plugins import import_plugins, resolve_imports
 
 TOP_KEYS = (
@@ -36,59 +37,6 @@ EVAL_KEYS = ("every", "episodes")
 
 class ConfigError(ValueError):
     """A config that cannot run; the message names the file, the key and what is allowed."""
-
-
-@dataclass(frozen=True)
-class EvalSchedule:
-    """Evaluate the search distribution's mean every ``every`` iterations with ``episodes`` episodes."""
-
-    every: int = 1
-    episodes: int = 1
-
-
-@dataclass(frozen=True)
-class TaskEntry:
-    """One task of an experiment: a label, a task id and its settings."""
-
-    label: str
-    id: str
-    kwargs: Mapping[str, Any] = field(default_factory=dict)
-    budget: int | None = None
-    sigma0: float | None = None
-    x0: float | list[float] | None = None
-    hyper: Mapping[str, Any] = field(default_factory=dict)
-    eval: EvalSchedule | None = None
-
-
-@dataclass(frozen=True)
-class AlgoEntry:
-    """One algorithm of an experiment: a label, a registered name and its settings."""
-
-    label: str
-    algo: str
-    kind: str
-    sigma0: float | None = None
-    hyper: Mapping[str, Any] = field(default_factory=dict)
-    per_task: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
-    tasks: tuple[str, ...] | None = None
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """A validated experiment config."""
-
-    name: str
-    source: str
-    seeds: tuple[int, ...]
-    budget: int
-    tasks: tuple[TaskEntry, ...]
-    algorithms: tuple[AlgoEntry, ...]
-    eval: EvalSchedule = EvalSchedule()
-    description: str = ""
-    db: str | None = None
-    imports: tuple[str, ...] = ()
-    thesis_ordering: Mapping[str, str] = field(default_factory=dict)
-    allow_override: tuple[str, ...] = ()
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -334,8 +282,6 @@ def check_buildable(exp: Experiment) -> None:
     on a swarm task, a learner that cannot drive the batched env (no ``act``) or whose policy cannot
     read the task's observation model is an error naming the task and the algorithm.
     """
-    from benchmarks.runner.grid import trial_settings
-
     built: dict[str, Any] = {}
     swarm: dict[str, Any] = {}
     try:

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import registry
-from benchmarks.runner.config import AlgoEntry, Experiment, TaskEntry
+from benchmarks.runner.experiment import AlgoEntry, Experiment, TaskEntry
 
 
 @dataclass(frozen=True)
