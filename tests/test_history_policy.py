@@ -70,3 +70,26 @@ def test_trpo_runs_with_the_history_policy():
     rows = []
     TRPO(seed=0, policy="history", num_envs=2, horizon=20, sub_agents=None).learn(venv, 2 * 20 * 2, rows.append)
     assert len(rows) == 2 and all(np.isfinite(r["episode_returns"]).all() for r in rows)
+
+
+@pytest.mark.parametrize("name", ["fig3_4a_edge_history", "fig3_4b_edge_obs", "fig3_4c_link"])
+def test_fig3_4_configs_build_and_run_shrunk(name, tmp_path):
+    from dataclasses import replace
+    from pathlib import Path
+
+    from benchmarks.runner.config import check_buildable, load_config
+    from benchmarks.runner.grid import expand
+    from benchmarks.runner.trial import execute_trial, trial_payload
+
+    exp = load_config(Path(__file__).resolve().parents[1] / "benchmarks" / "configs" / f"{name}.yaml")
+    check_buildable(exp)
+    specs = expand(exp)
+    assert "REDUCED" in exp.description and all(s.hyper["policy"] == "history" for s in specs)
+    spec = next(s for s in specs if s.seed == 0)  # one representation, shrunk: 4 robots, 8-step episodes
+    small = replace(
+        spec, budget=16, eval_episodes=2, task_kwargs={**spec.task_kwargs, "n_agents": 4, "max_steps": 8},
+        hyper={**spec.hyper, "num_envs": 2, "horizon": 8},
+    )  # fmt: skip
+    result = execute_trial(trial_payload(small, tmp_path / "db.sqlite"))
+    assert result["status"] == "done", result["error"]
+    assert result["iterations"][-1]["mean_return"] is not None
