@@ -1,4 +1,4 @@
-"""Test-wide settings: headless back-ends for pygame and matplotlib.
+"""Test-wide settings: headless back-ends for pygame and matplotlib; the skip count (none under CI).
 
 MuJoCo's OpenGL backend is deliberately not set here: ``MUJOCO_GL`` makes ``import mujoco`` load
 that library, and tests that render ask for it through :func:`system_deps.require_gl`.
@@ -8,5 +8,26 @@ from __future__ import annotations
 
 import os
 
+import pytest
+
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # noqa: ARG001
+    """Print the skip count; under ``CI=true`` a nonzero count fails the run (see ``system_deps``)."""
+    from system_deps import under_ci
+
+    n = len(terminalreporter.stats.get("skipped", []))
+    terminalreporter.write_line(f"skipped: {n}" + (" (CI=true: none allowed)" if under_ci() else ""))
+    if under_ci() and n:
+        terminalreporter.write_line(f"FAILED: {n} test(s) skipped under CI=true (see the -ra summary above)", red=True)
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:  # noqa: ARG001
+    """Under ``CI=true`` any skipped test turns the exit status into a failure."""
+    from system_deps import under_ci
+
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if under_ci() and reporter is not None and reporter.stats.get("skipped") and session.exitstatus == 0:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED

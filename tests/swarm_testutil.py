@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from golden_data import require_golden
+from system_deps import missing
 
 from swarm_envs.tasks import TASKS
 
@@ -12,12 +13,10 @@ PRESETS = tuple(t.id for t in TASKS)
 
 
 def golden(name: str) -> dict[str, np.ndarray]:
-    """Load ``golden/<name>.npz`` (skips the test when the golden folder is absent)."""
-    import pytest
-
+    """Load ``golden/<name>.npz`` (skips the test when it is absent; fails under CI)."""
     path = require_golden() / f"{name}.npz"
     if not path.exists():
-        pytest.skip(f"golden file {path} not available")
+        missing(f"golden file {path} not available")
     with np.load(path) as z:
         return {k: z[k] for k in z.files}
 

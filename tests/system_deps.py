@@ -1,15 +1,20 @@
-"""The one place where tests ask for things outside the virtualenv (system packages, data).
+"""The one place where tests ask for optional things: system packages, data, optional Python packages.
 
-Each ``require_*`` returns what was found, or — when it is missing — skips the calling test with a
-reason naming the Debian package and the install command, except under CI (``CI=true``), where a
-missing requirement fails the test: CI installs them (``.ci/sysdeps.sh``), so a skip there would
-only hide a broken set-up. ``make venv`` installs the packages itself when run as root with apt.
+Each ``require_*`` returns what was found, or — when it is missing — skips the calling test (or,
+called at module level, the module) with a reason naming the package and the install command,
+except under CI (``CI=true``), where a missing requirement fails: CI installs everything
+(``.ci/sysdeps.sh``, ``pip install -e ".[all]"``), so a skip there would only hide a broken set-up.
+``make venv`` installs the system packages itself when run as root with apt. Only a *missing*
+package skips: one that is installed but fails to import is an error everywhere. The suite's
+skip count is printed at the end, and under CI a nonzero count fails the run (``conftest.py``).
 """
 
 from __future__ import annotations
 
+import importlib
 import os
 import shutil
+from types import ModuleType
 from typing import NoReturn
 
 import pytest
@@ -28,7 +33,18 @@ def missing(reason: str) -> NoReturn:
     """Skip the calling test with ``reason`` — or fail it under CI."""
     if under_ci():
         pytest.fail(f"{reason} (required under CI=true)")
-    pytest.skip(reason)
+    pytest.skip(reason, allow_module_level=True)
+
+
+def require_module(name: str, extra: str) -> ModuleType:
+    """The optional Python package ``name`` (installed by the ``[extra]`` extra), imported."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as err:
+        top = name.partition(".")[0]
+        if err.name is None or top != err.name.partition(".")[0]:
+            raise  # installed, but one of its own imports is missing: a broken install, not a skip
+        missing(f"Python package {top!r} is not installed: `pip install -e '.[{extra}]'`")
 
 
 def require_gl() -> str:

@@ -8,11 +8,17 @@ import re
 
 import numpy as np
 import pytest
+from system_deps import require_module
 
 from benchmarks import bbob
 from benchmarks.bbob import CSV_COLUMNS, TARGETS, AlgoEntry, BBOBConfig, TargetTracker
 
-pytest.importorskip("cocoex")
+
+@pytest.fixture
+def coco() -> None:
+    """The COCO packages (extra ``[bbo]``) for the tests that run the suite; the rest are pure Python."""
+    require_module("cocoex", "bbo")
+    require_module("cocopp", "bbo")
 
 
 def tiny(algos=("cma_es", "pycma"), **kw) -> BBOBConfig:
@@ -56,6 +62,7 @@ def test_config_validation_and_shipped_configs():
         bbob.load_config("no_such_config")
 
 
+@pytest.mark.usefixtures("coco")
 def test_f_opt_matches_the_observer_header(tmp_path):
     import cocoex
 
@@ -79,6 +86,7 @@ def read_rows(path):
         return list(r)
 
 
+@pytest.mark.usefixtures("coco")
 def test_smoke_run_writes_exdata_and_summary(tmp_path):
     np.random.seed(5)
     before = np.random.get_state()[1].copy()
@@ -105,6 +113,7 @@ def test_smoke_run_writes_exdata_and_summary(tmp_path):
         assert runs[(algo, 1, 2, 1)][0]["evals"] <= 10
 
 
+@pytest.mark.usefixtures("coco")
 def test_rerun_replaces_only_its_algorithm(tmp_path):
     bbob.run(tiny(), tmp_path)
     bbob.run(tiny(algos=("xnes",), functions=(1,)), tmp_path)
@@ -117,18 +126,21 @@ def test_rerun_replaces_only_its_algorithm(tmp_path):
     assert sorted(p.name for p in (tmp_path / "exdata").iterdir()) == ["cma_es", "pycma", "xnes"]
 
 
+@pytest.mark.usefixtures("coco")
 def test_runs_are_deterministic(tmp_path):
     a = bbob.run(tiny(algos=("xnes", "pycma_bipop"), functions=(8,)), tmp_path / "a")
     b = bbob.run(tiny(algos=("xnes", "pycma_bipop"), functions=(8,)), tmp_path / "b")
     assert read_rows(a) == read_rows(b)
 
 
+@pytest.mark.usefixtures("coco")
 def test_no_restart_protocol_uses_single_run(tmp_path):
     cfg = tiny(algos=("cma_es",), functions=(15,), restarts="none", budget_multiplier=5000)
     rows = bbob.read_summary(bbob.run(cfg, tmp_path))
     assert rows and all(r["algo"] == "cma_es" for r in rows)
 
 
+@pytest.mark.usefixtures("coco")
 def test_unknown_algorithm_fails_or_is_skipped(tmp_path, capsys):
     with pytest.raises(KeyError, match="unknown algorithm"):
         bbob.run(tiny(algos=("cma_ess",)), tmp_path)
@@ -137,6 +149,7 @@ def test_unknown_algorithm_fails_or_is_skipped(tmp_path, capsys):
     assert {r["algo"] for r in bbob.read_summary(tmp_path / "summary.csv")} == {"cma_es"}
 
 
+@pytest.mark.usefixtures("coco")
 def test_cli(tmp_path, capsys):
     from benchmarks.cli import main
 
@@ -148,6 +161,7 @@ def test_cli(tmp_path, capsys):
 
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::UserWarning")  # cocopp: "less than 15 instances", "not consistent"
+@pytest.mark.usefixtures("coco")
 def test_cocopp_postprocessing_makes_ert_and_ecdf_figures(tmp_path):
     bbob.run(tiny(functions=(1,), postprocess=True), tmp_path)
     figs = [p.name for p in (tmp_path / "ppdata").rglob("*") if p.suffix in (".svg", ".png")]
@@ -155,6 +169,7 @@ def test_cocopp_postprocessing_makes_ert_and_ecdf_figures(tmp_path):
     assert any(n.startswith("ppfigs") for n in figs), figs  # ERT vs dimension
 
 
+@pytest.mark.usefixtures("coco")
 def test_bbob_evals_benchmark_script_runs(capsys):
     from benchmarks.perf import bbob_evals
 
@@ -165,6 +180,7 @@ def test_bbob_evals_benchmark_script_runs(capsys):
     assert "| f1 sphere |" in out and "pycma" in out
 
 
+@pytest.mark.usefixtures("coco")
 def test_a_crashing_optimizer_ends_only_its_run(tmp_path, capsys, monkeypatch):
     from algos.xnes import XNES
 

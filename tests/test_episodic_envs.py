@@ -1,10 +1,11 @@
 """Every registered episodic id: Gymnasium's env_checker, gym.make, gym.make_vec, determinism.
 
-Ids whose module has not landed yet are skipped with a reason; everything else must pass.
+An id whose entry point does not resolve fails (never skipped).
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import warnings
 
@@ -21,10 +22,18 @@ STEP_BASED = [t for t in EPISODIC if t not in BLACKBOX]
 
 
 def _require(task_id: str) -> None:
+    """A registered id whose entry point does not resolve is a broken registration: fail, never skip."""
     entry = registry.task_spec(task_id).entry_point
-    module = entry.partition(":")[0] if isinstance(entry, str) else None
-    if module is not None and importlib.util.find_spec(module) is None:
-        pytest.skip(f"{task_id}: module {module!r} does not exist yet")
+    if isinstance(entry, str):
+        module, _, attr = entry.partition(":")
+        if importlib.util.find_spec(module) is None:
+            pytest.fail(f"{task_id}: entry point {entry!r}: module {module!r} does not exist")
+        assert callable(getattr(importlib.import_module(module), attr, None)), f"{task_id}: {entry!r} is not callable"
+
+
+@pytest.mark.parametrize("task_id", EPISODIC)
+def test_entry_point_resolves(task_id: str) -> None:
+    _require(task_id)
 
 
 def _params(env: gym.Env, k: int, seed: int) -> np.ndarray:

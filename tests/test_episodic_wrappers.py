@@ -5,12 +5,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from system_deps import require_gl
+from system_deps import require_gl, require_module
 
 import registry  # noqa: F401
 from episodic_envs.wrappers import ProMPWrapper, make_reacher_promp
 
-pytest.importorskip("mujoco")
+require_module("mujoco", "mujoco")
 
 
 def test_reacher_promp_tracks_and_reports() -> None:

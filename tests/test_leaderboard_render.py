@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from system_deps import require_chromium
+from system_deps import require_chromium, require_module
 from test_runner_fakes import fake_config
 
 from benchmarks.leaderboard.cli import leaderboard_main
@@ -96,7 +96,7 @@ def test_render_without_bbob_and_empty_store(fixture_db: Path, tmp_path: Path) -
 
 @pytest.mark.browser
 def test_page_in_headless_chromium(fixture_db: Path, tmp_path: Path) -> None:
-    sync_api = pytest.importorskip("playwright.sync_api")
+    sync_api = require_module("playwright.sync_api", "dev")
     chromium = require_chromium()
     out = tmp_path / "board"
     assert _render(fixture_db, out) == 0

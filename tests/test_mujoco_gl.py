@@ -8,11 +8,11 @@ import sys
 
 import numpy as np
 import pytest
-from system_deps import missing, under_ci
+from system_deps import missing, require_module, under_ci
 
 from episodic_envs import mujoco_gl
 
-pytest.importorskip("mujoco")
+require_module("mujoco", "mujoco")
 
 
 @pytest.fixture

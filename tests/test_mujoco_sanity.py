@@ -9,6 +9,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from system_deps import require_module
 
 import registry  # noqa: F401
 
@@ -144,7 +145,7 @@ def test_table_tennis_arm_on_the_table_ends_the_episode() -> None:
 @pytest.mark.slow
 def test_short_cma_es_run_finds_a_table_tennis_success() -> None:
     """From the zero (resting) ProMP, pycma finds a successful return within 80 iterations of 16."""
-    cma = pytest.importorskip("cma")
+    cma = require_module("cma", "bbo")
     env = gym.make("pszoo/TableTennisProMP-v0", noisy=False, n_threads=2).unwrapped
     bound = float(env.param_bound[0])
     es = cma.CMAEvolutionStrategy(np.zeros(env.param_dim), 0.4, {"popsize": 16, "seed": 1, "verbose": -9,

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from system_deps import require_module
 from test_runner_fakes import fake_config
 
 from benchmarks.runner.config import parse_config
@@ -72,7 +73,7 @@ def test_make_executor_rejects_bad_input() -> None:
 @pytest.mark.ray
 @pytest.mark.slow
 def test_ray_matches_local(tmp_path: Path) -> None:
-    pytest.importorskip("ray")
+    require_module("ray", "dist")
     local = _run(tmp_path, "local", LocalExecutor(1))
     ray_results = _run(tmp_path, "ray", RayExecutor(workers=2))
     assert ray_results == local

@@ -9,9 +9,10 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from system_deps import require_module
 
-pytest.importorskip("sb3_contrib")
-torch = pytest.importorskip("torch")
+require_module("sb3_contrib", "sb3")
+torch = require_module("torch", "torch")
 
 import registry  # noqa: E402
 from algos.sb3_learners import MaskedVecNormalize  # noqa: E402

@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from system_deps import require_module
 
-pytest.importorskip("sb3_contrib")
-torch = pytest.importorskip("torch")
+require_module("sb3_contrib", "sb3")
+torch = require_module("torch", "torch")
 
 from algos.policies import SetEmbedding, make_policy, obs_to_torch  # noqa: E402
 from algos.sb3 import SetEmbeddingExtractor, load_swarm_policy_, make_sb3_trpo  # noqa: E402

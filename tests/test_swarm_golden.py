@@ -125,7 +125,9 @@ def test_golden_meta_matches_settings():
 
     path = require_golden() / "swarm_meta.json"
     if not path.exists():
-        pytest.skip("golden meta not available")
+        from system_deps import missing
+
+        missing(f"golden file {path} not available")
     meta = json.loads(path.read_text())["cases"]
     for name, dynamics, comm in RENDEZVOUS:
         kw = meta[name]["kwargs"]
