@@ -192,6 +192,16 @@ def test_history_holds_the_last_eta_action_observation_pairs():
     np.testing.assert_array_equal(obs1[..., 2 * step : 2 * step + 2], np.broadcast_to([0.5, 1.0], (2, 5, 2)))
 
 
+@pytest.mark.parametrize("model", ["sensor", "1D", "2D", "2DSP"])
+def test_observations_are_permutation_equivariant(model):
+    task = _random_link(3, obs_model=model, E=1)
+    perm = np.random.default_rng(0).permutation(task.n_agents)
+    obs = task.observe()
+    pts = task.points[0].copy()
+    task.set_state(0, task.pos[0, perm], task.theta[0, perm], points=pts)
+    np.testing.assert_allclose(task.observe()[0], obs[0, perm], atol=1e-6)
+
+
 # ---------------------------------------------------------------- physics
 def test_differential_drive_settles_at_the_wheel_speeds():
     task = Edge(1, 2)

@@ -220,3 +220,52 @@ def test_mean_sq_penalty_uses_the_unclipped_actions_as_the_original():
     clipped.set_state(0, pos, [0.0, 1.0, 2.0])
     clipped.step(np.clip(raw, -1, 1))
     np.testing.assert_array_equal(clipped.pos, task.pos)  # the dynamics see the clipped actions
+
+
+class _Drift:
+    """A toy motion model: every active agent moves +0.5 in x per step (the seam, not physics)."""
+
+    name, v_max, omega_max, body_radius = "drift", 1.0, 1.0, 1.0
+
+    def bind(self, num_envs, n_agents, geom):
+        self.calls = []
+
+    def set_state(self, env_index, pos, theta, vel, alive):
+        self.calls.append(int(env_index))
+
+    def step(self, pos, theta, vel, actions, move):
+        return np.where(move[..., None], pos + [0.5, 0.0], pos), theta, vel
+
+
+def test_dynamics_seam_takes_another_motion_model():
+    from swarm_envs.dynamics import Dynamics
+
+    class DriftRendezvous(Rendezvous):
+        def _make_dynamics(self, cfg):
+            return _Drift()
+
+    task = DriftRendezvous(2, 3)
+    assert isinstance(task.motion, Dynamics)
+    task.reset(seed=0)
+    assert task.motion.calls == [0, 1]  # the core tells the model about every overwritten copy
+    before = task.pos.copy()
+    task.step(np.zeros(task.action_shape), env_mask=np.array([True, False]))
+    np.testing.assert_array_equal(task.pos[0], before[0] + [0.5, 0.0])
+    np.testing.assert_array_equal(task.pos[1], before[1])
+    with pytest.raises(AttributeError, match="does not use unicycle dynamics"):
+        _ = task.unicycle
+
+
+def test_config_object_or_keywords():
+    from swarm_envs.tasks.rendezvous import RendezvousConfig
+
+    cfg = RendezvousConfig(n_agents=5, dynamics="single", comm_radius=40.0)
+    a, b = Rendezvous(2, config=cfg), Rendezvous(2, 5, dynamics="single", comm_radius=40.0)
+    assert a.config == b.config == cfg and a.n_agents == 5
+    oa, _ = a.reset(seed=1)
+    ob, _ = b.reset(seed=1)
+    np.testing.assert_array_equal(oa["neighbors"], ob["neighbors"])
+    with pytest.raises(TypeError, match="either config or keyword"):
+        Rendezvous(1, config=cfg, torus=True)
+    with pytest.raises(TypeError, match=r"unknown keyword argument\(s\) \['capture_radius'\]"):
+        Rendezvous(1, capture_radius=2.0)
