@@ -1,4 +1,10 @@
-"""``pszoo leaderboard [--db PATH] [--out DIR] [--bbob-summary CSV] [--experiments ...]``."""
+"""``pszoo leaderboard [--db PATH ...] [--out DIR] [--data DIR] [--export] [--bbob-summary CSV] [--experiments ...]``.
+
+The page is rendered from the committed exports of its folder (``<out>/data/*.json.gz``) plus the
+local results stores: a local run adds to the committed results (or replaces a committed run of
+the same seed by a later one) and never erases them. ``--export`` first writes each store's
+experiments into the data folder (what gets committed).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +14,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from benchmarks.leaderboard.data import load_groups, provenance
+from benchmarks.leaderboard.data import build_groups, export_experiment, load_sources, provenance_of
 from benchmarks.leaderboard.ecdf import read_summary
 from benchmarks.leaderboard.render import build, write
 from benchmarks.runner.cli import DEFAULT_DB
@@ -16,13 +22,20 @@ from benchmarks.runner.store import Store
 
 DEFAULT_OUT = "leaderboard"
 DEFAULT_BBOB_SUMMARY = "results/bbob/summary.csv"
+DATA_DIR = "data"
 
 
 def leaderboard_main(argv: Sequence[str]) -> int:
-    """Render the leaderboard from the results store (and the BBOB summary if present)."""
-    p = argparse.ArgumentParser(prog="pszoo leaderboard", description="render leaderboard/ from the results store")
+    """Render the leaderboard from the committed exports and the results stores (and the BBOB summary)."""
+    p = argparse.ArgumentParser(prog="pszoo leaderboard", description="render leaderboard/ from the results")
     p.add_argument("--db", nargs="+", default=[DEFAULT_DB], help=f"results database(s) (default {DEFAULT_DB})")
     p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT}/)")
+    p.add_argument(
+        "--data",
+        default=None,
+        help=f"folder of committed result exports (default OUT/{DATA_DIR}; 'none': stores only)",
+    )
+    p.add_argument("--export", action="store_true", help="first export every experiment of the stores to --data")
     p.add_argument("--bbob-summary", default=DEFAULT_BBOB_SUMMARY, help="BBOB track summary CSV (used if present)")
     p.add_argument("--experiments", nargs="+", default=None, help="only these experiment names")
     p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the tables")
@@ -30,18 +43,47 @@ def leaderboard_main(argv: Sequence[str]) -> int:
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
     p.add_argument("--swarm-eval", default=None, help="folder of `pszoo swarm-eval` results to add (swarm page)")
     args = p.parse_args(argv)
-    groups, prov, experiments = [], {"git_sha": {}, "versions": {}, "status": {}}, {}
-    for db in args.db:
-        if not Path(db).exists():
-            print(f"pszoo leaderboard: no results database at {db}; run `pszoo bench CONFIG` first", file=sys.stderr)
+    out = Path(args.out)
+    data_dir = None if args.data == "none" else Path(args.data) if args.data else out / DATA_DIR
+    dbs = [Path(db) for db in args.db if Path(db).exists()]
+    missing = [db for db in args.db if not Path(db).exists()]
+    has_exports = bool(data_dir and data_dir.is_dir() and any(data_dir.glob("*.json.gz")))
+    if missing and not dbs and not has_exports:
+        print(
+            f"pszoo leaderboard: no results database at {missing[0]}; run `pszoo bench CONFIG` first", file=sys.stderr
+        )
+        return 2
+    for db in missing:
+        print(f"pszoo leaderboard: no results database at {db}; showing the committed results only", file=sys.stderr)
+    if args.export:
+        if data_dir is None:
+            print("pszoo leaderboard: --export needs a data folder (not --data none)", file=sys.stderr)
             return 2
-        with Store(db) as store:
-            groups += load_groups(store, args.experiments)
-            experiments.update(store.experiments())
-            _merge(prov, provenance(store, args.experiments))
+        for db in dbs:
+            with Store(db) as store:
+                for exp in sorted(store.experiments() or {r["experiment"] for r in store.runs()}):
+                    if args.experiments and exp not in args.experiments:
+                        continue
+                    n = export_experiment(store, exp, data_dir / f"{exp}.json.gz")
+                    print(f"exported {n} run(s) of {exp} to {data_dir / (exp + '.json.gz')}")
+    try:
+        sources = load_sources(dbs, data_dir, args.experiments)
+    except ValueError as exc:
+        print(f"pszoo leaderboard: {exc}", file=sys.stderr)
+        return 2
+    groups = build_groups(sources, args.experiments)
+    experiments: dict = {}
+    for src in sources:
+        experiments.update(src.experiments)
+    stores = [Store(db) for db in dbs]
+    try:
+        prov = provenance_of(groups, stores)
+    finally:
+        for st in stores:
+            st.close()
     summary = Path(args.bbob_summary)
     bbob = read_summary(summary) if summary.exists() else None
-    out = Path(args.out)
+    origins = [str(data_dir / "*.json.gz")] if has_exports else []
     sections = build(
         groups,
         out,
@@ -50,7 +92,7 @@ def leaderboard_main(argv: Sequence[str]) -> int:
         reps=args.reps,
         curve_reps=args.curve_reps,
         seed=args.seed,
-        source=", ".join(args.db),
+        source=", ".join([*origins, *map(str, dbs)]),
         experiments=experiments,
         command=shlex.join(["pszoo", "leaderboard", *argv]),
     )
@@ -62,12 +104,3 @@ def leaderboard_main(argv: Sequence[str]) -> int:
     extra = f" + BBOB ECDFs from {summary}" if bbob is not None else ""
     print(f"wrote {md} and {page} ({len(groups)} task table(s){extra})")
     return 0
-
-
-def _merge(into: dict, prov: dict) -> None:
-    for k, n in prov["git_sha"].items():
-        into["git_sha"][k] = into["git_sha"].get(k, 0) + n
-    for k, n in prov["status"].items():
-        into["status"][k] = into["status"].get(k, 0) + n
-    for k, v in prov["versions"].items():
-        into["versions"][k] = sorted(set(into["versions"].get(k, [])) | set(v))

@@ -1,16 +1,28 @@
 """Runs from the results store, grouped for the leaderboard, and their curves on a common grid.
 
 A :class:`Group` is one table of the leaderboard: the ``done`` runs of one experiment on one task
-label at one budget. Within it, runs are keyed by algorithm label. Where a (task, algorithm, seed)
-was run under several configs (a hyper-parameter changed), only the most recent run counts.
+label at one budget. Within it, runs are keyed by row label: the algorithm label, or, where the
+seeds of one algorithm label were run with different hyper-parameters (config hashes),
+``"<label> · config <hash8>"`` — one row per config, never one row mixing them. Where a (task,
+algorithm, seed) was run several times, only the most recent run counts.
+
+Results travel with the repository as *exports*: ``<leaderboard>/data/<experiment>.json.gz``
+(:func:`export_experiment`), the ``done`` runs of one experiment with their provenance and their
+iteration rows at the evaluation points. The leaderboard reads the exports of its folder and
+the local stores (:func:`load_sources`); a local run replaces an exported run of the same
+experiment, task, algorithm, budget and seed only if it finished later, so a local run adds to
+the committed results and never erases them.
 """
 
 from __future__ import annotations
 
+import gzip
+import hashlib
 import json
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -61,8 +73,16 @@ class Group:
 
     @property
     def slug(self) -> str:
+        """File-name stem: the readable labels plus a hash of the exact ones (labels that sanitise
+        alike, e.g. ``f8 x`` and ``f8_x``, still get different files)."""
         raw = f"{self.experiment}-{self.task}-{self.budget}"
-        return "".join(c if c.isalnum() or c in "-_" else "_" for c in raw)
+        digest = hashlib.sha1("\0".join((self.experiment, self.task, str(self.budget))).encode()).hexdigest()[:8]
+        return "".join(c if c.isalnum() or c in "-_" else "_" for c in raw) + "-" + digest
+
+    @property
+    def mixed_configs(self) -> list[str]:
+        """Algorithm labels whose seeds were run with several configs (one row per config)."""
+        return sorted({r["algo"] for rs in self.runs.values() for r in rs if r.get("_row") != r["algo"]})
 
     def seed_counts(self) -> dict[str, int]:
         return {a: len(rs) for a, rs in self.runs.items()}
@@ -78,22 +98,156 @@ class Group:
 
 
 def load_groups(store: Store, experiments: Sequence[str] | None = None) -> list[Group]:
-    """All groups of ``done`` runs (optionally of some experiments), sorted by experiment and task."""
-    latest: dict[tuple[str, str, str, int, int], dict[str, Any]] = {}
-    for r in store.runs(status="done"):
-        if experiments and r["experiment"] not in experiments:
-            continue
-        key = (r["experiment"], r["task"], r["algo"], r["budget"], r["seed"])
-        if key not in latest or (r["finished_at"] or 0) > (latest[key]["finished_at"] or 0):
-            latest[key] = r
+    """All groups of ``done`` runs (optionally of some experiments) of one store."""
+    return build_groups([Source.from_store(store, experiments)], experiments)
+
+
+@dataclass
+class Source:
+    """``done`` runs and their iteration rows from one store or one export."""
+
+    runs: list[dict[str, Any]]
+    iterations: dict[str, list[dict[str, Any]]]
+    experiments: dict[str, dict[str, Any]] = field(default_factory=dict)
+    origin: str = ""
+
+    @classmethod
+    def from_store(cls, store: Store, experiments: Sequence[str] | None = None) -> Source:
+        runs = [r for r in store.runs(status="done") if not experiments or r["experiment"] in experiments]
+        return cls(runs, _LazyIterations(store), store.experiments(), str(store.path))
+
+    @classmethod
+    def from_export(cls, path: Path) -> Source:
+        """Read an export written by :func:`export_experiment` (a clear error if it is not one)."""
+        try:
+            with gzip.open(path, "rt", encoding="utf-8") as fh:
+                doc = json.load(fh)
+        except (OSError, EOFError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{path}: not a leaderboard export (gzip JSON): {exc}") from exc
+        if not isinstance(doc, dict) or doc.get("format") != EXPORT_FORMAT:
+            got = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
+            raise ValueError(f"{path}: expected a leaderboard export of format {EXPORT_FORMAT}, got {got!r}")
+        for key in ("experiment", "runs", "iterations"):
+            if key not in doc:
+                raise ValueError(f"{path}: leaderboard export lacks {key!r}")
+        exps = {doc["experiment"]: doc["info"]} if doc.get("info") else {}
+        return cls(list(doc["runs"]), dict(doc["iterations"]), exps, str(path))
+
+
+class _LazyIterations(dict):
+    """``run_id -> rows`` read from the store on first access of each run."""
+
+    def __init__(self, store: Store) -> None:
+        super().__init__()
+        self._store = store
+
+    def __missing__(self, run_id: str) -> list[dict[str, Any]]:
+        rows = self._store.iterations([run_id])[run_id]
+        self[run_id] = rows
+        return rows
+
+
+def build_groups(sources: Iterable[Source], experiments: Sequence[str] | None = None) -> list[Group]:
+    """Groups of the latest ``done`` run per (experiment, task, algorithm, budget, seed) over sources."""
+    latest: dict[tuple[str, str, str, int, int], tuple[dict[str, Any], Source]] = {}
+    for src in sources:
+        for r in src.runs:
+            if experiments and r["experiment"] not in experiments:
+                continue
+            key = (r["experiment"], r["task"], r["algo"], r["budget"], r["seed"])
+            if key not in latest or (r["finished_at"] or 0) > (latest[key][0]["finished_at"] or 0):
+                latest[key] = (r, src)
+    hashes: dict[tuple[str, str, str, int], set[str]] = defaultdict(set)
+    for (exp, task, algo, budget, _), (r, _) in latest.items():
+        hashes[(exp, task, algo, budget)].add(str(r.get("config_hash") or ""))
     groups: dict[tuple[str, str, int], Group] = {}
-    for (exp, task, algo, budget, _), r in sorted(latest.items()):
+    for (exp, task, algo, budget, _), (r, src) in sorted(latest.items(), key=lambda kv: kv[0]):
         g = groups.setdefault((exp, task, budget), Group(exp, task, r["task_id"], budget, r["budget_unit"]))
-        g.runs.setdefault(algo, []).append(r)
-    iters = store.iterations([r["run_id"] for r in latest.values()])
-    for g in groups.values():
-        g.iterations = {r["run_id"]: iters[r["run_id"]] for rs in g.runs.values() for r in rs}
+        mixed = len(hashes[(exp, task, algo, budget)]) > 1
+        row = f"{algo} · config {str(r.get('config_hash') or '?')[:8]}" if mixed else algo
+        r = {**r, "_row": row}
+        g.runs.setdefault(row, []).append(r)
+        g.iterations[r["run_id"]] = src.iterations[r["run_id"]]
     return [groups[k] for k in sorted(groups)]
+
+
+#: version of the export format written by :func:`export_experiment`
+EXPORT_FORMAT = 1
+#: iteration columns kept in an export (besides ``extra``)
+EXPORT_COLUMNS = ("iteration", "evaluations", *(c for c, _ in CURVE_METRICS if not c.startswith("extra.")))
+
+
+def export_experiment(store: Store, experiment: str, path: Path) -> int:
+    """Add the ``done`` runs of ``experiment`` in ``store`` to the export at ``path``; returns its run count.
+
+    An existing export is merged, never shrunk: per (task, algorithm, budget, seed) the run that
+    finished last is kept, from the store or the export. Iteration rows are kept where the mean
+    was evaluated, plus the first and the last row (the curves are drawn on a 30-point grid, so
+    nothing visible is lost); each keeps the curve columns and ``extra``.
+    """
+    sources = [Source.from_export(path)] if path.exists() else []
+    sources.append(Source.from_store(store, [experiment]))
+    groups = build_groups(sources, [experiment])
+    runs = [{k: v for k, v in r.items() if k != "_row"} for g in groups for rs in g.runs.values() for r in rs]
+    iterations = {}
+    for g in groups:
+        for r in (r for rs in g.runs.values() for r in rs):
+            rows = g.iterations[r["run_id"]]
+            iterations[r["run_id"]] = [
+                {k: row.get(k) for k in (*EXPORT_COLUMNS, "extra")}
+                for i, row in enumerate(rows)
+                if i in (0, len(rows) - 1) or row.get("mean_return") is not None
+            ]
+    info = store.experiments().get(experiment) or next(
+        (s.experiments[experiment] for s in sources if experiment in s.experiments), None
+    )
+    doc = {
+        "format": EXPORT_FORMAT,
+        "experiment": experiment,
+        "info": info,
+        "runs": runs,
+        "iterations": iterations,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with gzip.open(tmp, "wt", encoding="utf-8", compresslevel=9) as fh:
+        json.dump(doc, fh, separators=(",", ":"), sort_keys=True, default=float)
+    tmp.replace(path)
+    return len(runs)
+
+
+def load_sources(dbs: Sequence[Path], data_dir: Path | None, experiments: Sequence[str] | None = None) -> list[Source]:
+    """The exports under ``data_dir`` (``*.json.gz``, sorted) and then the stores ``dbs`` that exist."""
+    sources = []
+    if data_dir is not None and data_dir.is_dir():
+        sources += [Source.from_export(p) for p in sorted(data_dir.glob("*.json.gz"))]
+    for db in dbs:
+        with Store(db) as store:
+            src = Source.from_store(store, experiments)
+            src.iterations = dict(store.iterations([r["run_id"] for r in src.runs]))
+            sources.append(src)
+    return sources
+
+
+def provenance_of(groups: Sequence[Group], stores: Sequence[Store] = ()) -> dict[str, Any]:
+    """Git SHAs and package versions of the shown runs; run statuses of the given stores."""
+    shas: dict[str, int] = defaultdict(int)
+    versions: dict[str, set[str]] = defaultdict(set)
+    for g in groups:
+        for rs in g.runs.values():
+            for r in rs:
+                shas[r.get("git_sha") or "unknown"] += 1
+                for k, v in json.loads(r.get("versions_json") or "{}").items():
+                    versions[k].add(v)
+    status: dict[str, int] = defaultdict(int)
+    for store in stores:
+        for r in store.runs(status=None):
+            status[r["status"]] += 1
+    return {
+        "git_sha": dict(shas),
+        "versions": {k: sorted(v) for k, v in sorted(versions.items())},
+        "status": dict(status),
+    }
 
 
 def provenance(store: Store, experiments: Sequence[str] | None = None) -> dict[str, Any]:

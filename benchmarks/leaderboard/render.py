@@ -2,7 +2,11 @@
 
 The page content is built once as a list of :class:`Section` objects, then rendered twice: to
 ``README.md`` (GitHub Markdown) and to ``index.html`` (inline CSS, no scripts, images as relative
-``plots/*.png`` files, so it works from ``file://``).
+``plots/*.png`` files, so it works from ``file://``). It opens with a summary (one line per
+experiment: tasks, budget, best algorithm, the thesis claims it checks, linked to the claims
+table), a table of contents and the claims table (:mod:`benchmarks.leaderboard.claims`); every
+heading has the anchor GitHub gives it, in both renderings. Numbers carry three significant
+figures (integers in full).
 """
 
 from __future__ import annotations
@@ -10,6 +14,7 @@ from __future__ import annotations
 import datetime as dt
 import html
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +23,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from benchmarks.leaderboard import claims as claims_mod
 from benchmarks.leaderboard import plots
 from benchmarks.leaderboard.data import Group
 from benchmarks.leaderboard.ecdf import ecdfs
@@ -41,19 +47,43 @@ class Section:
 
     title: str
     level: int = 2
-    paragraphs: list[str] = field(default_factory=list)
+    paragraphs: list[str] = field(default_factory=list)  # may hold Markdown links [text](target)
     tables: list[Table] = field(default_factory=list)
     images: list[tuple[str, str]] = field(default_factory=list)  # (relative path, alt text)
+    bullets: list[str] = field(default_factory=list)  # a list after the paragraphs (links allowed)
+
+
+def anchor(title: str) -> str:
+    """The anchor GitHub gives a heading: lower case, punctuation dropped, spaces to hyphens."""
+    kept = "".join(c for c in title.lower() if c.isalnum() or c in " -_")
+    return kept.replace(" ", "-")
+
+
+def anchors(sections: Sequence[Section]) -> list[str]:
+    """Unique anchors of the sections' headings, numbered as GitHub does (``x``, ``x-1``, ...)."""
+    seen: dict[str, int] = {}
+    out = []
+    for sec in sections:
+        a = anchor(sec.title)
+        n = seen.get(a, 0)
+        seen[a] = n + 1
+        out.append(a if n == 0 else f"{a}-{n}")
+    return out
 
 
 def fmt(x: float) -> str:
-    """Compact number: 4 significant digits, scientific for very large/small magnitudes."""
+    """Three significant figures (``0.0469``, ``142``, ``1.23e+06``); integral values below 1e7 in
+    full with thousands separators (``64,000``), since budgets and counts are exact."""
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "–"
+    if isinstance(x, float) and math.isinf(x):
+        return "∞" if x > 0 else "−∞"
     ax = abs(x)
+    if float(x).is_integer() and ax < 1e7:
+        return f"{int(x):,}"
     if ax and (ax >= 1e5 or ax < 1e-3):
-        return f"{x:.3e}"
-    return f"{x:.4g}"
+        return f"{x:.2e}"
+    return f"{float(f'{x:.3g}'):g}" if ax >= 100 else f"{x:.3g}"
 
 
 def cell(e: Estimate | None) -> str:
@@ -144,6 +174,14 @@ def build(
     sections = [intro]
     if not groups:
         intro.paragraphs.append("No finished runs in the store yet.")
+    # the claims table once any chapter-5 experiment is shown (then every claim, run or not)
+    shown = {g.experiment for g in groups}
+    has_ch5 = any(c.experiment in shown for c in claims_mod.CHAPTER_5)
+    verdicts = claims_mod.evaluate(claims_mod.CHAPTER_5, groups) if has_ch5 else []
+    summary = summary_section(groups, experiments or {}, verdicts, out_dir)
+    sections.append(summary)
+    if verdicts:
+        sections.append(claims_section(verdicts))
     for exp in sorted({g.experiment for g in groups}):
         head = Section(f"Experiment {exp}", level=2)
         info = (experiments or {}).get(exp)
@@ -161,6 +199,12 @@ def build(
         for g in (g for g in groups if g.experiment == exp and not is_swarm_group(g)):
             s = Section(f"{g.task} — {g.task_id}", level=3)
             s.paragraphs.append(f"{g.label()}.")
+            if g.mixed_configs:
+                s.paragraphs.append(
+                    "Rows marked `· config <hash>`: the seeds of "
+                    + ", ".join(g.mixed_configs)
+                    + " were run with different hyper-parameters (config hashes); each config is its own row."
+                )
             s.tables.append(group_table(g, reps, seed))
             img = plots.learning_curves(g, plot_dir / f"curves-{g.slug}.png", reps=curve_reps, seed=seed)
             s.images.append((f"{PLOTS_DIR}/{img.name}", f"learning curves of {exp} / {g.task}, {g.label()}"))
@@ -168,7 +212,93 @@ def build(
     if bbob is not None and len(bbob):
         sections.extend(bbob_sections(bbob, plot_dir))
     sections.append(provenance_section(provenance))
+    sections.insert(sections.index(summary) + 1, contents_section(sections))
     return sections
+
+
+#: leaderboards rendered into sub-folders of the page's folder (name -> what they show)
+SUB_BOARDS = {"swarm": "swarm learning, thesis ch. 4 (rendered from `results/swarm.sqlite`)"}
+
+
+def summary_section(
+    groups: Sequence[Group],
+    experiments: dict[str, dict[str, Any]],
+    verdicts: Sequence[tuple[claims_mod.Claim, claims_mod.Verdict]],
+    out_dir: Path,
+) -> Section:
+    """One line per experiment: its tasks and budget, the best algorithm per task, its claims."""
+    s = Section("Summary", level=2)
+    claims_link = f"[claims table](#{anchor(CLAIMS_TITLE)})"
+    for exp in sorted({g.experiment for g in groups}):
+        gs = [g for g in groups if g.experiment == exp]
+        desc = str((experiments.get(exp) or {}).get("description") or "").split(" — ")[0]
+        best = []
+        for g in gs:
+            ranked = [a for a in g.runs if _final_mean(g, a) is not None]
+            if ranked:
+                top = max(ranked, key=lambda a: _final_mean(g, a))  # type: ignore[arg-type, return-value]
+                best.append(f"{g.task}: {top}")
+        budgets = sorted({g.label() for g in gs})
+        line = f"**[{exp}](#{anchor('Experiment ' + exp)})**" + (f" ({desc})" if desc else "")
+        line += f" — {len(gs)} task(s), {' / '.join(budgets)}; best by the return of the mean: " + (
+            "; ".join(best) or "–"
+        )
+        mine = [v for c, v in verdicts if c.experiment == exp]
+        if mine:
+            counts: dict[str, int] = {}
+            for v in mine:
+                counts[v.verdict] = counts.get(v.verdict, 0) + 1
+            line += " — thesis claims: " + ", ".join(f"{n} {k}" for k, n in counts.items()) + f" ({claims_link})"
+        s.bullets.append(line)
+    for name, what in SUB_BOARDS.items():
+        if (out_dir / name / "README.md").exists():
+            s.bullets.append(
+                f"**[{name}]({name}/README.md)** — {what}: its own page, [{name}/README.md]({name}/README.md)"
+            )
+    if not s.bullets:
+        s.paragraphs.append("No experiments yet.")
+    return s
+
+
+def _final_mean(g: Group, algo: str) -> float | None:
+    vals = [float(r["final_mean_return"]) for r in g.runs[algo] if r.get("final_mean_return") is not None]
+    if not vals:
+        return None
+    v = float(np.mean(sorted(vals)[len(vals) // 4 : len(vals) - len(vals) // 4] or vals))  # IQM
+    return v
+
+
+CLAIMS_TITLE = "Thesis claims of chapter 5"
+
+
+def claims_section(verdicts: Sequence[tuple[claims_mod.Claim, claims_mod.Verdict]]) -> Section:
+    """The claims table: each chapter-5 claim, what we measured (with its budget), whether it holds."""
+    s = Section(CLAIMS_TITLE, level=2)
+    s.paragraphs.append(
+        "Each claim of thesis chapter 5 checked on the results below: IQM [95 % CI] over seeds of the final "
+        "values; *holds* = ordered as claimed with non-overlapping CIs (or the stated level reached), "
+        "*not significant* = ordered as claimed but the CIs overlap, *does not hold* = the opposite order, "
+        "*not run* = no finished runs here. Verdicts are for our budgets, stated per row (often below the "
+        "thesis's)."
+    )
+    rows = [[c.source, c.statement, v.measured, v.budget or "–", v.verdict] for c, v in verdicts]
+    s.tables.append(
+        Table(
+            "thesis chapter-5 claims against the measured results",
+            ["source", "claim", "measured", "budget", "holds?"],
+            rows,
+        )
+    )
+    return s
+
+
+def contents_section(sections: Sequence[Section]) -> Section:
+    """Table of contents: links to every level-2 and level-3 heading (after the title)."""
+    s = Section("Contents", level=2)
+    for sec, a in zip(sections, anchors(sections)):
+        if sec.level in (2, 3) and sec.title != "Contents":
+            s.bullets.append(("  " if sec.level == 3 else "") + f"[{sec.title}](#{a})")
+    return s
 
 
 def bbob_sections(df: pd.DataFrame, plot_dir: Path) -> list[Section]:
@@ -212,7 +342,18 @@ def provenance_section(prov: dict[str, Any]) -> Section:
 
 # --------------------------------------------------------------------------- writers
 def _md_cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
+    return text.replace("|", "\\|").replace("\n", " ").replace("<", "&lt;").replace(">", "&gt;")
+
+
+_LINK = re.compile(r"\[([^\]]+)\]\(([^)\s]+)\)")
+_BOLD = re.compile(r"\*\*(.+?)\*\*")
+
+
+def _inline_html(text: str) -> str:
+    """Escaped text with its Markdown links and bold turned into HTML."""
+    out = html.escape(text)
+    out = _LINK.sub(lambda m: f'<a href="{m.group(2)}">{m.group(1)}</a>', out)
+    return _BOLD.sub(lambda m: f"<strong>{m.group(1)}</strong>", out)
 
 
 def to_markdown(sections: Sequence[Section]) -> str:
@@ -222,6 +363,9 @@ def to_markdown(sections: Sequence[Section]) -> str:
         out += ["#" * s.level + " " + s.title, ""]
         for p in s.paragraphs:
             out += [p, ""]
+        if s.bullets:
+            out += [b[: len(b) - len(b.lstrip(" "))] + "- " + b.lstrip(" ") for b in s.bullets]
+            out.append("")
         for t in s.tables:
             out += [f"*{_md_cell(t.caption)}*", ""]
             out.append("| " + " | ".join(_md_cell(h) for h in t.header) + " |")
@@ -243,6 +387,7 @@ th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th { background: #f0f0f0; } td:nth-child(2) { text-align: left; font-weight: 600; }
 tbody tr:nth-child(even) { background: #fafafa; }
 img { max-width: 100%; height: auto; display: block; margin: 0.5em 0 1.5em; border: 1px solid #eee; }
+li.sub { margin-left: 1.5em; list-style: circle; }
 """
 
 
@@ -250,9 +395,14 @@ def to_html(sections: Sequence[Section], title: str = "policy-search-zoo leaderb
     """A self-contained HTML page (inline CSS, no scripts, relative image paths)."""
     e = html.escape
     body: list[str] = []
-    for s in sections:
-        body.append(f"<h{s.level}>{e(s.title)}</h{s.level}>")
-        body += [f"<p>{e(p)}</p>" for p in s.paragraphs]
+    for s, a in zip(sections, anchors(sections)):
+        body.append(f'<h{s.level} id="{e(a)}">{e(s.title)}</h{s.level}>')
+        body += [f"<p>{_inline_html(p)}</p>" for p in s.paragraphs]
+        if s.bullets:
+            items = "".join(
+                f"<li{' class=sub' if b.startswith(' ') else ''}>{_inline_html(b.strip())}</li>" for b in s.bullets
+            )
+            body.append(f"<ul>{items}</ul>")
         for t in s.tables:
             body.append(f"<table><caption>{e(t.caption)}</caption>")
             body.append("<thead><tr>" + "".join(f"<th>{e(h)}</th>" for h in t.header) + "</tr></thead><tbody>")

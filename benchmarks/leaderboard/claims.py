@@ -1,0 +1,272 @@
+"""The thesis's chapter-5 claims, checked against the measured results (the leaderboard's claims table).
+
+Each :class:`Claim` names a figure or table of thesis chapter 5, states what the thesis says in one
+sentence, and checks it on the leaderboard's groups: it returns what was measured (IQM [95 % CI]
+over seeds of final values, with the budget and seed count) and a verdict:
+
+* ``holds`` — the stated ordering holds and the 95 % CIs do not overlap (or a stated level is met);
+* ``not significant`` — the point estimates are ordered as stated but the CIs overlap;
+* ``does not hold`` — the point estimates contradict the statement;
+* ``not run`` — the experiment, task or one of the algorithms has no finished runs here.
+
+Verdicts are about *our* budget (stated beside each), which may be below the thesis's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from benchmarks.leaderboard.data import Group
+from benchmarks.leaderboard.stats import Estimate, iqm_ci
+
+HOLDS, NOT_SIGNIFICANT, FAILS, NOT_RUN = "holds", "not significant", "does not hold", "not run"
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What a claim's check measured and whether the claim holds."""
+
+    measured: str
+    verdict: str
+    budget: str = ""
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One thesis claim: where it is made, what it says, which experiment checks it and how."""
+
+    source: str  # "Fig. 5.7", "Table 5.1", ...
+    statement: str
+    experiment: str
+    check: Callable[[Sequence[Group]], Verdict]
+
+
+# --------------------------------------------------------------------------- helpers
+def _fmt(x: float) -> str:
+    from benchmarks.leaderboard.render import fmt
+
+    return fmt(x)
+
+
+def _est(e: Estimate) -> str:
+    return f"{_fmt(e.value)} [{_fmt(e.low)}, {_fmt(e.high)}]"
+
+
+def _group(groups: Sequence[Group], experiment: str, task: str | None = None) -> Group | None:
+    for g in groups:
+        if g.experiment == experiment and (task is None or g.task == task):
+            return g
+    return None
+
+
+def final(group: Group, algo: str, key: str, reps: int = 1000) -> Estimate | None:
+    """IQM [95 % CI] over seeds of a run-level final metric of one algorithm (None if not run)."""
+    runs = group.runs.get(algo)
+    if not runs:
+        return None
+    if key == "opt_ms_per_iter":
+        vals = [1000.0 * r["opt_time"] / r["n_iterations"] for r in runs if r.get("opt_time") and r.get("n_iterations")]
+    else:
+        vals = [float(r[key]) for r in runs if r.get(key) is not None]
+    if not vals:
+        return None
+    return iqm_ci({algo: np.asarray(vals, dtype=np.float64)}, reps=reps, seed=0)[algo]
+
+
+def compare(a: Estimate, b: Estimate, greater: bool = True) -> str:
+    """Verdict of "a > b" (``greater``) or "a < b" with CIs."""
+    if greater:
+        if a.low > b.high:
+            return HOLDS
+        return NOT_SIGNIFICANT if a.value > b.value else FAILS
+    if a.high < b.low:
+        return HOLDS
+    return NOT_SIGNIFICANT if a.value < b.value else FAILS
+
+
+def worst(*verdicts: str) -> str:
+    """The weakest of several verdicts (all must hold for the conjunction to hold)."""
+    order = [NOT_RUN, FAILS, NOT_SIGNIFICANT, HOLDS]
+    return min(verdicts, key=order.index)
+
+
+def _ordered(
+    experiment: str, task: str, key: str, better: str, worse: Sequence[str], label: str, greater: bool = True
+) -> Callable[[Sequence[Group]], Verdict]:
+    """Check "``better`` has a higher (``greater``) / lower final ``key`` than each of ``worse``"."""
+
+    def check(groups: Sequence[Group]) -> Verdict:
+        g = _group(groups, experiment, task)
+        if g is None:
+            return Verdict(f"no finished runs of {experiment}/{task}", NOT_RUN)
+        eb = final(g, better, key)
+        parts, verdicts = [], []
+        if eb is None:
+            return Verdict(f"{better} not run", NOT_RUN, g.label())
+        parts.append(f"{better} {_est(eb)}")
+        for w in worse:
+            ew = final(g, w, key)
+            if ew is None:
+                parts.append(f"{w} not run")
+                verdicts.append(NOT_RUN)
+                continue
+            parts.append(f"{w} {_est(ew)}")
+            verdicts.append(compare(eb, ew, greater))
+        return Verdict(f"{label}: " + "; ".join(parts), worst(*verdicts) if verdicts else NOT_RUN, g.label())
+
+    return check
+
+
+def _level(
+    experiment: str, task: str, algo: str, key: str, threshold: float, label: str, above: bool = True
+) -> Callable[[Sequence[Group]], Verdict]:
+    """Check "``algo``'s final ``key`` is above (below) ``threshold``" with its CI."""
+
+    def check(groups: Sequence[Group]) -> Verdict:
+        g = _group(groups, experiment, task)
+        e = None if g is None else final(g, algo, key)
+        if g is None or e is None:
+            return Verdict(f"{algo} on {experiment}/{task} not run", NOT_RUN, "" if g is None else g.label())
+        ok = e.low > threshold if above else e.high < threshold
+        point = e.value > threshold if above else e.value < threshold
+        verdict = HOLDS if ok else NOT_SIGNIFICANT if point else FAILS
+        return Verdict(f"{label} of {algo}: {_est(e)}", verdict, g.label())
+
+    return check
+
+
+def _all(*checks: Callable[[Sequence[Group]], Verdict]) -> Callable[[Sequence[Group]], Verdict]:
+    def check(groups: Sequence[Group]) -> Verdict:
+        vs = [c(groups) for c in checks]
+        budgets = sorted({v.budget for v in vs if v.budget})
+        return Verdict(" — ".join(v.measured for v in vs), worst(*(v.verdict for v in vs)), " / ".join(budgets))
+
+    return check
+
+
+def _table_5_1(groups: Sequence[Group]) -> Verdict:
+    """Optimizer time per iteration on the hole reacher (dense, deterministic): the thesis's order."""
+    g = _group(groups, "hole_reacher", "dense_deterministic")
+    if g is None:
+        return Verdict("no finished hole_reacher/dense_deterministic runs", NOT_RUN)
+    est = {a: final(g, a, "opt_ms_per_iter") for a in ("cma_es", "cas_more", "more_ls", "more")}
+    shown = "; ".join(f"{a} {_est(e)} ms" for a, e in est.items() if e is not None)
+    missing = [a for a, e in est.items() if e is None]
+    if est["cma_es"] is None or est["cas_more"] is None:
+        return Verdict(shown or "not run", NOT_RUN, g.label())
+    v = compare(est["cma_es"], est["cas_more"], greater=False)  # CMA-ES is the cheapest
+    if est["more"] is not None:
+        v = worst(v, compare(est["more"], est["cas_more"], greater=True))  # the original MORE the dearest
+        ratio = est["more"].value / est["cas_more"].value
+        shown += f"; MORE / CAS-MORE = {_fmt(ratio)}x (thesis: 2.25 s / 0.011 s = 205x)"
+    if missing:
+        shown += f"; not run: {', '.join(missing)}"
+    return Verdict(f"optimizer ms/iter: {shown}", v, g.label())
+
+
+HR = "hole_reacher"
+CHAPTER_5: tuple[Claim, ...] = (
+    Claim(
+        "Fig. 5.5",
+        "CAS-MORE beats the original MORE on BBOB (20-D, 10 000 n evaluations, almost all functions)",
+        "quick",
+        _ordered(
+            "quick",
+            "bbob_f8",
+            "final_mean_return",
+            "cas_more",
+            ["more"],
+            "f8 5-D, f − f_opt of the mean (higher = −f closer to 0)",
+        ),
+    ),
+    Claim(
+        "Fig. 5.7 (dense, noise-free)",
+        "CAS-MORE reaches into the hole with fewer colliding samples than CMA-ES",
+        HR,
+        _ordered(
+            HR,
+            "dense_deterministic",
+            "final_collision_rate",
+            "cas_more",
+            ["cma_es"],
+            "collision rate of the samples",
+            greater=False,
+        ),
+    ),
+    Claim(
+        "Fig. 5.7 (dense, noisy)",
+        "under noise CMA-ES ends up colliding; CAS-MORE is hardly affected (fewer collisions, better return)",
+        HR,
+        _all(
+            _ordered(
+                HR, "dense_noisy", "final_collision_rate", "cas_more", ["cma_es"], "collision rate", greater=False
+            ),
+            _ordered(HR, "dense_noisy", "final_sample_return", "cas_more", ["cma_es"], "sample return"),
+        ),
+    ),
+    Claim(
+        "Fig. 5.7 (sparse, noise-free)",
+        "CAS-MORE consistently optimizes towards well-performing distributions, ahead of CMA-ES",
+        HR,
+        _ordered(HR, "sparse_deterministic", "final_sample_return", "cas_more", ["cma_es"], "sample return"),
+    ),
+    Claim(
+        "Fig. 5.7 (sparse, noisy)",
+        "CAS-MORE finds the policies with the best performance",
+        HR,
+        _ordered(
+            HR, "sparse_noisy", "final_mean_return", "cas_more", ["cma_es", "more", "more_ls"], "return of the mean"
+        ),
+    ),
+    Claim(
+        "Fig. 5.9",
+        "table tennis: CAS-MORE returns ~90 % of the balls into the target zone, CMA-ES ~60 %",
+        "table_tennis",
+        _all(
+            _level("table_tennis", "table_tennis", "cas_more", "final_success_rate", 0.8, "success rate"),
+            _ordered("table_tennis", "table_tennis", "final_success_rate", "cas_more", ["cma_es"], "success rate"),
+        ),
+    ),
+    Claim(
+        "Fig. 5.11",
+        "beerpong: CAS-MORE gives the best trade-off; the original MORE beats MORE-LS",
+        "beerpong",
+        _all(
+            _ordered(
+                "beerpong",
+                "beerpong",
+                "final_mean_return",
+                "cas_more",
+                ["cma_es", "more", "more_ls"],
+                "return of the mean",
+            ),
+            _ordered("beerpong", "beerpong", "final_mean_return", "more", ["more_ls"], "return of the mean"),
+        ),
+    ),
+    Claim(
+        "Fig. 5.13",
+        "hopper jump: CAS-MORE and MORE-LS solve the task; CMA-ES fails under noise",
+        "hopper_jump",
+        _all(
+            _level("hopper_jump", "hopper_jump", "cas_more", "final_success_rate", 0.5, "success rate"),
+            _ordered("hopper_jump", "hopper_jump", "final_success_rate", "cas_more", ["cma_es"], "success rate"),
+        ),
+    ),
+    Claim(
+        "Table 5.1",
+        "time per iteration without sampling: CMA-ES < CAS-MORE ≈ MORE-LS ≪ original MORE",
+        HR,
+        _table_5_1,
+    ),
+)
+
+
+def evaluate(claims: Sequence[Claim], groups: Sequence[Group]) -> list[tuple[Claim, Verdict]]:
+    """Each claim with its verdict on ``groups``."""
+    return [(c, c.check(groups)) for c in claims]
+
+
+__all__ = ["CHAPTER_5", "Claim", "Verdict", "compare", "evaluate", "final", "worst"]
