@@ -80,7 +80,14 @@ def render_main(argv: Sequence[str]) -> int:
         if swarm_only:
             p.error(f"{', '.join(swarm_only)} only apply to swarm tasks")
         fn = registry.load_entry_point("episodic_envs.rendering:render_episode_gif")
-        fn(args.task, args.out, params=args.params, seed=args.seed, fps=args.fps)
+        env = registry.make(args.task)
+        try:
+            fn(env, args.out, params=args.params, seed=args.seed, fps=args.fps)
+        except ValueError as exc:
+            print(f"pszoo render: {exc}", file=sys.stderr)
+            return 2
+        finally:
+            env.close()
     print(f"wrote {args.out}")
     return 0
 

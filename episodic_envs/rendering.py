@@ -99,33 +99,26 @@ def load_params(params: str | Path | Sequence[float] | np.ndarray | None, dim: i
 
 
 def render_episode_gif(
-    task_id: str,
+    env: Any,
     out: str | Path,
     params: str | Path | Sequence[float] | np.ndarray | None = None,
     seed: int = 0,
     fps: int = 20,
     max_frames: int = 50,
-    **make_kwargs: Any,
 ) -> Path:
-    """Render one episode of an episodic task with ``params`` (default zeros) to a GIF at ``out``."""
-    import gymnasium as gym
+    """Render one episode of a black-box episodic env (e.g. ``gym.make("pszoo/HoleReacherProMP-v0")``;
+    wrappers are looked through) with ``params`` (default zeros) to a GIF at ``out``."""
     from PIL import Image
 
-    import registry  # noqa: F401  (registers the pszoo ids)
-
-    if fps < 1:
+    if isinstance(fps, bool) or not isinstance(fps, int) or fps < 1:
         raise ValueError(f"fps must be a positive int, got {fps!r}")
-    env = gym.make(task_id, **make_kwargs)
-    try:
-        base = env.unwrapped
-        if not hasattr(base, "render_frames"):
-            raise ValueError(f"task {task_id!r} is not a black-box episodic task (no render_frames)")
-        vec = load_params(params, base.param_dim)
-        n_steps = int(getattr(base, "n_steps", max_frames))
-        every = max(1, -(-n_steps // max_frames))
-        frames = base.render_frames(vec, seed=seed, every=every)
-    finally:
-        env.close()
+    base = getattr(env, "unwrapped", env)
+    if not hasattr(base, "render_frames"):
+        raise ValueError(f"{type(base).__name__} is not a black-box episodic task (no render_frames)")
+    vec = load_params(params, base.param_dim)
+    n_steps = int(getattr(base, "n_steps", max_frames))
+    every = max(1, -(-n_steps // max_frames))
+    frames = base.render_frames(vec, seed=seed, every=every)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     images = [Image.fromarray(f) for f in frames]
