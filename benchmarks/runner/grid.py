@@ -19,6 +19,7 @@ from typing import Any
 
 import registry
 from benchmarks.runner.experiment import AlgoEntry, Experiment, TaskEntry
+from benchmarks.runner.tasks import is_bbob_id
 
 
 @dataclass(frozen=True)
@@ -119,7 +120,7 @@ def expand(
                 continue
             s = trial_settings(exp, t, a)
             origin: dict[str, Any] = {
-                "task": registry.task_spec(t.id).origin,
+                "task": "builtin" if is_bbob_id(t.id) else registry.task_spec(t.id).origin,  # COCO's suite
                 "algo": registry.algo_spec(a.algo).origin,
             }
             replaced = [name for name in (t.id, a.algo) if registry.replaces_builtin(name)]
