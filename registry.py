@@ -397,87 +397,13 @@ def _load_plugins() -> None:
 
 # ------------------------------------------------------------------- built-in tasks
 def _builtin_tasks() -> None:
-    from swarm_envs.tasks import TASKS as SWARM_TASKS  # the swarm task table (no task code imported)
+    from episodic_envs.tasks import TASKS as EPISODIC_TASKS  # the task tables (no task code imported)
+    from swarm_envs.tasks import TASKS as SWARM_TASKS
 
-    ns = NAMESPACE
     for entry in SWARM_TASKS:
         register_task(entry.id, "swarm", entry.entry_point, dict(entry.kwargs), entry.description)
-    hr = "episodic_envs.tasks.hole_reacher"
-    register_task(
-        f"{ns}/HoleReacherProMP-v0",
-        "episodic",
-        f"{hr}:HoleReacherProMPEnv",
-        description="5-link planar arm into a hole, ProMP 15 params (thesis 5.5.2, B.5.1)",
-    )
-    register_task(
-        f"{ns}/HoleReacher-v0",
-        "episodic",
-        f"{hr}:HoleReacherEnv",
-        description="step-based twin of HoleReacherProMP",
-        max_episode_steps=200,
-    )
-    mhr = "episodic_envs.tasks.multi_hole_reacher"
-    register_task(
-        f"{ns}/MultiHoleReacherProMP-v0",
-        "episodic",
-        f"{mhr}:MultiHoleReacherProMPEnv",
-        description="n planar arms sharing one hole, 15 params per arm (thesis 6.1.3)",
-    )
-    register_task(
-        f"{ns}/MultiHoleReacher-v0",
-        "episodic",
-        f"{mhr}:MultiHoleReacherEnv",
-        description="step-based twin of MultiHoleReacherProMP",
-        max_episode_steps=200,
-    )
-    tt = "episodic_envs.tasks.table_tennis"
-    register_task(
-        f"{ns}/TableTennisProMP-v0",
-        "episodic",
-        f"{tt}:TableTennisProMPEnv",
-        description="7-DoF WAM returns a ball to the far edge, ProMP 14 params (B.5.2)",
-    )
-    register_task(
-        f"{ns}/TableTennis-v0",
-        "episodic",
-        f"{tt}:TableTennisEnv",
-        description="step-based twin of TableTennisProMP",
-        max_episode_steps=350,
-    )
-    bp = "episodic_envs.tasks.beerpong"
-    register_task(
-        f"{ns}/BeerPongProMP-v0",
-        "episodic",
-        f"{bp}:BeerPongProMPEnv",
-        description="WAM throws a ball into a cup after one bounce, ProMP 12 params (B.5.3)",
-    )
-    register_task(
-        f"{ns}/BeerPong-v0",
-        "episodic",
-        f"{bp}:BeerPongEnv",
-        description="step-based twin of BeerPongProMP",
-        max_episode_steps=300,
-    )
-    hj = "episodic_envs.tasks.hopper_jump"
-    register_task(
-        f"{ns}/HopperJumpProMP-v0",
-        "episodic",
-        f"{hj}:HopperJumpProMPEnv",
-        description="Gymnasium Hopper jumps onto a box, ProMP 9 params (B.5.4)",
-    )
-    register_task(
-        f"{ns}/HopperJump-v0",
-        "episodic",
-        f"{hj}:HopperJumpEnv",
-        description="step-based twin of HopperJumpProMP",
-        max_episode_steps=250,
-    )
-    register_task(
-        f"{ns}/ReacherProMP-v0",
-        "episodic",
-        "episodic_envs.wrappers:make_reacher_promp",
-        description="Gymnasium Reacher-v5 behind the generic ProMP black-box wrapper",
-    )
+    for e in EPISODIC_TASKS:
+        register_task(e.id, "episodic", e.entry_point, description=e.description, max_episode_steps=e.max_episode_steps)
 
 
 # -------------------------------------------------------------- built-in algorithms
