@@ -140,6 +140,7 @@ def test_claim_verdicts() -> None:
     assert claims.compare(b, a, greater=False) == claims.HOLDS
     assert claims.worst(claims.HOLDS, claims.NOT_SIGNIFICANT) == claims.NOT_SIGNIFICANT
     assert claims.worst(claims.HOLDS, claims.NOT_RUN) == claims.NOT_RUN
+
     # on groups: CAS-MORE with fewer colliding samples than CMA-ES on hole_reacher/dense_deterministic
     def row(algo: str, seed: int, coll: float) -> dict:
         return {**_run_row(seed, "h", 0.0), "run_id": f"{algo}{seed}", "algo": algo, "experiment": "hole_reacher",

@@ -196,9 +196,14 @@ def test_hopper_kneeling_on_the_box_edge_is_no_success() -> None:
     import registry  # noqa: F401
 
     kneel = np.array([-2.331, 2.125, 0.861, 1.406, 0.743, -1.626, 2.392, -2.893, -2.328])
+    from episodic_envs.tasks import hopper_jump as hj
+
     env = gym.make("pszoo/HopperJumpProMP-v0", noisy=False, n_threads=1).unwrapped
-    out = env.evaluate(kneel[None], seeds=0)
+    out = env.evaluate(kneel[None], seeds=0, return_trajectories=True)
     env.close()
+    # hand check on the recorded trajectory: at T the sole (under the foot's centre) is in front of
+    # the box's near edge, so the foot cannot be standing on the top
+    assert out["sole"][0, -1, 0] < hj.BOX_X_NOMINAL - hj.BOX_HALF_LENGTH
     assert out["other_part_on_box"][0] and not out["foot_on_box_top"][0]
     assert out["healthy"][0] and out["final_height"][0] > 0.7 + out["box_height"][0]  # thesis-healthy, yet kneeling
     assert not out["is_success"][0] and out["return"][0] < 11.0

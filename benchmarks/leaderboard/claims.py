@@ -149,17 +149,20 @@ def _all(*checks: Callable[[Sequence[Group]], Verdict]) -> Callable[[Sequence[Gr
 
 def _table_5_1(groups: Sequence[Group]) -> Verdict:
     """Optimizer time per iteration on the hole reacher (dense, deterministic): the thesis's order."""
-    g = _group(groups, "hole_reacher", "dense_deterministic")
+    g = _group(groups, "table5_1", "dense_deterministic")
     if g is None:
-        return Verdict("no finished hole_reacher/dense_deterministic runs", NOT_RUN)
-    est = {a: final(g, a, "opt_ms_per_iter") for a in ("cma_es", "cas_more", "more_ls", "more")}
+        return Verdict("no finished table5_1/dense_deterministic runs", NOT_RUN)
+    names = ("cma_es", "cas_more", "more_ls", "more", "bbrl_ppo", "bbrl_trpl")
+    est = {a: final(g, a, "opt_ms_per_iter") for a in names}
     shown = "; ".join(f"{a} {_est(e)} ms" for a, e in est.items() if e is not None)
     missing = [a for a, e in est.items() if e is None]
     if est["cma_es"] is None or est["cas_more"] is None:
         return Verdict(shown or "not run", NOT_RUN, g.label())
     v = compare(est["cma_es"], est["cas_more"], greater=False)  # CMA-ES is the cheapest
+    for dear in ("more", "bbrl_ppo", "bbrl_trpl"):  # each far dearer than CAS-MORE
+        if est[dear] is not None:
+            v = worst(v, compare(est[dear], est["cas_more"], greater=True))
     if est["more"] is not None:
-        v = worst(v, compare(est["more"], est["cas_more"], greater=True))  # the original MORE the dearest
         ratio = est["more"].value / est["cas_more"].value
         shown += f"; MORE / CAS-MORE = {_fmt(ratio)}x (thesis: 2.25 s / 0.011 s = 205x)"
     if missing:
@@ -257,8 +260,8 @@ CHAPTER_5: tuple[Claim, ...] = (
     ),
     Claim(
         "Table 5.1",
-        "time per iteration without sampling: CMA-ES < CAS-MORE ≈ MORE-LS ≪ original MORE",
-        HR,
+        "time per iteration without sampling: CMA-ES < CAS-MORE ≈ MORE-LS ≪ BBRL-PPO < BBRL-TRPL < original MORE",
+        "table5_1",
         _table_5_1,
     ),
 )

@@ -1,0 +1,98 @@
+"""Thesis Table 6.1 beside the measured time per iteration: surrogate sizes for n arms x 15 parameters.
+
+For n = 4, 8, 16 arms (60, 120, 240 parameters) the number of surrogate coefficients of each model
+kind (linear, diagonal, block-diagonal with one 15-block per arm, full; thesis Table 6.1), and the
+measured optimizer time per iteration (ask + tell, no episodes) of factorized CAS-MORE (block
+model) and CAS-MORE (full model) with 64 samples per iteration and their default reward buffers
+(1.5 x the model's coefficients), on a random quadratic objective once each buffer is full enough
+for its richest model. One BLAS thread. Both timings come from the same run (compare them, not
+numbers from other runs)::
+
+    python -m benchmarks.perf.multi_arm_models [--arms 4 8] [--iters 3] [--skip-full 8 16]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+import registry  # noqa: E402
+from algos.more.surrogate import n_parameters  # noqa: E402
+
+BLOCK = 15  # ProMP parameters per arm (3 basis x 5 joints)
+POPSIZE = 64
+
+
+def table_6_1(n_arms: int) -> dict[str, int]:
+    """Coefficients of each surrogate kind for ``n_arms`` blocks of 15 (Table 6.1's columns)."""
+    dim = BLOCK * n_arms
+    blocks = [BLOCK] * n_arms
+    return {
+        "dim": dim,
+        "linear": n_parameters(dim, "linear"),
+        "diag": n_parameters(dim, "diag"),
+        "block": n_parameters(dim, "block", blocks),
+        "full": n_parameters(dim, "full"),
+    }
+
+
+def ms_per_iteration(name: str, n_arms: int, iters: int, seed: int = 0) -> tuple[float, str]:
+    """Mean ask+tell time (ms) over ``iters`` iterations after the buffer holds the richest model's data."""
+    dim = BLOCK * n_arms
+    hyper = {"preset": "episodic", "popsize": POPSIZE}
+    if name == "factorized_more":
+        hyper["blocks"] = [BLOCK] * n_arms
+    opt = registry.make_optimizer(name, dim, x0=np.zeros(dim), sigma0=1.0, seed=seed, **hyper)
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(dim, dim)) / dim
+    h = a @ a.T + np.eye(dim)
+
+    def f(x: np.ndarray) -> np.ndarray:
+        return -np.einsum("ki,ij,kj->k", x - 1.0, h, x - 1.0)
+
+    buffer = int(getattr(opt.hp, "buffer_size", POPSIZE))
+    warm = -(-buffer // POPSIZE)  # iterations until the buffer is full
+    times = []
+    for i in range(warm + iters):
+        t0 = time.perf_counter()
+        x = opt.ask()
+        t1 = time.perf_counter()
+        fx = f(x)
+        t2 = time.perf_counter()
+        opt.tell(x, fx)
+        t3 = time.perf_counter()
+        if i >= warm:
+            times.append((t1 - t0) + (t3 - t2))
+    kind = str(getattr(opt, "last_model_kind", "") or "")
+    return 1000.0 * float(np.mean(times)), kind
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--arms", type=int, nargs="+", default=[4, 8, 16])
+    p.add_argument("--iters", type=int, default=3, help="timed iterations after the buffer is full")
+    p.add_argument("--skip-full", type=int, nargs="*", default=[8, 16], help="arm counts without the full-model timing")
+    p.add_argument("--skip-block", type=int, nargs="*", default=[16], help="arm counts without the block timing")
+    args = p.parse_args(argv)
+    print("| arms | dim(μ) | lin | diag | block | full | factorized CAS-MORE ms/iter | CAS-MORE (full) ms/iter |")
+    print("|---|---|---|---|---|---|---|---|")
+    for n in args.arms:
+        sizes = table_6_1(n)
+        block = "not run" if n in args.skip_block else f"{ms_per_iteration('factorized_more', n, args.iters)[0]:.1f}"
+        full = "not run" if n in args.skip_full else f"{ms_per_iteration('cas_more', n, args.iters)[0]:.1f}"
+        print(
+            f"| {n} | {sizes['dim']} | {sizes['linear']} | {sizes['diag']} | {sizes['block']} | {sizes['full']} "
+            f"| {block} | {full} |",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
