@@ -2,17 +2,17 @@
 # against CAS-MORE with the full quadratic model. 15 ProMP parameters per arm (3 basis x 5 joints);
 # Table 6.1's model sizes: 4 arms (60-D): block 541 / full 1891 coefficients; 8 arms (120-D):
 # 1081 / 7381. The thesis's legend gives "samples per iteration / reward-buffer size" per curve but
-# the text does not state the numbers; here: factorized 64 / 812 (its default buffer,
-# 1.5 x 541), CAS-MORE full with the same 64 / 812 (fewer samples than coefficients, as the
-# thesis's third curve), initial std 1.0 (Table B.2), episodic preset.
-# REDUCED for the shared 2-core machine: 4 arms only, 60 iterations x 64 samples (3 840 episodes),
-# 2 seeds (thesis: 5 seeds, 4 and 8 arms, longer runs). The 8-arm full model (7381 coefficients,
-# buffer 11 072) would cost about a minute of least squares per iteration here; on a bigger machine
-# add `eight_arms: {id: pszoo/MultiHoleReacherProMP-v0, kwargs: {n_arms: 8}, sigma0: 1.0,
-# hyper: {popsize: 64}}` with blocks of 8 x 15 (Table 6.1 sizes: python -m benchmarks.perf.multi_arm_models).
+# the text does not state the numbers; here: factorized 64 / 1.5 x its block model's coefficients
+# (812 for 4 arms, 1622 for 8), and CAS-MORE with the same samples and buffer (fewer samples than
+# the full model's coefficients, as the thesis's low-sample curve; CAS-MORE then fits the richest
+# model the buffer supports, thesis 5.4.2: the diagonal one). Initial std 1.0, episodic preset.
+# REDUCED for the shared 2-core machine: 60 iterations x 64 samples (3 840 episodes); 5 seeds (the
+# thesis's count). Not run: CAS-MORE with enough samples for the full model (4 arms: buffer 2 837,
+# ~2.4 s of least squares per iteration here; 8 arms: 11 072 for 7 381 coefficients). Table 6.1's
+# sizes beside measured ms/iter: python -m benchmarks.perf.multi_arm_models.
 name: fig6_3_multi_arm
 description: thesis Fig. 6.3 — multi-arm hole reacher, factorized (block-diagonal) vs full-model CAS-MORE
-seeds: 2
+seeds: 5
 budget: 3840                       # episodes per run = 60 iterations x 64
 eval: {every: 5, episodes: 1}
 tasks:
@@ -21,8 +21,17 @@ tasks:
     kwargs: {n_arms: 4}
     sigma0: 1.0
     hyper: {popsize: 64}
+  eight_arms:
+    id: pszoo/MultiHoleReacherProMP-v0
+    kwargs: {n_arms: 8}
+    sigma0: 1.0
+    hyper: {popsize: 64}
 algorithms:
   factorized_more:
-    hyper: {preset: episodic, blocks: [15, 15, 15, 15], buffer_size: 812}
+    per_task:
+      four_arms: {hyper: {preset: episodic, blocks: [15, 15, 15, 15], buffer_size: 812}}
+      eight_arms: {hyper: {preset: episodic, blocks: [15, 15, 15, 15, 15, 15, 15, 15], buffer_size: 1622}}
   cas_more:
-    hyper: {preset: episodic, buffer_size: 812}
+    per_task:
+      four_arms: {hyper: {preset: episodic, buffer_size: 812}}
+      eight_arms: {hyper: {preset: episodic, buffer_size: 1622}}
