@@ -43,7 +43,7 @@ from typing import Any, Literal
 
 import gymnasium as gym
 
-from algos import wrappers as _wrappers
+from algos import meta_optimizers as _meta_optimizers
 
 TaskKind = Literal["swarm", "episodic"]
 AlgoKind = Literal["blackbox", "learner"]
@@ -333,7 +333,7 @@ def make_optimizer(
 class OptimizerFactory:
     """``factory(x0=, sigma0=, seed=, popsize=)`` building the registered optimizer ``name`` (picklable).
 
-    What the wrappers of :mod:`algos.wrappers` (``Restart("cma_es", ...)``) get for an optimizer name:
+    What the meta-optimizers of :mod:`algos.meta_optimizers` (``Restart("cma_es", ...)``) get for an optimizer name:
     this module installs it as their name resolver, so ``algos`` never imports the registry."""
 
     def __init__(self, name: str, dim: int, hyper: Mapping[str, Any]) -> None:
@@ -446,7 +446,7 @@ def replaces_builtin(name: str) -> bool:
     return name in _BUILTIN_NAMES and spec is not None and spec.origin != "builtin"
 
 
-_wrappers.set_name_resolver(OptimizerFactory)
+_meta_optimizers.set_name_resolver(OptimizerFactory)
 
 __all__ = [
     "AlgoSpec",

@@ -1,4 +1,4 @@
-"""Wrappers that turn any black-box optimizer into another one with the same ask/tell protocol.
+"""Meta-optimizers: turn any black-box optimizer into another one with the same ask/tell protocol.
 
 * :class:`Restart` — restarts with a growing population when the inner optimizer stops
   (thesis 5.5.1.1). ``strategy="ipop"``: Auger & Hansen (2005), *A restart CMA evolution strategy

@@ -200,7 +200,7 @@ def _f_opt(cocoex: Any, function: int, dim: int, instance: int) -> float:
 def _run_zoo(entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, tracker: TargetTracker, seed: int):
     """A registered optimizer with restarts, until the tracker says done."""
     from algos.base import Minimize
-    from algos.wrappers import Restart, UniformX0
+    from algos.meta_optimizers import Restart, UniformX0
 
     n = problem.dimension
     rng = np.random.default_rng(seed)

@@ -125,12 +125,12 @@ def run_sb3(seed: int, E: int, T: int, iterations: int, window: int, eval_envs: 
             self.ret[done] = 0.0
             return True
 
-    cb = TeamReturns()
+    team_returns = TeamReturns()
     old = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
         t0 = time.perf_counter()
-        model.learn(iterations * E * T * N, callback=cb)
+        model.learn(iterations * E * T * N, callback=team_returns)
         wall = time.perf_counter() - t0
 
         def act(obs: dict) -> np.ndarray:
@@ -141,7 +141,7 @@ def run_sb3(seed: int, E: int, T: int, iterations: int, window: int, eval_envs: 
         g_eval = evaluate(act, seed, eval_envs)
     finally:
         torch.set_num_threads(old)
-    out = _summary(cb.per_iter, window)
+    out = _summary(team_returns.per_iter, window)
     out.update(learner="sb3-contrib TRPO", seed=seed, env_steps=model.num_timesteps // N, wall_s=wall, G_eval=g_eval)
     return out
 

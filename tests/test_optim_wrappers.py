@@ -9,7 +9,7 @@ import pytest
 
 import registry  # noqa: F401  (installs the optimizer-name resolver of the wrappers)
 from algos.base import BlackBoxOptimizer
-from algos.wrappers import Reevaluate, Restart, UniformX0
+from algos.meta_optimizers import Reevaluate, Restart, UniformX0
 from algos.xnes import XNES
 
 
