@@ -179,7 +179,7 @@ def test_mlp_needs_the_local_size_and_concat_is_size_specific():
 
 
 def test_policy_kinds_table_is_complete():
-    assert set(POLICY_KINDS) == {"nn_mean", "nn_softmax", "nn_max", "nn_mean_2x", "mlp"}
+    assert set(POLICY_KINDS) == {"nn_mean", "nn_softmax", "nn_max", "nn_mean_2x", "mlp", "history"}
 
 
 def test_same_seed_same_weights_and_small_initial_actions():
