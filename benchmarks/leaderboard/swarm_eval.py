@@ -22,6 +22,7 @@ from benchmarks.leaderboard import plots
 from benchmarks.leaderboard.render import PLOTS_DIR, Section, Table, fmt
 
 FORMAT = "pszoo-swarm-eval"
+DIST_FLOOR = 5e-3  # bottom of the log-scale distance axes (the consensus controller reaches 0)
 
 
 def load_results(folder: str | Path) -> dict[str, dict[str, Any]]:
@@ -97,16 +98,19 @@ def distance_section(doc: Mapping[str, Any], plot_dir: Path) -> Section:
             mean, lo, hi = (np.array(r[k]) for k in ("mean", "ci_low", "ci_high"))
             t = np.arange(len(mean))
             ax.plot(t, mean, color=colors[r["policy"]], lw=1.5, label=r["policy"])
-            ax.fill_between(t, np.maximum(lo, 1e-3), hi, color=colors[r["policy"]], alpha=0.2, lw=0)
+            ax.fill_between(t, np.maximum(lo, DIST_FLOOR), np.maximum(hi, DIST_FLOOR), color=colors[r["policy"]],
+                            alpha=0.2, lw=0)
             rows.append([st["key"], r["policy"], fmt(mean[0]), fmt(_at(mean, 50)), fmt(_at(mean, 100)),
                          fmt(_at(mean, 200)), fmt(mean[-1]), _reach(mean, 0.1), str(r["episodes"])])  # fmt: skip
         ax.set_yscale("log")
+        ax.set_ylim(bottom=DIST_FLOOR)
         ax.set_title(f"{st['key']} ({st['task'].removeprefix('pszoo/')})", fontsize=9)
         ax.set_xlabel("time step")
         ax.set_ylabel("mean distance between agents")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    img = _save(fig, plot_dir / f"swarm-eval-{doc['name']}.png", f"{doc['name']}: mean ± 95 % CI over episodes")
+    title = f"{doc['name']}: mean ± 95 % CI over episodes (log scale, cut at {DIST_FLOOR})"
+    img = _save(fig, plot_dir / f"swarm-eval-{doc['name']}.png", title)
     s.images.append((f"{PLOTS_DIR}/{img.name}", f"mean inter-agent distance, {doc['name']}"))
     s.tables.append(Table(
         f"{doc['name']} — mean distance between agents (world units, world 100 x 100) at selected steps, and the "
