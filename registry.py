@@ -42,6 +42,7 @@ from importlib import metadata
 from typing import Any, Literal
 
 import gymnasium as gym
+import numpy as np
 
 from algos import meta_optimizers as _meta_optimizers
 
@@ -244,8 +245,9 @@ def make_vec(id: str, num_envs: int = 1, seed: int | None = None, **kwargs: Any)
     first ``reset`` of the returned vector env.
     """
     spec = task_spec(id)
-    if not isinstance(num_envs, int) or num_envs < 1:
+    if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
         raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
+    num_envs = int(num_envs)  # numpy integers too
     if spec.kind == "episodic":
         mode = kwargs.pop("vectorization_mode", "sync")
         _check_kwargs(spec, load_entry_point(spec.entry_point), kwargs)
@@ -324,8 +326,9 @@ def make_optimizer(
     spec = algo_spec(name)
     if spec.kind != "blackbox":
         raise ValueError(f"{name!r} is a {spec.kind}, not a black-box optimizer")
-    if not isinstance(dim, int) or isinstance(dim, bool) or dim < 1:
+    if not isinstance(dim, (int, np.integer)) or isinstance(dim, bool) or dim < 1:
         raise ValueError(f"dim must be a positive int, got {dim!r}")
+    dim = int(dim)  # numpy integers too
     cls = load_entry_point(spec.entry_point)
     return cls(dim=dim, x0=x0, sigma0=sigma0, seed=seed, **hyper)
 

@@ -7,6 +7,9 @@ NaN and ``-inf`` by the worst finite value of the batch minus one spread of the 
 (or ``-1`` if the batch has no spread), ``+inf`` by the best finite value plus one spread; when no
 value is finite the whole batch is ignored (the distribution stays as it was). The counts are
 reported in the diagnostics as ``n_nonfinite``.
+
+Each ``ask`` takes exactly one ``tell``, with rows of that ask (any order, a subset allowed): a
+second ``tell`` without ``ask``, or rows that were never asked, raise instead of updating twice.
 """
 
 from __future__ import annotations
@@ -112,7 +115,7 @@ class BlackBoxOptimizer(ABC):
 
     def tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
         """Update with fitness ``f`` (higher is better) of the samples ``X``; returns diagnostics."""
-        X = np.asarray(X, dtype=np.float64)
+        X = np.ascontiguousarray(X, dtype=np.float64)  # also views such as X[::-1] (torch needs positive strides)
         f = np.asarray(f, dtype=np.float64)
         if X.ndim != 2 or X.shape[1] != self.dim:
             raise ValueError(f"tell: X must have shape (n, {self.dim}), got {X.shape}")
@@ -122,6 +125,8 @@ class BlackBoxOptimizer(ABC):
             raise ValueError(f"tell: f must have shape ({X.shape[0]},) to match X, got {f.shape}")
         if not np.isfinite(X).all():
             raise ValueError("tell: X contains non-finite values")
+        self._check_asked(X)
+        self._last_X = None
         f, n_bad = sanitize_fitness(f)
         self.evaluations += X.shape[0]
         if n_bad == f.size:
@@ -134,6 +139,20 @@ class BlackBoxOptimizer(ABC):
         diag["n_nonfinite"] = n_bad
         self.iteration += 1
         return diag
+
+    def _check_asked(self, X: np.ndarray) -> None:
+        """Refuse a ``tell`` without a pending ``ask`` or with rows that ask did not return."""
+        if self._last_X is None:
+            raise RuntimeError(
+                "tell: no pending ask() (tell was called twice, or before ask); each ask() takes one tell()"
+            )
+        asked = {row.tobytes() for row in self._last_X}
+        unknown = [i for i, row in enumerate(X) if row.tobytes() not in asked]
+        if unknown:
+            raise ValueError(
+                f"tell: row(s) {unknown[:5]} of X were not returned by the last ask() "
+                f"({len(unknown)} of {len(X)}); tell the rows that ask() returned"
+            )
 
     @property
     @abstractmethod

@@ -66,7 +66,7 @@ import scipy.optimize
 import torch
 
 from algos.base import BlackBoxOptimizer, StopStatus
-from algos.common.checks import check_hyper
+from algos.common.checks import check_hyper, positive_int
 from algos.common.gaussian import decoupled_kl
 from algos.common.ranking import xnes_utilities
 
@@ -130,9 +130,7 @@ class BBRLParams:
 
     def __post_init__(self) -> None:
         for name in ("popsize", "epochs", "minibatch"):
-            v = getattr(self, name)
-            if int(v) != v or v < (2 if name == "popsize" else 1):
-                raise ValueError(f"{type(self).__name__}.{name} must be a positive int, got {v!r}")
+            positive_int(f"{type(self).__name__}.{name}", getattr(self, name), 2 if name == "popsize" else 1)
         if not (self.lr > 0 and math.isfinite(self.lr)):
             raise ValueError(f"{type(self).__name__}.lr must be a positive finite float, got {self.lr!r}")
         if self.advantage not in ADVANTAGES:

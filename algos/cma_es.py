@@ -25,7 +25,7 @@ import cma
 import numpy as np
 
 from algos.base import BlackBoxOptimizer, StopStatus
-from algos.common.checks import check_hyper
+from algos.common.checks import check_hyper, positive_int
 from algos.common.gaussian import entropy_from_chol, kl_cov_part, kl_mean_part
 
 #: options the adapter owns; ``extra_options`` may not set them
@@ -65,8 +65,7 @@ class CMAESParams:
         return cls(**{"popsize": 4 + int(3 * math.log(dim)), **overrides})
 
     def __post_init__(self) -> None:
-        if int(self.popsize) != self.popsize or self.popsize < 2:
-            raise ValueError(f"CMAESParams.popsize must be an int >= 2, got {self.popsize!r}")
+        positive_int("CMAESParams.popsize", self.popsize, 2)
         known = cma.CMAOptions()
         for key, _ in self.extra_options:
             if key in _RESERVED:

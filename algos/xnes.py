@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from algos.base import BlackBoxOptimizer, StopStatus
-from algos.common.checks import check_hyper
+from algos.common.checks import check_hyper, positive_int
 from algos.common.gaussian import decoupled_kl, gaussian_entropy
 from algos.common.ranking import xnes_utilities
 
@@ -56,8 +56,7 @@ class XNESParams:
         return cls(**{**base, **overrides})
 
     def __post_init__(self) -> None:
-        if int(self.popsize) != self.popsize or self.popsize < 2:
-            raise ValueError(f"XNESParams.popsize must be an int >= 2, got {self.popsize!r}")
+        positive_int("XNESParams.popsize", self.popsize, 2)
         for name in ("eta_mean", "eta_sigma", "eta_B"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):

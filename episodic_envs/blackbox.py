@@ -76,8 +76,8 @@ def episode_seeds(n: int, seeds: int | Sequence[int] | np.ndarray | None, rng: n
         raise ValueError(
             f"seeds must be None, an int, or a sequence of {n} ints (one per parameter row), got {seeds!r}"
         )
-    if np.any(arr < 0):
-        raise ValueError(f"seeds must be non-negative, got {seeds!r}")
+    if np.any(arr < 0) or np.any(arr > np.iinfo(np.int64).max):  # uint64 values >= 2**63 would wrap
+        raise ValueError(f"seeds must lie in [0, 2**63), got {seeds!r}")
     return arr.astype(np.int64)
 
 

@@ -115,6 +115,29 @@ def positive_float(name: str, value: Any) -> float:
     return v
 
 
+def bool_flag(name: str, value: Any) -> bool:
+    """``value`` if it is a bool (or numpy bool), else ``ValueError`` naming ``name`` (``"no"`` is not False)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+#: largest ``num_envs * n_agents * (n_agents - 1)``: the pairwise arrays (distances, features) have that
+#: many entries per quantity (2**28 float32 = 1 GiB each); beyond it the core refuses before allocating
+MAX_PAIR_ENTRIES = 2**28
+
+
+def check_size(num_envs: int, n_agents: int) -> None:
+    """Refuse swarm sizes whose pairwise arrays would not fit (see :data:`MAX_PAIR_ENTRIES`)."""
+    pairs = num_envs * n_agents * (n_agents - 1)
+    if pairs > MAX_PAIR_ENTRIES:
+        raise ValueError(
+            f"n_agents={n_agents} with num_envs={num_envs} needs {pairs:,} pairwise entries per quantity "
+            f"(~{pairs * 4 / 2**30:.1f} GiB each as float32), more than the limit {MAX_PAIR_ENTRIES:,}; "
+            "use fewer agents or env copies"
+        )
+
+
 class SwarmTask:
     """Batched swarm task core; subclasses are the tasks (see :mod:`swarm_envs.tasks`).
 
@@ -147,16 +170,17 @@ class SwarmTask:
         self.n_agents = positive_int("n_agents", cfg.n_agents)
         if self.n_agents < 2:
             raise ValueError(f"n_agents must be at least 2, got {cfg.n_agents!r}")
+        check_size(self.num_envs, self.n_agents)
         if cfg.feature_set not in FEATURE_SETS:
             raise ValueError(f"feature_set must be one of {FEATURE_SETS}, got {cfg.feature_set!r}")
         self.max_steps = positive_int("max_steps", cfg.max_steps)
-        self.geom = Geometry(size=positive_float("world_size", cfg.world_size), torus=bool(cfg.torus))
+        self.geom = Geometry(size=positive_float("world_size", cfg.world_size), torus=bool_flag("torus", cfg.torus))
         self.comm_radius = positive_float_or_none("comm_radius", cfg.comm_radius)
         self.max_neighbors = None if cfg.max_neighbors is None else positive_int("max_neighbors", cfg.max_neighbors)
         self.neighbor_backend = cfg.neighbor_backend
         self.dynamics = cfg.dynamics
         self.feature_set = cfg.feature_set
-        self.own_velocity = bool(cfg.own_velocity)
+        self.own_velocity = bool_flag("own_velocity", cfg.own_velocity)
         #: the motion model (the dynamics seam)
         self.motion: Dynamics = self._make_dynamics(cfg)
         self.motion.bind(self.num_envs, self.n_agents, self.geom)

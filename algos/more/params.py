@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from algos.common.checks import positive_int
+
 from ..common.checks import positive_number
 from .surrogate import DATA_FACTOR, n_parameters
 
@@ -71,8 +73,7 @@ class SurrogateParams:
 
     def validate(self, dim: int) -> None:
         name = type(self).__name__
-        if not isinstance(self.popsize, int) or self.popsize < 1:
-            raise ValueError(f"{name}: popsize must be a positive int, got {self.popsize!r}")
+        positive_int(f"{name}: popsize", self.popsize)  # bools are not ints here; numpy integers are
         min_buffer = math.ceil(DATA_FACTOR * (1 + dim))
         if not isinstance(self.buffer_size, int) or self.buffer_size < min_buffer:
             raise ValueError(

@@ -341,8 +341,14 @@ def provenance_section(prov: dict[str, Any]) -> Section:
 
 
 # --------------------------------------------------------------------------- writers
+def _md_text(text: str) -> str:
+    """Text for the Markdown page with raw HTML neutralised (names come from configs and plug-ins);
+    Markdown links and bold stay."""
+    return text.replace("<", "&lt;").replace(">", "&gt;")
+
+
 def _md_cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ").replace("<", "&lt;").replace(">", "&gt;")
+    return _md_text(text.replace("|", "\\|").replace("\n", " "))
 
 
 _LINK = re.compile(r"\[([^\]]+)\]\(([^)\s]+)\)")
@@ -360,11 +366,11 @@ def to_markdown(sections: Sequence[Section]) -> str:
     """GitHub Markdown of the page."""
     out: list[str] = []
     for s in sections:
-        out += ["#" * s.level + " " + s.title, ""]
+        out += ["#" * s.level + " " + _md_text(s.title), ""]
         for p in s.paragraphs:
-            out += [p, ""]
+            out += [_md_text(p), ""]
         if s.bullets:
-            out += [b[: len(b) - len(b.lstrip(" "))] + "- " + b.lstrip(" ") for b in s.bullets]
+            out += [b[: len(b) - len(b.lstrip(" "))] + "- " + _md_text(b.lstrip(" ")) for b in s.bullets]
             out.append("")
         for t in s.tables:
             out += [f"*{_md_cell(t.caption)}*", ""]
@@ -373,7 +379,7 @@ def to_markdown(sections: Sequence[Section]) -> str:
             out += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in t.rows]
             out.append("")
         for src, alt in s.images:
-            out += [f"![{alt}]({src})", ""]
+            out += [f"![{_md_cell(alt)}]({src})", ""]
     return "\n".join(out).rstrip() + "\n"
 
 
