@@ -164,7 +164,10 @@ def _table_5_1(groups: Sequence[Group]) -> Verdict:
             v = worst(v, compare(est[dear], est["cas_more"], greater=True))
     if est["more"] is not None:
         ratio = est["more"].value / est["cas_more"].value
-        shown += f"; MORE / CAS-MORE = {_fmt(ratio)}x (thesis: 2.25 s / 0.011 s = 205x)"
+        shown += (
+            f"; MORE / CAS-MORE = {_fmt(ratio)}x (thesis: 2.25 s / 0.011 s = 205x, with the 2015 Bayesian "
+            "dimensionality-reduction model; our `more` fits the least-squares surrogate, README deviations)"
+        )
     if missing:
         shown += f"; not run: {', '.join(missing)}"
     return Verdict(f"optimizer ms/iter: {shown}", v, g.label())
@@ -174,7 +177,8 @@ HR = "hole_reacher"
 CHAPTER_5: tuple[Claim, ...] = (
     Claim(
         "Fig. 5.5",
-        "CAS-MORE beats the original MORE on BBOB (20-D, 10 000 n evaluations, almost all functions)",
+        "CAS-MORE beats the original MORE on BBOB (20-D, 10 000 n evaluations, almost all functions); "
+        "checked here on one function, f8 (Rosenbrock) 5-D, 1000 n evaluations",
         "quick",
         _ordered(
             "quick",
