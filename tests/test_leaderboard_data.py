@@ -8,7 +8,6 @@ import json
 import re
 from pathlib import Path
 
-import numpy as np
 import pytest
 from test_runner_fakes import fake_config
 
@@ -173,4 +172,5 @@ def test_summary_contents_and_claims_links(tmp_path: Path) -> None:
     toc = md.split("## Contents")[1].split("\n## ")[0]
     assert "[Experiment hole_reacher](#experiment-hole_reacher)" in toc
     assert re.search(r"  - \[dense_deterministic — fake/Quadratic-v0\]\(#dense_deterministic--fakequadratic-v0\)", toc)
-    assert '<a href="swarm/README.md">' in page and not np.isnan(len(md))
+    assert '<a href="swarm/README.md">' in page
+    assert (board / "swarm" / "README.md").read_text() == "# swarm\n"  # a sub-leaderboard is never touched
