@@ -58,6 +58,7 @@ _SWARM_PARALLEL = "swarm_envs.parallel:SwarmParallelEnv"
 _SWARM_BATCHED = "swarm_envs.batched:BatchedSwarmEnv"
 _SWARM_AGENT_VEC = "swarm_envs.agent_vector:AgentVectorEnv"
 _SWARM_SB3 = "swarm_envs.sb3:SB3AgentVecEnv"
+_SWARM_TORCHRL = "swarm_envs.torchrl:SwarmTorchRLEnv"
 
 
 @dataclass(frozen=True)
@@ -277,6 +278,17 @@ def make_sb3_vec(id: str, num_envs: int = 1, seed: int | None = None, **kwargs: 
     return load_entry_point(_SWARM_SB3)(task_cls, num_envs=num_envs, seed=seed, **merged)
 
 
+def make_torchrl(id: str, num_envs: int = 1, seed: int | None = None, **kwargs: Any) -> Any:
+    """A torchrl env of a swarm task with ``batch_size [num_envs]`` in VMAS's layout
+    (:class:`swarm_envs.torchrl.SwarmTorchRLEnv`; needs the ``[torchrl]`` extra). Episodic tasks
+    under torchrl: ``torchrl.envs.GymEnv(id)`` once this module is imported."""
+    spec = task_spec(id)
+    if spec.kind != "swarm":
+        raise ValueError(f"make_torchrl needs a swarm task, {id!r} is {spec.kind}; use torchrl.envs.GymEnv({id!r})")
+    task_cls, merged = _swarm_task_class(spec, kwargs)
+    return load_entry_point(_SWARM_TORCHRL)(task_cls, num_envs=num_envs, seed=seed, **merged)
+
+
 # ---------------------------------------------------------------------- algorithms
 def register_algo(
     name: str,
@@ -466,6 +478,7 @@ __all__ = [
     "make_learner",
     "make_optimizer",
     "make_sb3_vec",
+    "make_torchrl",
     "make_vec",
     "plugin_context",
     "register_algo",
