@@ -64,6 +64,17 @@ def test_link_reward_three_agent_chain():
     assert rew[0, 0] == pytest.approx(0.8 / d_sp, rel=1e-9) and rew[0, 0] < 1.0
     assert task.link_path(0) == [0, 1, 2, 3]
     assert link_reward(np.array([0.8]), np.array([np.inf]))[0] == 0.0
+    # the thesis's Fig. 3.3b: three robots span points 0.76 m apart (hops 0.19 m <= d_c = 0.2 m)
+    q = np.array([[0.12, 0.5], [0.88, 0.5]])
+    three = [[0.31, 0.5], [0.50, 0.5], [0.69, 0.5]]
+    _place(task, three + FAR, points=q)
+    _, rew, *_ = task.step(np.zeros(task.action_shape))
+    assert rew[0, 0] == pytest.approx(1.0) and task.link_path(0) == [0, 1, 2]
+    bent = [[0.31, 0.55], [0.50, 0.5], [0.69, 0.55]]
+    _place(task, bent + FAR, points=q)
+    nodes = np.array([q[0], *bent, q[1]])
+    _, rew, *_ = task.step(np.zeros(task.action_shape))
+    assert rew[0, 0] == pytest.approx(0.76 / np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum(), rel=1e-9)
 
 
 # ------------------------------------------------- observations vs loops
