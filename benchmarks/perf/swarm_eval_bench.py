@@ -1,8 +1,9 @@
 """Speed of the swarm evaluation protocols (issue 10: 1000 episodes x 1024 steps of global
 rendezvous at N = 100 with the NN+ policy in <= 3 min on the 2-core machine). Not a timed test.
 
-Measures, in the same run and on the same batch of ``E`` copies: the raw batched env (zero
-actions through the task core), the distance protocol with the consensus controller, and the
+Measures, in the same run and on the same batch of ``E`` copies, all with the NN+ observations
+(set / extended): the raw batched env (zero actions through the task core), the distance protocol
+with zero actions and with the consensus controller, and the
 distance protocol with the committed NN+ checkpoint (``pszoo swarm-eval``'s own code path,
 :func:`benchmarks.swarm_eval.run_policy`); prints env-steps/s, each ratio to the raw env, and the
 time 1000 x 1024 env steps would take at that rate. Run::
@@ -65,12 +66,15 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     n, E, T = args.n_agents, args.copies, args.steps
+    obs = {"obs_model": "set", "feature_set": "extended"}  # NN+ observations for every case (same env cost)
     zeros = ZeroActions("zeros")
-    zeros.obs_kwargs = {"obs_model": "set", "feature_set": "extended"}
+    zeros.obs_kwargs = dict(obs)
+    consensus = make_controller("consensus")
+    consensus.obs_kwargs = dict(obs)
     cases = {
         "raw env (zero actions, no metric)": lambda: raw_rate(n, E, T),
         "protocol, zero actions": lambda: protocol_rate(zeros, n, E, T),
-        "protocol, consensus": lambda: protocol_rate(make_controller("consensus"), n, E, T),
+        "protocol, consensus": lambda: protocol_rate(consensus, n, E, T),
         "protocol, NN+ checkpoint": lambda: protocol_rate(make_controller(args.checkpoint, name="nn_plus"), n, E, T),
     }
     rates: dict[str, list[float]] = {k: [] for k in cases}
