@@ -57,8 +57,9 @@ def _results():
 
 def test_claims_verdicts_follow_the_numbers():
     c = claims(_results())
-    assert len(c) == 6
-    c.pop(1)  # NN+ vs NN / RBF: not in these fake results
+    assert len(c) == 7
+    c.pop(3)  # local rendezvous: not in these fake results
+    c.pop(1)  # NN+ vs NN / RBF: neither
     assert c[0].verdict == "holds" and "NN+ reaches it at step" in c[0].measured
     assert c[1].verdict == "holds"
     assert c[2].verdict.startswith("holds for some policies") and "never catches" in c[2].verdict

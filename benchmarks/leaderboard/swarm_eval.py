@@ -283,6 +283,19 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
         out.append(Claim(st, measured, "holds" if m[-1] <= 0.1 * m[0] else "does not hold"))
     else:
         out.append(Claim(st, "fig4_5b_rendezvous_n100 not run", "not measured"))
+    # 2b. local rendezvous with fewer agents
+    st = ("local rendezvous: the policy trained with 20 agents does worse with 10 (fewer agents see each other), "
+          "and the learned policy ends closer together than the PD controller (Fig. 4.5c/d)")
+    l20 = {k: _run(results, "fig4_5cd_rendezvous_local", "(c)", k) for k in ("nn_plus_local", "consensus")}
+    l10 = {k: _run(results, "fig4_5cd_rendezvous_local", "(d)", k) for k in ("nn_plus_local", "consensus")}
+    if all(l20.values()) and all(l10.values()):
+        f = {f"{k} N={n}": float(np.mean(r["mean"][-50:])) for n, d in ((20, l20), (10, l10)) for k, r in d.items()}
+        measured = "final mean distance: " + ", ".join(f"{k} {fmt(v)}" for k, v in f.items())
+        worse = f["nn_plus_local N=10"] > f["nn_plus_local N=20"]
+        closer = f["nn_plus_local N=20"] < f["consensus N=20"] and f["nn_plus_local N=10"] < f["consensus N=10"]
+        out.append(Claim(st, measured, "holds" if worse and closer else "does not hold"))
+    else:
+        out.append(Claim(st, "fig4_5cd_rendezvous_local not run", "not measured"))
     # 3. capture probability rises with more pursuers
     st = "the capture probability rises with more pursuers (Fig. 4.8: 5 → 10 → 20 → 50)"
     doc = results.get("fig4_8_capture")
