@@ -111,7 +111,7 @@ class BBRLParams:
     preset: str = "bbo"
 
     @classmethod
-    def for_dim(cls, dim: int, **overrides: Any):
+    def create(cls, dim: int, **overrides: Any):
         """Defaults (Table B.2; ``advantage`` from the preset), overridden by ``overrides``; unknown names
         raise ``TypeError``."""
         check_hyper(cls, overrides)
@@ -147,7 +147,7 @@ class BBRLPPOParams(BBRLParams):
 @dataclass(frozen=True)
 class BBRLTRPLParams(BBRLParams):
     """BBRL-TRPL: ε_μ = 0.05, ε_Σ = 0.005, lr 3e-4, regression coefficient α = 1 (``preset="bbo"``, the
-    default of :meth:`for_dim`: 10 epochs at lr 1e-2, see :meth:`preset_defaults`)."""
+    default of :meth:`create`: 10 epochs at lr 1e-2, see :meth:`preset_defaults`)."""
 
     lr: float = 3e-4
     eps_mean: float = 0.05
@@ -206,7 +206,7 @@ class _BBRL(BlackBoxOptimizer):
 
     def __init__(self, dim: int, x0: Any = None, sigma0: float = 1.0, seed: int | None = None, **hyper: Any) -> None:
         super().__init__(dim, x0, sigma0, seed)
-        self.hp = self.params_cls.for_dim(self.dim, **hyper)
+        self.hp = self.params_cls.create(self.dim, **hyper)
         self.gen = torch.Generator().manual_seed(int(self.rng.integers(2**62)))
         n = self.dim
         # the search distribution N(m, A Aᵀ) (A lower triangular, positive diagonal)

@@ -56,7 +56,7 @@ class CMAESParams:
     extra_options: tuple = ()
 
     @classmethod
-    def for_dim(cls, dim: int, **overrides: Any) -> CMAESParams:
+    def create(cls, dim: int, **overrides: Any) -> CMAESParams:
         """Defaults for dimension ``dim`` (λ = 4 + ⌊3 ln n⌋ as in pycma), overridden by ``overrides``."""
         check_hyper(cls, overrides)
         extra = overrides.get("extra_options", ())
@@ -104,7 +104,7 @@ class CMAES(BlackBoxOptimizer):
         super().__init__(dim, x0, sigma0, seed)
         if self.dim == 1:
             raise ValueError("CMAES: pycma needs dim >= 2, got dim=1")
-        self.hp = CMAESParams.for_dim(self.dim, **hyper)
+        self.hp = CMAESParams.create(self.dim, **hyper)
         opts = self.hp.pycma_options()
         opts["randn"] = _GeneratorRandn(self.rng)
         self.es = cma.CMAEvolutionStrategy(self.x0, self.sigma0, opts)

@@ -48,7 +48,7 @@ class XNESParams:
     max_condition: float = 1e14
 
     @classmethod
-    def for_dim(cls, dim: int, **overrides: Any) -> XNESParams:
+    def create(cls, dim: int, **overrides: Any) -> XNESParams:
         """Defaults for dimension ``dim`` (λ = 4 + ⌊3 ln n⌋, η_σ = η_B = 3(3 + ln n)/(5 n √n)), overridden."""
         check_hyper(cls, overrides)
         eta = 3.0 * (3.0 + math.log(dim)) / (5.0 * dim * math.sqrt(dim))
@@ -70,7 +70,7 @@ class XNES(BlackBoxOptimizer):
 
     def __init__(self, dim: int, x0: Any = None, sigma0: float = 1.0, seed: int | None = None, **hyper: Any) -> None:
         super().__init__(dim, x0, sigma0, seed)
-        self.hp = XNESParams.for_dim(self.dim, **hyper)
+        self.hp = XNESParams.create(self.dim, **hyper)
         self._utilities = xnes_utilities(self.hp.popsize)
         self._m = self.x0.copy()
         self._sigma = self.sigma0
