@@ -264,7 +264,8 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
             level = 1.1 * float(m[-50:].mean())
             t_k, t_nn = _first(m <= level), _first(m_nn <= level)
             ratio = float(m_nn[-50:].mean() / m[-50:].mean())
-            parts.append(f"{k}: reaches 1.1 × its final distance ({fmt(level)}) at step {t_k}, NN+ at step {t_nn}; "
+            t_nn_s = "never" if t_nn is None else f"at step {t_nn}"
+            parts.append(f"{k}: reaches 1.1 × its final distance ({fmt(level)}) at step {t_k}, NN+ {t_nn_s}; "
                          f"NN+ / {k} steady-state distance {fmt(ratio)}")  # fmt: skip
             ok.append(t_nn is not None and t_k is not None and t_k - t_nn >= 20 and ratio <= 0.6)
         out.append(Claim(st, "; ".join(parts), "holds" if all(ok) else "does not hold"))

@@ -8,7 +8,10 @@ name: table4_1_pooling
 protocol: pooling
 description: >-
   thesis Table 4.1 — trials that found a catching policy per pooling (mean / softmax / max).
-  REDUCED: 2 trials per pooling of 40 960 env steps (thesis 16 of 1e7), 64 episodes per trial.
+  REDUCED: 2 trials per pooling of 40 960 env steps (thesis 16 of 1e7), 64 episodes per trial. At this
+  budget no trial can be expected to catch: our one longer NN+ run (swarm_eval_policies pursuit_nn_plus,
+  409 600 env steps) first caught in its deterministic evaluation after 50 iterations (204 800 env
+  steps) and always from 70 (286 720).
 seed: 0
 episodes: 64
 batch: 64
