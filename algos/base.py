@@ -126,16 +126,17 @@ class BlackBoxOptimizer(ABC):
         if not np.isfinite(X).all():
             raise ValueError("tell: X contains non-finite values")
         self._check_asked(X)
-        self._last_X = None
         f, n_bad = sanitize_fitness(f)
         self.evaluations += X.shape[0]
         if n_bad == f.size:
+            self._last_X = None
             self.iteration += 1
             return {"n_nonfinite": n_bad, "skipped": True}
         k = int(np.argmax(f))
         if f[k] > self.best_f:
             self.best_f, self.best_x = float(f[k]), X[k].copy()
         diag = dict(self._tell(X, f))
+        self._last_X = None  # the ask is used up only by a tell that went through (a refused one can be retried)
         diag["n_nonfinite"] = n_bad
         self.iteration += 1
         return diag

@@ -133,8 +133,8 @@ def test_reevaluate_averages_noise():
     with pytest.raises(ValueError, match="consecutive rows"):
         X2 = opt.ask()
         opt.tell(np.roll(X2, 1, axis=0), np.zeros(len(X2)))
-    with pytest.raises(ValueError, match="multiple of repeats"):
-        opt.tell(X[:-1], np.zeros(len(X) - 1))
+    with pytest.raises(ValueError, match="multiple of repeats"):  # rows of the pending ask (a refused tell keeps it)
+        opt.tell(X2[:-1], np.zeros(len(X2) - 1))
 
 
 def test_reevaluate_helps_on_noisy_sphere():
