@@ -19,8 +19,9 @@ def test_missing_package_skips_or_fails_under_ci(monkeypatch: pytest.MonkeyPatch
     with pytest.raises(pytest.skip.Exception, match=r"'no_such_pkg_xyz' is not installed.*\.\[bbo\]"):
         require_module("no_such_pkg_xyz.sub", "bbo")
     monkeypatch.setenv("CI", "true")
-    with pytest.raises(pytest.fail.Exception, match="required under CI=true"):
+    with pytest.raises((pytest.fail.Exception, pytest.skip.Exception)) as err:  # a skip here must not pass
         require_module("no_such_pkg_xyz", "bbo")
+    assert err.type is pytest.fail.Exception and "required under CI=true" in str(err.value)
     assert require_module("json", "dev").dumps([1]) == "[1]"
 
 
