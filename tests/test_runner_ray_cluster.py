@@ -75,9 +75,9 @@ def two_node_cluster() -> Iterator[str]:
         assert out.returncode == 0, out.stdout + out.stderr
 
     try:
-        client_port = str(_free_port())
-        start(["--head", "--port", str(port), "--temp-dir", tmp, "--include-dashboard", "false",
-               "--ray-client-server-port", client_port, "--min-worker-port", "21000", "--max-worker-port", "21999"])  # fmt: skip
+        head = ["--head", "--port", str(port), "--temp-dir", tmp, "--include-dashboard", "false"]
+        head += ["--ray-client-server-port", str(_free_port()), "--min-worker-port", "21000", "--max-worker-port", "21999"]
+        start(head)
         start(["--address", address, "--min-worker-port", "22000", "--max-worker-port", "22999"])
         yield address
     finally:
