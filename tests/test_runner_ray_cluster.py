@@ -76,7 +76,8 @@ def two_node_cluster() -> Iterator[str]:
 
     try:
         head = ["--head", "--port", str(port), "--temp-dir", tmp, "--include-dashboard", "false"]
-        head += ["--ray-client-server-port", str(_free_port()), "--min-worker-port", "21000", "--max-worker-port", "21999"]
+        head += ["--ray-client-server-port", str(_free_port())]
+        head += ["--min-worker-port", "21000", "--max-worker-port", "21999"]
         start(head)
         start(["--address", address, "--min-worker-port", "22000", "--max-worker-port", "22999"])
         yield address
