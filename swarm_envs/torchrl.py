@@ -91,6 +91,7 @@ class SwarmTorchRLEnv(EnvBase):
         action = Bounded(
             low.expand(E, N, A), high.expand(E, N, A), shape=(E, N, A), dtype=torch.float32, device=self.device
         )
+        self._action_low, self._action_span = action.space.low.clone(), (action.space.high - action.space.low).clone()
         self.action_spec = Composite(
             agents=Composite(action=action, shape=(E, N), device=self.device), shape=(E,), device=self.device
         )
@@ -151,6 +152,14 @@ class SwarmTorchRLEnv(EnvBase):
             batch_size=self.batch_size,
             device=self.device,
         )
+
+    def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
+        """Uniform random actions in the action box (the spec's own distribution, drawn in one call)."""
+        action = torch.rand(self._action_low.shape, device=self.device) * self._action_span + self._action_low
+        if tensordict is None:
+            tensordict = TensorDict(batch_size=self.batch_size, device=self.device)
+        tensordict.set(("agents", "action"), action)
+        return tensordict
 
     def _set_seed(self, seed: int | None) -> None:
         self._pending_seed = seed

@@ -1,0 +1,158 @@
+"""SB3 and torchrl façade speed (issue 11): same-run ratios against the raw batched swarm env.
+
+Not a timed test. RendezvousGlobal (N = 20, ``set`` observations), the raw baseline being
+``registry.make_vec`` stepped with uniform random actions. Blocks alternate (baseline, candidate,
+baseline, ...); each ratio is the median of the per-block ratios of process-CPU rates, so it
+compares timings taken under the same machine load (wall rates are printed too).
+
+* **(a) SB3 PPO rollout** — agent-steps/s of SB3 PPO's rollout collection (``collect_rollouts`` of
+  ``registry.make_learner("sb3_ppo")``'s swarm model: the set-embedding policy's forward pass,
+  Gaussian sampling, VecNormalize, the rollout buffer, SB3's per-step Python over dones/infos) on
+  the SB3 façade with ``E`` copies (``E * N`` sub-envs), vs the raw env's agent-steps/s.
+  Target: >= 0.5. Also reported: the façade alone (random actions through ``VecEnv.step``).
+* **(b) torchrl env** — env-steps/s of ``SwarmTorchRLEnv.rollout(T, break_when_any_done=False)``
+  (random actions from the action spec, TensorDict building, torchrl's step/reset bookkeeping) vs
+  the raw env's env-steps/s. Target: >= 0.8. Also reported: the step loop alone
+  (``step_and_maybe_reset`` on random actions, as a collector runs it, without stacking the
+  trajectory into one TensorDict at the end).
+
+Run::
+
+    python -m benchmarks.perf.ecosystem_bench                 # E=8 (a), E=32 (b), 5 blocks
+    python -m benchmarks.perf.ecosystem_bench --blocks 3 --steps 32
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+if __name__ == "__main__":
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+import numpy as np
+
+import registry
+
+TASK = "pszoo/RendezvousGlobal-v0"
+TARGETS = {"a": ">= 0.5", "b": ">= 0.8"}
+
+
+def _timed(fn: Callable[[], object]) -> tuple[float, float]:
+    """Wall and process-CPU seconds of one call."""
+    w, c = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - w, time.process_time() - c
+
+
+def _raw_stepper(num_envs: int, steps: int, seed: int = 0) -> Callable[[], None]:
+    env = registry.make_vec(TASK, num_envs=num_envs, seed=seed)
+    env.reset()
+    rng = np.random.default_rng(seed)
+    shape = env.action_space.shape
+
+    def run() -> None:
+        for _ in range(steps):
+            env.step(rng.uniform(-1.0, 1.0, shape))
+
+    return run
+
+
+def _interleaved(base: Callable[[], None], cand: Callable[[], None], blocks: int) -> dict[str, float]:
+    """Median per-block ratios (candidate / baseline rate, CPU and wall) after one warm-up of each."""
+    base(), cand()
+    cpu, wall = [], []
+    for _ in range(blocks):
+        bw, bc = _timed(base)
+        cw, cc = _timed(cand)
+        cpu.append(bc / cc)  # the same work in both: rate ratio = time ratio inverted
+        wall.append(bw / cw)
+    return {"cpu": float(np.median(cpu)), "wall": float(np.median(wall)), "base_cpu_s": bc, "cand_cpu_s": cc}
+
+
+def bench_sb3(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str, float]]:
+    """(a): PPO's rollout collection and the bare façade vs the raw env (agent steps per call: E * N * steps)."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    torch.set_num_threads(1)
+    learner = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps)
+    env = registry.make_vec(TASK, num_envs=num_envs, seed=0)
+    venv, n = learner._wrap(env)
+    learner._build(venv, n)
+    model = learner.model
+    model._setup_learn(total_timesteps=10**9, callback=None)
+
+    class Nop(BaseCallback):
+        def _on_step(self) -> bool:
+            return True
+
+    cb = Nop()
+    cb.init_callback(model)
+
+    def rollout() -> None:
+        model.collect_rollouts(model.env, cb, model.rollout_buffer, n_rollout_steps=steps)
+
+    facade = registry.make_sb3_vec(TASK, num_envs=num_envs, seed=0)
+    facade.reset()
+    rng = np.random.default_rng(0)
+
+    def facade_steps() -> None:
+        for _ in range(steps):
+            facade.step(rng.uniform(-1.0, 1.0, (facade.num_envs, 2)))
+
+    raw = _raw_stepper(num_envs, steps)
+    return {"ppo_rollout": _interleaved(raw, rollout, blocks), "facade": _interleaved(raw, facade_steps, blocks)}
+
+
+def bench_torchrl(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str, float]]:
+    """(b): torchrl random-action rollout (and the bare step loop) vs the raw env (env steps per call: E * steps)."""
+    import torch
+
+    torch.set_num_threads(1)
+    env = registry.make_torchrl(TASK, num_envs=num_envs, seed=0)
+    env.reset()
+
+    def rollout() -> None:
+        env.rollout(steps, break_when_any_done=False, auto_reset=False, tensordict=env.reset())
+
+    def step_loop() -> None:  # what a collector does per step, without stacking the trajectory
+        td = env.reset()
+        for _ in range(steps):
+            td = env.step_and_maybe_reset(env.rand_action(td))[1]
+
+    raw = _raw_stepper(num_envs, steps)
+    return {"rollout": _interleaved(raw, rollout, blocks), "step_loop": _interleaved(raw, step_loop, blocks)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description="SB3 / torchrl façade speed vs the raw batched env")
+    p.add_argument("--sb3-envs", type=int, default=8)
+    p.add_argument("--torchrl-envs", type=int, default=32)
+    p.add_argument("--steps", type=int, default=64)
+    p.add_argument("--blocks", type=int, default=5)
+    p.add_argument("--only", choices=("a", "b"))
+    a = p.parse_args(argv)
+    print(f"{TASK}, N = 20, set observations; ratios = median over {a.blocks} interleaved blocks (CPU; wall)")
+    if a.only in (None, "a"):
+        r = bench_sb3(a.sb3_envs, a.steps, a.blocks)
+        for name, v in r.items():
+            print(f"(a) SB3 {name:12s} E={a.sb3_envs:3d}: {v['cpu']:.2f} of the raw env's agent-steps/s "
+                  f"(wall {v['wall']:.2f}); target {TARGETS['a']} for ppo_rollout")  # fmt: skip
+    if a.only in (None, "b"):
+        for name, v in bench_torchrl(a.torchrl_envs, a.steps, a.blocks).items():
+            print(f"(b) torchrl {name:12s} E={a.torchrl_envs:3d}: {v['cpu']:.2f} of the raw env's env-steps/s "
+                  f"(wall {v['wall']:.2f}); target {TARGETS['b']} for rollout")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
