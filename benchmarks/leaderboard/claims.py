@@ -205,13 +205,14 @@ CHAPTER_5: tuple[Claim, ...] = (
     ),
     Claim(
         "Fig. 5.7 (dense, noisy)",
-        "under noise CMA-ES ends up colliding; CAS-MORE is hardly affected (fewer collisions, better return)",
+        "under noise CMA-ES ends up colliding; CAS-MORE is hardly affected and still reaches into the hole "
+        "(fewer colliding, more successful samples)",
         HR,
         _all(
             _ordered(
                 HR, "dense_noisy", "final_collision_rate", "cas_more", ["cma_es"], "collision rate", greater=False
             ),
-            _ordered(HR, "dense_noisy", "final_sample_return", "cas_more", ["cma_es"], "sample return"),
+            _ordered(HR, "dense_noisy", "final_success_rate", "cas_more", ["cma_es"], "success rate"),
         ),
     ),
     Claim(
