@@ -205,6 +205,9 @@ def build(
                     + ", ".join(g.mixed_configs)
                     + " were run with different hyper-parameters (config hashes); each config is its own row."
                 )
+            note = model_size_note(g)
+            if note:
+                s.paragraphs.append(note)
             s.tables.append(group_table(g, reps, seed))
             img = plots.learning_curves(g, plot_dir / f"curves-{g.slug}.png", reps=curve_reps, seed=seed)
             s.images.append((f"{PLOTS_DIR}/{img.name}", f"learning curves of {exp} / {g.task}, {g.label()}"))
@@ -214,6 +217,34 @@ def build(
     sections.append(provenance_section(provenance))
     sections.insert(sections.index(summary) + 1, contents_section(sections))
     return sections
+
+
+def model_size_note(group: Group) -> str:
+    """Thesis Table 6.1 for a multi-arm hole-reacher group: surrogate coefficients of its dimension."""
+    if group.task_id != "pszoo/MultiHoleReacherProMP-v0":
+        return ""
+    import json
+
+    from algos.more.surrogate import n_parameters
+
+    arms = set()
+    for rs in group.runs.values():
+        for r in rs:
+            kwargs = json.loads(r.get("config_json") or "{}").get("task_kwargs") or {}
+            arms.add(int(kwargs.get("n_arms", 4)))
+    if len(arms) != 1:
+        return ""
+    (n,) = arms
+    dim = 15 * n
+    sizes = {k: n_parameters(dim, k, [15] * n if k == "block" else None) for k in ("linear", "diag", "block", "full")}
+    return (
+        f"Surrogate sizes (thesis Table 6.1) for {n} arms, {dim} parameters: linear {sizes['linear']:,}, diagonal "
+        f"{sizes['diag']:,}, block-diagonal {sizes['block']:,}, full {sizes['full']:,} coefficients. In the "
+        "optimizer ms/iter column factorized MORE fits the block model; CAS-MORE, whose buffer holds fewer "
+        "samples than the full model's coefficients, fits the richest one it supports (thesis 5.4.2). The "
+        "full model's time per iteration beside the block model's, in one run: "
+        "`python -m benchmarks.perf.multi_arm_models`."
+    )
 
 
 #: leaderboards rendered into sub-folders of the page's folder (name -> what they show)
