@@ -3,15 +3,15 @@
 # policy (comm set: shortest-path features; pursuit_local of swarm_eval_policies, 81 920 env steps)
 # against the Voronoi pursuit of Zhou et al. (given global information: it assumes the evader is
 # always visible) and random actions, from identical starts.
-# REDUCED for the shared 2-core machine: 64 episodes per curve (thesis 1000), full 1024-step episodes.
+# REDUCED for the shared 2-core machine: 128 episodes per curve (thesis 1000), full 1024-step episodes.
 # Run: pszoo swarm-eval benchmarks/swarm_eval/fig4_9_capture_local.yaml --out-dir leaderboard/swarm/eval
 name: fig4_9_capture_local
 protocol: capture
 description: >-
   thesis Fig. 4.9 — capture probability with local observations (20 pursuers), NN++ vs the Voronoi
-  strategy. REDUCED: 64 episodes (thesis 1000), 1024 steps.
+  strategy. REDUCED: 128 episodes (thesis 1000), 1024 steps.
 seed: 0
-episodes: 64
+episodes: 128
 batch: 64
 policies:
   nn_plus_plus: checkpoint:leaderboard/swarm/checkpoints/pursuit_local_nn_plus_plus.pt
