@@ -24,27 +24,35 @@ def test_same_step_autoreset_and_terminal_observation():
         venv.step(np.zeros((5, 2)))
 
 
-def _team_return(model, venv, seeds=(100, 101)) -> float:
-    """Mean over fixed start seeds of the deterministic policy's summed mean agent reward."""
-    out = []
+def _evaluate(model, venv, seeds=(100, 101)) -> tuple[float, float]:
+    """Deterministic policy on fixed starts: the mean summed agent reward, and the agents' mean pairwise
+    distance before the last step, read from the core's state (independent of the adapter's rewards)."""
+    returns, spreads = [], []
     for s in seeds:
         venv.seed(s)
         obs, total = venv.reset(), 0.0
-        for _ in range(venv.task.max_steps):
+        for t in range(venv.task.max_steps):
+            if t == venv.task.max_steps - 1:  # the last step autoresets: measure before it
+                pos = venv.task.pos
+                n = pos.shape[1]
+                d = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)
+                spreads.append(float(d.sum(axis=(1, 2)).mean() / (n * (n - 1))))
             action, _ = model.predict(obs, deterministic=True)
             obs, rew, dones, _ = venv.step(action)
             total += float(rew.mean())
             if dones.all():
                 break
-        out.append(total)
-    return float(np.mean(out))
+        returns.append(total)
+    return float(np.mean(returns)), float(np.mean(spreads))
 
 
 @pytest.mark.slow
 def test_ppo_learns_without_glue():
-    # budget: 16 384 agent steps (2 copies x 4 agents, 16 PPO iterations of 1 024), ~40 s on one core.
-    # Measured on seeds 0-3: the deterministic return on two fixed starts goes from -22.3 to -14.2 /
-    # -10.4 / -12.7 / -14.7; asserted (seed 0) is at least 20 % of the way up, and the actions' shape.
+    # budget: 16 384 agent steps (2 copies x 4 agents, 16 PPO iterations of 1 024), ~45 s on an idle core.
+    # Measured: the return on two fixed starts goes from -22.3 to -14.2 (seed 0; seeds 1-3: -10.4, -12.7,
+    # -14.7) and, on seed 0, the agents' mean distance before the last step from 44.6 to 17.7 (read from
+    # the core's state, so a reward bug in the adapter cannot fake it). Asserted (seed 0): the return at
+    # least 20 % of the way up, the distance at least 30 % down, and the actions' shape.
     import torch
     from stable_baselines3 import PPO
 
@@ -55,9 +63,10 @@ def test_ppo_learns_without_glue():
     model = PPO(
         "MlpPolicy", venv, n_steps=128, batch_size=128, n_epochs=10, learning_rate=1e-3, seed=0, device="cpu"
     )
-    before = _team_return(model, venv)
+    before, spread_before = _evaluate(model, venv)
     model.learn(total_timesteps=16_384)
-    after = _team_return(model, venv)
+    after, spread_after = _evaluate(model, venv)
     assert after > before + 0.2 * abs(before), (before, after)
+    assert spread_after < 0.7 * spread_before, (spread_before, spread_after)  # the agents really gather
     action, _ = model.predict(venv.reset(), deterministic=True)
     assert action.shape == (8, 2)
