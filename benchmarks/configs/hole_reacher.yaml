@@ -6,6 +6,8 @@
 # REDUCED for the shared 2-core machine (6 engineers, load ~12): 3 seeds (thesis: 20) and the four
 # optimizers the thesis's Fig. 5.7 shows (xNES is not in that figure). Seeds are independent runs,
 # so `pszoo bench benchmarks/configs/hole_reacher.yaml --seeds 0:20` adds the other 17 to the store.
+# Committed results (2026-12-17): CAS-MORE, CMA-ES and MORE-LS, seeds 0-2; MORE not run (with the
+# least-squares surrogate it coincides with MORE-LS up to round-off, README deviations).
 # The mean is evaluated every 10 iterations (noisy depth: 16 episodes).
 # BBRL-PPO / BBRL-TRPL (Table B.2, 100 epochs per iteration) are not in this grid: at this budget
 # one run took 470 s of optimizer time here (BBRL-PPO, dense noisy, seed 0), 160 runs ~ 21 core-hours.
