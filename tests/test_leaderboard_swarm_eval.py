@@ -57,14 +57,15 @@ def _results():
 
 def test_claims_verdicts_follow_the_numbers():
     c = claims(_results())
-    assert len(c) == 7
+    assert len(c) == 8
     c.pop(3)  # local rendezvous: not in these fake results
     c.pop(1)  # NN+ vs NN / RBF: neither
     assert c[0].verdict == "holds" and "NN+ reaches it at step" in c[0].measured
     assert c[1].verdict == "holds"
     assert c[2].verdict.startswith("holds for some policies") and "never catches" in c[2].verdict
-    assert c[3].verdict == "holds" and "mean 1/1" in c[3].measured
-    assert c[4].verdict == "holds"
+    assert c[3].verdict == "struggling with 5 holds, NN+ is not the quickest" and "nn_plus never" in c[3].measured
+    assert c[4].verdict == "holds" and "mean 1/1" in c[4].measured
+    assert c[5].verdict == "holds"  # fake CIs are points: no overlap
     none = claims({})
     assert all(x.verdict == "not measured" for x in none)
 

@@ -319,6 +319,27 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
         out.append(Claim(st, "P(caught by T): " + "; ".join(parts), verdict))
     else:
         out.append(Claim(st, "fig4_8_capture not run", "not measured"))
+    # 3b. NN+ gives the quickest capture with 10 pursuers; with 5 all methods struggle
+    st = "with 10 pursuers the NN+ policy catches quickest of all methods, with 5 all methods struggle (Fig. 4.8a/b)"
+    if doc:
+        n10 = {r["policy"]: r for r in _runs(doc, "(b) N=10")}
+        n5 = {r["policy"]: r for r in _runs(doc, "(a) N=5")}
+        if "nn_plus" in n10 and n5:
+            def t_half(r: Mapping[str, Any]) -> int | None:  # first step with P(caught) >= 0.5
+                return _first(np.array(r["p_caught"]) >= 0.5)
+
+            halves = {k: t_half(r) for k, r in n10.items()}
+            measured = "N=10, first step with P(caught) ≥ 0.5: " + ", ".join(
+                f"{k} {v if v is not None else 'never'}" for k, v in halves.items())
+            measured += "; P(caught by T) N=5 vs N=10: " + ", ".join(
+                f"{k} {fmt(n5[k]['p_final'])} vs {fmt(n10[k]['p_final'])}" for k in n5 if k in n10)
+            quickest = halves["nn_plus"] is not None and all(
+                v is None or halves["nn_plus"] <= v for k, v in halves.items() if k != "nn_plus")
+            struggle = all(n5[k]["p_final"] < n10[k]["p_final"] for k in n5 if k in n10 and n10[k]["p_final"] > 0)
+            verdict = {(True, True): "holds", (True, False): "quickest holds, struggling with 5 does not",
+                       (False, True): "struggling with 5 holds, NN+ is not the quickest",
+                       (False, False): "does not hold"}[(quickest, struggle)]  # fmt: skip
+            out.append(Claim(st, measured, verdict))
     # 4. mean pooling finds catching policies most often
     st = "mean pooling finds catching policies most often (Table 4.1: mean 10/16, softmax 6/16, max 4/16)"
     doc = results.get("table4_1_pooling")
@@ -345,6 +366,11 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
             worst = all(caught["concat"]["mean_caught"] <= v for v in learned.values())
             rnd = caught.get("random", {}).get("mean_caught")
             verdict = "holds" if worst else "does not hold"
+            lo_hi = {k: v["ci_caught"] for k, v in caught.items() if k not in ("random", "concat")}
+            c_lo, c_hi = caught["concat"]["ci_caught"]
+            overlap = [k for k, (lo, hi) in lo_hi.items() if lo <= c_hi and c_lo <= hi]
+            if worst and overlap:
+                verdict += f" in the means, but its 95 % CI overlaps {', '.join(overlap)}"
             if rnd is not None and max(learned.values(), default=0) <= rnd:
                 verdict += " (but no learned policy beats random actions at this budget)"
             out.append(Claim(st, measured, verdict))
