@@ -97,9 +97,13 @@ def leaderboard_main(argv: Sequence[str]) -> int:
         command=shlex.join(["pszoo", "leaderboard", *argv]),
     )
     if args.swarm_eval:  # evaluation sections before the provenance (their figures after build's plot cleanup)
+        from benchmarks.leaderboard.render import contents_section
         from benchmarks.leaderboard.swarm_eval import eval_sections
 
         sections[-1:-1] = eval_sections(args.swarm_eval, out)
+        toc = [i for i, sec in enumerate(sections) if sec.title == "Contents"]
+        if toc:  # the table of contents lists the new sections too
+            sections[toc[0]] = contents_section([sec for sec in sections if sec.title != "Contents"])
     md, page = write(sections, out)
     extra = f" + BBOB ECDFs from {summary}" if bbob is not None else ""
     print(f"wrote {md} and {page} ({len(groups)} task table(s){extra})")
