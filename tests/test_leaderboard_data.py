@@ -136,6 +136,7 @@ def test_claim_verdicts() -> None:
     a, b = Estimate(1.0, 0.9, 1.1, 5), Estimate(0.5, 0.4, 0.6, 5)
     assert claims.compare(a, b) == claims.HOLDS and claims.compare(b, a) == claims.FAILS
     assert claims.compare(a, Estimate(0.95, 0.5, 1.2, 5)) == claims.NOT_SIGNIFICANT
+    assert claims.compare(Estimate(0.95, 0.5, 1.2, 5), a) == claims.NOT_SIGNIFICANT  # reversed, yet overlapping
     assert claims.compare(b, a, greater=False) == claims.HOLDS
     assert claims.worst(claims.HOLDS, claims.NOT_SIGNIFICANT) == claims.NOT_SIGNIFICANT
     assert claims.worst(claims.HOLDS, claims.NOT_RUN) == claims.NOT_RUN

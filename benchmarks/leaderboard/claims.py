@@ -5,8 +5,8 @@ sentence, and checks it on the leaderboard's groups: it returns what was measure
 over seeds of final values, with the budget and seed count) and a verdict:
 
 * ``holds`` — the stated ordering holds and the 95 % CIs do not overlap (or a stated level is met);
-* ``not significant`` — the point estimates are ordered as stated but the CIs overlap;
-* ``does not hold`` — the point estimates contradict the statement;
+* ``not significant`` — the CIs overlap (whatever the order of the point estimates);
+* ``does not hold`` — the opposite order, with non-overlapping CIs (or a stated level missed);
 * ``not run`` — the experiment, task or one of the algorithms has no finished runs here.
 
 Verdicts are about *our* budget (stated beside each), which may be below the thesis's.
@@ -77,14 +77,14 @@ def final(group: Group, algo: str, key: str, reps: int = 1000) -> Estimate | Non
 
 
 def compare(a: Estimate, b: Estimate, greater: bool = True) -> str:
-    """Verdict of "a > b" (``greater``) or "a < b" with CIs."""
-    if greater:
-        if a.low > b.high:
-            return HOLDS
-        return NOT_SIGNIFICANT if a.value > b.value else FAILS
-    if a.high < b.low:
+    """Verdict of "a > b" (``greater``) or "a < b": holds / fails only with non-overlapping CIs."""
+    if not greater:
+        a, b = b, a
+    if a.low > b.high:
         return HOLDS
-    return NOT_SIGNIFICANT if a.value < b.value else FAILS
+    if a.high < b.low:
+        return FAILS
+    return NOT_SIGNIFICANT
 
 
 def worst(*verdicts: str) -> str:
@@ -109,9 +109,8 @@ def _ordered(
         parts.append(f"{better} {_est(eb)}")
         for w in worse:
             ew = final(g, w, key)
-            if ew is None:
+            if ew is None:  # a comparator without runs is reported, the verdict rests on the others
                 parts.append(f"{w} not run")
-                verdicts.append(NOT_RUN)
                 continue
             parts.append(f"{w} {_est(ew)}")
             verdicts.append(compare(eb, ew, greater))

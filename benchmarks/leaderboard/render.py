@@ -308,7 +308,8 @@ def claims_section(verdicts: Sequence[tuple[claims_mod.Claim, claims_mod.Verdict
     s.paragraphs.append(
         "Each claim of thesis chapter 5 checked on the results below: IQM [95 % CI] over seeds of the final "
         "values; *holds* = ordered as claimed with non-overlapping CIs (or the stated level reached), "
-        "*not significant* = ordered as claimed but the CIs overlap, *does not hold* = the opposite order, "
+        "*not significant* = the CIs overlap, *does not hold* = the opposite order with non-overlapping CIs "
+        "(or the stated level missed), "
         "*not run* = no finished runs here. Verdicts are for our budgets, stated per row (often below the "
         "thesis's)."
     )
