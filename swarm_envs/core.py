@@ -438,19 +438,19 @@ class SwarmTask:
         e = int(env_index)
         if not 0 <= e < self.num_envs:
             raise IndexError(f"env_index must lie in [0, {self.num_envs}), got {env_index!r}")
-        p = np.asarray(pos, dtype=np.float64)
+        p = np.array(pos, dtype=np.float64)  # copies: the arguments may be views of this task's state
         n = p.shape[0] if p.ndim == 2 else -1
         if p.ndim != 2 or p.shape[1] != 2 or not 1 <= n <= self.n_agents:
             raise ValueError(f"pos must have shape (n, 2) with 1 <= n <= {self.n_agents}, got {p.shape}")
-        th = np.asarray(theta, dtype=np.float64)
-        v = np.zeros((n, 2)) if vel is None else np.asarray(vel, dtype=np.float64)
+        th = np.array(theta, dtype=np.float64)
+        v = np.zeros((n, 2)) if vel is None else np.array(vel, dtype=np.float64)
         if th.shape != (n,) or v.shape != (n, 2):
             raise ValueError(f"theta must have shape ({n},) and vel ({n}, 2), got {th.shape} and {v.shape}")
         if not (np.isfinite(p).all() and np.isfinite(th).all() and np.isfinite(v).all()):
             raise ValueError("pos, theta and vel must be finite")
         if (p < 0).any() or (p > self.geom.size).any():
             raise ValueError(f"pos must lie in [0, {self.geom.size}]^2")
-        self._set_extra_state(e, {k: np.asarray(x, dtype=np.float64) for k, x in extra.items()})
+        self._set_extra_state(e, {k: np.array(x, dtype=np.float64) for k, x in extra.items()})
         self.pos[e], self.theta[e], self.vel[e], self.alive[e] = 0.0, 0.0, 0.0, False
         self.pos[e, :n], self.theta[e, :n], self.vel[e, :n], self.alive[e, :n] = p, th % (2 * np.pi), v, True
         self.motion.set_state(e, self.pos[e], self.theta[e], self.vel[e], self.alive[e])

@@ -269,3 +269,14 @@ def test_config_object_or_keywords():
         Rendezvous(1, config=cfg, torus=True)
     with pytest.raises(TypeError, match=r"unknown keyword argument\(s\) \['capture_radius'\]"):
         Rendezvous(1, capture_radius=2.0)
+
+
+def test_set_state_accepts_views_of_the_tasks_own_state():
+    """Replaying a copy's own arrays (views into ``task.pos``) must not read them after zeroing."""
+    task = Rendezvous(num_envs=2, n_agents=5)
+    task.reset(seed=3)
+    pos, theta, vel = task.pos[1].copy(), task.theta[1].copy(), task.vel[1].copy()
+    task.set_state(1, task.pos[1], task.theta[1], task.vel[1])  # views, not copies
+    np.testing.assert_array_equal(task.pos[1], pos)
+    np.testing.assert_array_equal(task.theta[1], theta % (2 * np.pi))
+    np.testing.assert_array_equal(task.vel[1], vel)
