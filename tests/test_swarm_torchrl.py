@@ -122,14 +122,10 @@ def test_episodic_tasks_under_torchrl_gymwrapper(task_id):
     assert td["next", "reward"].shape[-1] == 1 and torch.isfinite(td["next", "reward"]).all()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="torchrl's GymEnv(id) first calls gym.make(id, frameskip=1) and retries without it only on Python's "
-    "standard message \"unexpected keyword argument 'frameskip'\"; the episodic envs word it differently "
-    "(owned by episodic_envs; use GymWrapper(gym.make(id)) until then)",
-)
 @pytest.mark.parametrize("task_id", EPISODIC)
 def test_episodic_tasks_under_torchrl_gymenv(task_id):
+    """``GymEnv(id)`` first tries ``gym.make(id, frameskip=1)`` and retries without it when the env
+    answers with Python's "unexpected keyword argument 'frameskip'" (the episodic envs do)."""
     from torchrl.envs import GymEnv
 
     env = GymEnv(task_id)

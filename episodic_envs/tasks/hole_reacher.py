@@ -176,7 +176,8 @@ def make_config(
     fields = {f.name for f in dataclasses.fields(HoleReacherConfig)}
     unknown = sorted(set(overrides) - fields)
     if unknown:
-        raise TypeError(f"unknown hole-reacher argument(s) {unknown}; allowed: {sorted(fields | {'config', 'noisy'})}")
+        said = ", ".join(f"unexpected keyword argument {u!r}" for u in unknown)  # Python's wording (torchrl)
+        raise TypeError(f"hole reacher: {said}; allowed: {sorted(fields | {'config', 'noisy'})}")
     if noisy is not None:
         if not isinstance(noisy, bool):
             raise ValueError(f"noisy must be a bool, got {noisy!r}")

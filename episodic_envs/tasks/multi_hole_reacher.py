@@ -86,9 +86,8 @@ class MultiHoleReacherModel(HoleReacherModel):
         unknown = sorted(set(overrides) - arm_fields)
         if unknown:
             own = {"n_arms", "noisy", "slot_width", "base_gap", "base_spacing", "render_mode", "return_trajectories"}
-            raise TypeError(
-                f"unknown multi-arm hole-reacher argument(s) {unknown}; allowed: {sorted(own | arm_fields)}"
-            )
+            said = ", ".join(f"unexpected keyword argument {u!r}" for u in unknown)  # Python's wording
+            raise TypeError(f"multi-arm hole reacher: {said}; allowed: {sorted(own | arm_fields)}")
         self.bases, self.goals, width = multi_arm_layout(n_arms, slot_width, base_gap, base_spacing)
         config = make_config(THESIS, noisy=noisy, hole_x=0.0, hole_width=width, **overrides)
         super().__init__(config, n_arms=int(n_arms))
