@@ -35,38 +35,38 @@ class TaskEntry:
         return getattr(importlib.import_module(module), attr)
 
 
-_RDV = "swarm_envs.tasks.rendezvous:Rendezvous"
-_PUR = "swarm_envs.tasks.pursuit:Pursuit"
-_MULTI = "swarm_envs.tasks.pursuit_multi:PursuitMulti"
+_RENDEZVOUS = "swarm_envs.tasks.rendezvous:Rendezvous"
+_PURSUIT = "swarm_envs.tasks.pursuit:Pursuit"
+_PURSUIT_MULTI = "swarm_envs.tasks.pursuit_multi:PursuitMulti"
 
 TASKS: tuple[TaskEntry, ...] = (
     TaskEntry(
         "pszoo/RendezvousGlobal-v0",
-        _RDV,
+        _RENDEZVOUS,
         dict(n_agents=20, dynamics="double", torus=False, comm_radius=None),
         "Rendezvous, 20 double-integrator unicycles, walls, global observations (thesis 4.4.2)",
     ),
     TaskEntry(
         "pszoo/RendezvousLocal-v0",
-        _RDV,
+        _RENDEZVOUS,
         dict(n_agents=20, dynamics="single", torus=False, comm_radius=40.0),
         "Rendezvous, 20 single-integrator unicycles, Δ-disk neighbourhood d_c=40 (thesis 4.4.2)",
     ),
     TaskEntry(
         "pszoo/PursuitGlobal-v0",
-        _PUR,
+        _PURSUIT,
         dict(n_agents=10, comm_radius=None),
         "Pursuit of one Voronoi evader on a torus, 10 pursuers, global (thesis 4.4.3)",
     ),
     TaskEntry(
         "pszoo/PursuitLocal-v0",
-        _PUR,
+        _PURSUIT,
         dict(n_agents=20, comm_radius=40.0, obs_radius=20.0, feature_set="comm"),
         "Pursuit of one Voronoi evader, 20 pursuers, d_c=40, d_o=20, shortest-path protocol",
     ),
     TaskEntry(
         "pszoo/PursuitMulti-v0",
-        _MULTI,
+        _PURSUIT_MULTI,
         dict(n_agents=50, n_evaders=5, comm_radius=None, capture_radius=3.0),
         "Pursuit of 5 evaders by 50 pursuers, respawn on capture (thesis 4.4.4)",
     ),
