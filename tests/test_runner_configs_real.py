@@ -26,11 +26,23 @@ def test_quick_config_runs_every_trial_briefly() -> None:
         assert last["evaluations"] >= 128 and last["mean_return"] is not None
 
 
+ALL_EPISODIC = {"cma_es", "xnes", "more", "more_ls", "cas_more", "bbrl_ppo", "bbrl_trpl"}
+
+
 @pytest.mark.mujoco
-@pytest.mark.parametrize("name", ["hole_reacher", "table_tennis", "beerpong", "hopper_jump"])
-def test_thesis_configs_build(name: str) -> None:
+@pytest.mark.parametrize(
+    "name,algos",
+    [
+        ("hole_reacher", {"cas_more", "more", "more_ls", "cma_es"}),  # the optimizers Fig. 5.7 shows
+        ("hole_reacher_bbrl", {"bbrl_ppo", "bbrl_trpl"}),  # BBRL on the same tasks, its own (costly) grid
+        ("table_tennis", ALL_EPISODIC),
+        ("beerpong", ALL_EPISODIC),
+        ("hopper_jump", ALL_EPISODIC),
+    ],
+)
+def test_thesis_configs_build(name: str, algos: set[str]) -> None:
     exp = load_config(CONFIGS / f"{name}.yaml")
     check_buildable(exp)  # every task once, every optimizer once per task, with the config's hyper-parameters
     specs = expand(exp)
-    assert len({s.algo for s in specs}) == 7 and all(s.budget % 64 == 0 for s in specs)
+    assert {s.algo for s in specs} == algos and all(s.budget % 64 == 0 for s in specs)
     assert all(s.hyper.get("popsize", 64) == 64 for s in specs)
