@@ -175,3 +175,21 @@ def test_summary_contents_and_claims_links(tmp_path: Path) -> None:
     assert re.search(r"  - \[dense_deterministic — fake/Quadratic-v0\]\(#dense_deterministic--fakequadratic-v0\)", toc)
     assert '<a href="swarm/README.md">' in page
     assert (board / "swarm" / "README.md").read_text() == "# swarm\n"  # a sub-leaderboard is never touched
+
+
+def test_export_keeps_the_training_curve_between_evaluations(tmp_path: Path) -> None:
+    """Swarm runs log a training return every iteration but evaluate the mean only every few: an
+    export keeps every row of a short run and at least EXPORT_MIN_ROWS rows of a long one."""
+    from benchmarks.leaderboard import data as lb_data
+
+    db = tmp_path / "curve.sqlite"
+    cfg_eval = {"every": 1000, "episodes": 1}  # the mean is evaluated only at the end
+    _run(db, "curve", {"q": {**QUAD, "eval": cfg_eval}}, ES, seeds=1)
+    export = tmp_path / "curve.json.gz"
+    with Store(db) as store:
+        rows_in_store = sum(len(v) for v in dict(store.iterations([r["run_id"] for r in store.runs()])).values())
+        export_experiment(store, "curve", export)
+    doc = json.loads(gzip.decompress(export.read_bytes()))
+    assert rows_in_store > 2
+    assert sum(len(v) for v in doc["iterations"].values()) == rows_in_store  # short run: every row
+    assert lb_data._stride(100) == 1 and lb_data._stride(1000) == 5 and 1000 // lb_data._stride(1000) >= 200

@@ -177,13 +177,22 @@ EXPORT_FORMAT = 1
 EXPORT_COLUMNS = ("iteration", "evaluations", *(c for c, _ in CURVE_METRICS if not c.startswith("extra.")))
 
 
+#: an export keeps at least this many iteration rows per run (all of them for shorter runs)
+EXPORT_MIN_ROWS = 200
+
+
+def _stride(n_rows: int) -> int:
+    return max(1, n_rows // EXPORT_MIN_ROWS)
+
+
 def export_experiment(store: Store, experiment: str, path: Path) -> int:
     """Add the ``done`` runs of ``experiment`` in ``store`` to the export at ``path``; returns its run count.
 
     An existing export is merged, never shrunk: per (task, algorithm, budget, seed) the run that
     finished last is kept, from the store or the export. Iteration rows are kept where the mean
-    was evaluated, plus the first and the last row (the curves are drawn on a 30-point grid, so
-    nothing visible is lost); each keeps the curve columns and ``extra``.
+    was evaluated, the first and the last row, and every ``stride``-th row with ``stride`` chosen so
+    that at least :data:`EXPORT_MIN_ROWS` rows remain (a swarm run's training return changes at every
+    iteration, its mean only every ``eval.every``); each keeps the curve columns and ``extra``.
     """
     sources = [Source.from_export(path)] if path.exists() else []
     sources.append(Source.from_store(store, [experiment]))
@@ -196,7 +205,7 @@ def export_experiment(store: Store, experiment: str, path: Path) -> int:
             iterations[r["run_id"]] = [
                 {k: row.get(k) for k in (*EXPORT_COLUMNS, "extra")}
                 for i, row in enumerate(rows)
-                if i in (0, len(rows) - 1) or row.get("mean_return") is not None
+                if i in (0, len(rows) - 1) or row.get("mean_return") is not None or i % _stride(len(rows)) == 0
             ]
     info = store.experiments().get(experiment) or next(
         (s.experiments[experiment] for s in sources if experiment in s.experiments), None
