@@ -19,7 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "swarm-eval": ("benchmarks.swarm_eval:swarm_eval_main", "run a swarm evaluation protocol (thesis 4.4)"),
     "bench": ("benchmarks.runner.cli:bench_main", "run a benchmark grid from a YAML config"),
     "run": ("benchmarks.runner.cli:run_main", "run one algorithm on one task and print its curve"),
-    "leaderboard": ("benchmarks.leaderboard.cli:leaderboard_main", "render leaderboard/ from the results store"),
+    "leaderboard": ("benchmarks.report.cli:leaderboard_main", "render leaderboard/ from the results store"),
     "bbob": ("benchmarks.bbob:bbob_main", "run optimizers on the COCO bbob suite"),
 }
 

@@ -43,7 +43,7 @@ against the current directory.
 Results: one JSON file per config, ``<out-dir>/<name>.json`` (default ``results/swarm_eval/``,
 beside the results store), holding the config, the curves and per-episode values, per-policy
 provenance (checkpoint SHA-256, training budget), the start digests, timings, the git commit and
-the command. :mod:`benchmarks.leaderboard.swarm_eval` renders them.
+the command. :mod:`benchmarks.report.swarm_eval` renders them.
 """
 
 from __future__ import annotations

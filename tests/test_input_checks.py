@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import registry
-from benchmarks.leaderboard.render import Section, Table, to_markdown
+from benchmarks.report.render import Section, Table, to_markdown
 
 BLACKBOX = registry.list_algos("blackbox")
 SMALL = {"bbrl_ppo": {"popsize": 8, "epochs": 2}, "bbrl_trpl": {"popsize": 8, "epochs": 2}}

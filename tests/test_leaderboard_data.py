@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 from test_runner_fakes import fake_config
 
-from benchmarks.leaderboard import claims
-from benchmarks.leaderboard.cli import leaderboard_main
-from benchmarks.leaderboard.data import Group, Source, build_groups, export_experiment
-from benchmarks.leaderboard.render import anchor, fmt
-from benchmarks.leaderboard.stats import Estimate
+from benchmarks.report import claims
+from benchmarks.report.cli import leaderboard_main
+from benchmarks.report.data import Group, Source, build_groups, export_experiment
+from benchmarks.report.render import anchor, fmt
+from benchmarks.report.stats import Estimate
 from benchmarks.runner.config import parse_config
 from benchmarks.runner.executors import LocalExecutor
 from benchmarks.runner.grid import expand
@@ -180,7 +180,7 @@ def test_summary_contents_and_claims_links(tmp_path: Path) -> None:
 def test_export_keeps_the_training_curve_between_evaluations(tmp_path: Path) -> None:
     """Swarm runs log a training return every iteration but evaluate the mean only every few: an
     export keeps every row of a short run and at least EXPORT_MIN_ROWS rows of a long one."""
-    from benchmarks.leaderboard import data as lb_data
+    from benchmarks.report import data as lb_data
 
     db = tmp_path / "curve.sqlite"
     cfg_eval = {"every": 1000, "episodes": 1}  # the mean is evaluated only at the end

@@ -11,7 +11,7 @@ import pytest
 from system_deps import require_chromium, require_module
 from test_runner_fakes import fake_config
 
-from benchmarks.leaderboard.cli import leaderboard_main
+from benchmarks.report.cli import leaderboard_main
 from benchmarks.runner.config import parse_config
 from benchmarks.runner.executors import LocalExecutor
 from benchmarks.runner.grid import expand

@@ -11,9 +11,9 @@ from hypothesis import strategies as st
 from rliable import library as rly
 from rliable import metrics
 
-from benchmarks.leaderboard.data import curve_matrix, row_value
-from benchmarks.leaderboard.ecdf import ecdfs, read_summary
-from benchmarks.leaderboard.stats import Estimate, iqm_ci, iqm_curve, iqm_per_frame, trimmed_iqm
+from benchmarks.report.data import curve_matrix, row_value
+from benchmarks.report.ecdf import ecdfs, read_summary
+from benchmarks.report.stats import Estimate, iqm_ci, iqm_curve, iqm_per_frame, trimmed_iqm
 
 FIXED = np.array([3.0, -1.0, 7.5, 0.25, 2.0, 10.0, -4.0, 1.5, 6.0, 0.0, 8.0, 2.5])
 

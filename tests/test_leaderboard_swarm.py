@@ -10,10 +10,10 @@ import pytest
 from test_runner_fakes import fake_config
 from test_runner_swarm import PUR, TINY, TRPO, tiny_swarm_config
 
-from benchmarks.leaderboard.cli import leaderboard_main
-from benchmarks.leaderboard.data import Group
-from benchmarks.leaderboard.stats import Estimate
-from benchmarks.leaderboard.swarm import final_sample_return, ranking_sentence, representations, top_k_median
+from benchmarks.report.cli import leaderboard_main
+from benchmarks.report.data import Group
+from benchmarks.report.stats import Estimate
+from benchmarks.report.swarm import final_sample_return, ranking_sentence, representations, top_k_median
 from benchmarks.runner.config import parse_config
 from benchmarks.runner.executors import LocalExecutor
 from benchmarks.runner.grid import expand
@@ -97,8 +97,8 @@ def test_ranking_sentence_and_labels() -> None:
 
 
 def test_thesis_ordering_sentence_says_whether_the_claim_holds():
-    from benchmarks.leaderboard.stats import Estimate
-    from benchmarks.leaderboard.swarm import ordering_sentence
+    from benchmarks.report.stats import Estimate
+    from benchmarks.report.swarm import ordering_sentence
 
     def est(mid, lo, hi):
         return Estimate(mid, lo, hi, 3)

@@ -6,8 +6,8 @@ import json
 
 import numpy as np
 
-from benchmarks.leaderboard.render import to_markdown
-from benchmarks.leaderboard.swarm_eval import claims, eval_sections
+from benchmarks.report.render import to_markdown
+from benchmarks.report.swarm_eval import claims, eval_sections
 from benchmarks.swarm_eval import capture_summary
 
 

@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 from test_runner_fakes import fake_config
 
-from benchmarks.leaderboard.data import load_groups
+from benchmarks.report.data import load_groups
 from benchmarks.runner.config import parse_config
 from benchmarks.runner.executors import LocalExecutor
 from benchmarks.runner.grid import expand

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.leaderboard import plots
-from benchmarks.leaderboard.render import PLOTS_DIR, Section, Table, fmt
+from benchmarks.report import plots
+from benchmarks.report.render import PLOTS_DIR, Section, Table, fmt
 
 FORMAT = "pszoo-swarm-eval"
 DIST_FLOOR = 5e-3  # bottom of the log-scale distance axes (the consensus controller reaches 0)

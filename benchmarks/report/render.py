@@ -4,7 +4,7 @@ The page content is built once as a list of :class:`Section` objects, then rende
 ``README.md`` (GitHub Markdown) and to ``index.html`` (inline CSS, no scripts, images as relative
 ``plots/*.png`` files, so it works from ``file://``). It opens with a summary (one line per
 experiment: tasks, budget, best algorithm, the thesis claims it checks, linked to the claims
-table), a table of contents and the claims table (:mod:`benchmarks.leaderboard.claims`); every
+table), a table of contents and the claims table (:mod:`benchmarks.report.claims`); every
 heading has the anchor GitHub gives it, in both renderings. Numbers carry three significant
 figures (integers in full).
 """
@@ -23,11 +23,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from benchmarks.leaderboard import claims as claims_mod
-from benchmarks.leaderboard import plots
-from benchmarks.leaderboard.data import Group
-from benchmarks.leaderboard.ecdf import ecdfs
-from benchmarks.leaderboard.stats import Estimate, iqm_ci
+from benchmarks.report import claims as claims_mod
+from benchmarks.report import plots
+from benchmarks.report.data import Group
+from benchmarks.report.ecdf import ecdfs
+from benchmarks.report.stats import Estimate, iqm_ci
 
 PLOTS_DIR = "plots"
 
@@ -152,11 +152,11 @@ def build(
 ) -> list[Section]:
     """All sections of the page; writes the figures under ``out_dir/plots``.
 
-    Groups on swarm tasks get the swarm subsections of :mod:`benchmarks.leaderboard.swarm`
+    Groups on swarm tasks get the swarm subsections of :mod:`benchmarks.report.swarm`
     (thesis-style curves and a final-return table per experiment and task id) instead of one
     table per task label.
     """
-    from benchmarks.leaderboard.swarm import is_swarm_group, swarm_sections, thesis_ordering
+    from benchmarks.report.swarm import is_swarm_group, swarm_sections, thesis_ordering
 
     plot_dir = out_dir / PLOTS_DIR
     plot_dir.mkdir(parents=True, exist_ok=True)

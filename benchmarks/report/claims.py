@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmarks.leaderboard.data import Group
-from benchmarks.leaderboard.stats import Estimate, iqm_ci
+from benchmarks.report.data import Group
+from benchmarks.report.stats import Estimate, iqm_ci
 
 HOLDS, NOT_SIGNIFICANT, FAILS, NOT_RUN = "holds", "not significant", "does not hold", "not run"
 
@@ -46,7 +46,7 @@ class Claim:
 
 # --------------------------------------------------------------------------- helpers
 def _fmt(x: float) -> str:
-    from benchmarks.leaderboard.render import fmt
+    from benchmarks.report.render import fmt
 
     return fmt(x)
 

@@ -14,9 +14,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from benchmarks.leaderboard.data import build_groups, export_experiment, load_sources, provenance_of
-from benchmarks.leaderboard.ecdf import read_summary
-from benchmarks.leaderboard.render import build, write
+from benchmarks.report.data import build_groups, export_experiment, load_sources, provenance_of
+from benchmarks.report.ecdf import read_summary
+from benchmarks.report.render import build, write
 from benchmarks.runner.cli import DEFAULT_DB
 from benchmarks.runner.store import Store
 
@@ -97,8 +97,8 @@ def leaderboard_main(argv: Sequence[str]) -> int:
         command=shlex.join(["pszoo", "leaderboard", *argv]),
     )
     if args.swarm_eval:  # evaluation sections before the provenance (their figures after build's plot cleanup)
-        from benchmarks.leaderboard.render import contents_section
-        from benchmarks.leaderboard.swarm_eval import eval_sections
+        from benchmarks.report.render import contents_section
+        from benchmarks.report.swarm_eval import eval_sections
 
         sections[-1:-1] = eval_sections(args.swarm_eval, out)
         toc = [i for i, sec in enumerate(sections) if sec.title == "Contents"]

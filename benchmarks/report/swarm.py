@@ -8,7 +8,7 @@ algorithms). Per subsection:
 
 * a figure of the thesis's average return G_bar (``sample_return``) against env steps: the median
   over the top-5 trials by final G_bar, as the thesis plots it (all trials where fewer than 5), and
-  the IQM over all seeds with a 95 % stratified bootstrap CI (:func:`~benchmarks.leaderboard.stats.
+  the IQM over all seeds with a 95 % stratified bootstrap CI (:func:`~benchmarks.report.stats.
   iqm_curve`); then the IQM of the deterministic policy's return and, where the task ends episodes
   early (pursuit), of its capture rate;
 * a table ranked by the IQM of the final G_bar: final G_bar (IQM [95 % CI], median of the top 5),
@@ -30,10 +30,10 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.leaderboard import plots
-from benchmarks.leaderboard.data import Group, curve_matrix
-from benchmarks.leaderboard.render import PLOTS_DIR, Section, Table, cell, fmt
-from benchmarks.leaderboard.stats import Estimate, iqm_ci, iqm_curve
+from benchmarks.report import plots
+from benchmarks.report.data import Group, curve_matrix
+from benchmarks.report.render import PLOTS_DIR, Section, Table, cell, fmt
+from benchmarks.report.stats import Estimate, iqm_ci, iqm_curve
 
 #: trials whose median the thesis plots
 TOP_K = 5

@@ -11,9 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from benchmarks.leaderboard.data import CURVE_METRICS, EXTRA_CURVES, Group, curve_matrix  # noqa: E402
-from benchmarks.leaderboard.ecdf import ECDF  # noqa: E402
-from benchmarks.leaderboard.stats import iqm_curve  # noqa: E402
+from benchmarks.report.data import CURVE_METRICS, EXTRA_CURVES, Group, curve_matrix  # noqa: E402
+from benchmarks.report.ecdf import ECDF  # noqa: E402
+from benchmarks.report.stats import iqm_curve  # noqa: E402
 
 DPI = 90
 
