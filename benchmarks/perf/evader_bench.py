@@ -26,8 +26,8 @@ ROOT = Path(__file__).resolve().parents[2]
 if __package__ in (None, ""):  # plain-script use: make the repository importable
     sys.path.insert(0, str(ROOT))
 
+from swarm_envs.communication import evader_path_lengths  # noqa: E402
 from swarm_envs.evader import voronoi_direction  # noqa: E402
-from swarm_envs.protocols import evader_path_lengths  # noqa: E402
 
 WORLD = 100.0
 

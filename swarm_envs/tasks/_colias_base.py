@@ -197,14 +197,14 @@ class ColiasTask(SwarmTask):
     def path_lengths(self, nb: Neighborhood) -> np.ndarray:
         """Shortest comm-graph path length ``(E, N, P)`` from every robot to every point (``inf``:
         none); a robot links to a point within ``d_c``, robots link within ``d_c`` (thesis 3.2)."""
-        from swarm_envs import protocols
+        from swarm_envs import communication
 
         d, _, _ = self.point_geometry()
         dist, adj = nb.dense(nb.dist, fill=0.0), nb.adjacency()
         out = np.empty((self.num_envs, self.n_agents, self.n_points))
         for p in range(self.n_points):
             sees = (d[..., p] <= self.comm_radius) & self.alive
-            out[..., p] = protocols.evader_path_lengths(dist, adj, np.where(sees, d[..., p], 0.0), sees, self.alive)
+            out[..., p] = communication.evader_path_lengths(dist, adj, np.where(sees, d[..., p], 0.0), sees, self.alive)
         return out
 
     def sensor_readings(self) -> np.ndarray:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_envs import protocols
+from swarm_envs import communication
 from swarm_envs.core import positive_float
 from swarm_envs.neighbors import Neighborhood
 from swarm_envs.observations import Feature
@@ -103,10 +103,10 @@ class Pursuit(PursuitBase):
             dist = self.evader_geometry()[0]
             d_e = dist[..., 0]
             observes = (d_e <= self.obs_radius) & self.alive
-            raw = protocols.evader_path_lengths(
+            raw = communication.evader_path_lengths(
                 nb.dense(nb.dist, fill=0.0), nb.adjacency(), np.where(observes, d_e, 0.0), observes, self.alive
             )
-            self._path_cache = protocols.normalise_path_lengths(raw, self.d_norm, cap_factor=PATH_CAP_FACTOR)
+            self._path_cache = communication.normalise_path_lengths(raw, self.d_norm, cap_factor=PATH_CAP_FACTOR)
         return self._path_cache
 
     # ------------------------------------------------------ reward and end

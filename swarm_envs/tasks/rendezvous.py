@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_envs import protocols
+from swarm_envs import communication
 from swarm_envs.core import SwarmConfig, SwarmTask
 from swarm_envs.neighbors import Neighborhood
 from swarm_envs.observations import Feature
@@ -97,8 +97,8 @@ class Rendezvous(SwarmTask):
 
     def _neighborhood_sizes(self, nb: Neighborhood) -> np.ndarray:
         """``|N(i)| / (n_active - 1)`` via the neighbourhood-size protocol (App. A.3)."""
-        sizes = protocols.neighbourhood_sizes(nb.adjacency(), self.alive)
-        return protocols.normalise_sizes(sizes, self.alive)
+        sizes = communication.neighbourhood_sizes(nb.adjacency(), self.alive)
+        return communication.normalise_sizes(sizes, self.alive)
 
     def _reward(self, nb: Neighborhood, action: np.ndarray) -> np.ndarray:
         E = self.num_envs

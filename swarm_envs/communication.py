@@ -1,4 +1,4 @@
-"""Communication protocols over the Δ-disk comm graph, batched over env copies (thesis 4.2, 4.4.2.2, 4.4.3.2).
+"""Communication features over the Δ-disk comm graph, batched over env copies (thesis 4.2, 4.4.2.2, 4.4.3.2).
 
 Pure functions over arrays; ``E`` env copies, ``N`` agent capacity, ``alive (E, N)`` bool (``None`` = all
 alive). ``adjacency (E, N, N)`` is the bool comm graph (``adjacency[e, i, j]``: i and j communicate); it must

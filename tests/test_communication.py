@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarm_envs.protocols import (
+from swarm_envs.communication import (
     evader_path_lengths,
     neighbour_sizes,
     neighbourhood_sizes,
