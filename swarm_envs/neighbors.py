@@ -228,7 +228,7 @@ def compute_neighborhood(
         cj, sj = c.take(gj), s.take(gj)
     else:
         cj = sj = None
-    cb, sb, cr, sr = _direction_terms(dx, dy, dist, ci, si, cj, sj)
+    cos_bearing, sin_bearing, cos_rel, sin_rel = _direction_terms(dx, dy, dist, ci, si, cj, sj)
     k = max(N - 1, 1) if max_neighbors is None else max(min(max_neighbors, N - 1), 1)
     keep: np.ndarray | None = None
     if count_flat.max(initial=0) > k:
@@ -266,10 +266,10 @@ def compute_neighborhood(
         dx=dx,
         dy=dy,
         dist=dist,
-        cos_bearing=cb,
-        sin_bearing=sb,
-        cos_rel=cr,
-        sin_rel=sr,
+        cos_bearing=cos_bearing,
+        sin_bearing=sin_bearing,
+        cos_rel=cos_rel,
+        sin_rel=sin_rel,
         count=count_flat.reshape(E, N),
         k=k,
         keep=keep,
@@ -309,5 +309,5 @@ def target_geometry(
     dx, dy = disp[..., 0], disp[..., 1]
     dist = np.sqrt(dx * dx + dy * dy)
     c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
-    cb, sb, _, _ = _direction_terms(dx, dy, dist, c, s, c, s)
-    return dist, cb, sb, disp
+    cos_bearing, sin_bearing, _, _ = _direction_terms(dx, dy, dist, c, s, c, s)
+    return dist, cos_bearing, sin_bearing, disp

@@ -93,8 +93,8 @@ class PursuitBase(SwarmTask):
         """Distance, cos and sin of the CCW bearing ``(E, N, n_evaders)`` from every pursuer to every
         evader (distance ``inf`` for inactive pursuers)."""
         if self._ev_cache is None:
-            dist, cb, sb, _ = target_geometry(self.geom, self.pos, self.theta, self.evaders)
-            self._ev_cache = (np.where(self.alive[..., None], dist, np.inf), cb, sb)
+            dist, cos_bearing, sin_bearing, _ = target_geometry(self.geom, self.pos, self.theta, self.evaders)
+            self._ev_cache = (np.where(self.alive[..., None], dist, np.inf), cos_bearing, sin_bearing)
         return self._ev_cache
 
     def _invalidate(self) -> None:

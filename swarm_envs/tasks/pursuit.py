@@ -89,9 +89,13 @@ class Pursuit(PursuitBase):
         return feats
 
     def _evader_columns(self, nb: Neighborhood) -> list[np.ndarray]:
-        d, cb, sb = (x[..., 0] for x in self.evader_geometry())
+        d, cos_bearing, sin_bearing = (x[..., 0] for x in self.evader_geometry())
         seen = d <= self.obs_radius
-        return [np.where(seen, d / self.obs_radius, 1.0), np.where(seen, cb, 0.0), np.where(seen, sb, 0.0)]
+        return [
+            np.where(seen, d / self.obs_radius, 1.0),
+            np.where(seen, cos_bearing, 0.0),
+            np.where(seen, sin_bearing, 0.0),
+        ]
 
     def _invalidate(self) -> None:
         super()._invalidate()

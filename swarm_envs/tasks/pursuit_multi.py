@@ -82,9 +82,9 @@ class PursuitMulti(PursuitBase):
         ), self.n_evaders
 
     def _evader_rows(self, nb: Neighborhood) -> tuple[np.ndarray, np.ndarray]:
-        dist, cb, sb = self.evader_geometry()
+        dist, cos_bearing, sin_bearing = self.evader_geometry()
         seen = dist <= self.obs_radius
-        rows = np.stack([np.where(seen, dist / self.obs_radius, 1.0), cb, sb], axis=-1)
+        rows = np.stack([np.where(seen, dist / self.obs_radius, 1.0), cos_bearing, sin_bearing], axis=-1)
         rows = np.where(seen[..., None], rows, np.array([1.0, 0.0, 0.0]))
         return rows, seen
 
