@@ -9,6 +9,10 @@ Tasks come in two kinds:
 * ``episodic`` tasks are Gymnasium envs (registered with :func:`gymnasium.register`, so
   ``gym.make("pszoo/...")`` works once this module is imported). ``make`` returns the
   ``gym.make`` env and ``make_vec`` calls ``gym.make_vec``.
+* ``bbob`` tasks are the COCO ``bbob`` problems ``bbob/f<function>-d<dim>-i<instance>``
+  (table in :mod:`benchmarks.bbob.suite`, the benchmark layer's one task table: COCO's functions are
+  a benchmark suite, not envs; that module imports nothing of the project). ``make`` returns the
+  black-box task (``dim``, ``evaluate(params, seeds)``) the runner optimises.
 
 Algorithms come in two kinds as well: ``blackbox`` optimizers (ask/tell, built with
 :func:`make_optimizer`) and ``learner`` algorithms (``learn(env, total_steps, callback)``).
@@ -46,7 +50,7 @@ import numpy as np
 
 from algos import meta_optimizers as _meta_optimizers
 
-TaskKind = Literal["swarm", "episodic"]
+TaskKind = Literal["swarm", "episodic", "bbob"]
 AlgoKind = Literal["blackbox", "learner"]
 
 NAMESPACE = "pszoo"
@@ -92,6 +96,7 @@ _PLUGINS_LOADED = False
 #: :func:`plugin_context`, "python" otherwise
 _ORIGIN = "builtin"
 _ALLOWED_OVERRIDES: frozenset[str] = frozenset()
+_BBOB_ID_FORM = "bbob/..."  # how the built-in BBOB ids read (set with them)
 ALLOW_OVERRIDE_ENV = "PSZOO_ALLOW_OVERRIDE"
 
 
@@ -168,8 +173,8 @@ def register_task(
     override: bool = False,
 ) -> TaskSpec:
     """Register a task id. Episodic ids are also registered with Gymnasium."""
-    if kind not in ("swarm", "episodic"):
-        raise ValueError(f"task {id!r}: kind must be 'swarm' or 'episodic', got {kind!r}")
+    if kind not in ("swarm", "episodic", "bbob"):
+        raise ValueError(f"task {id!r}: kind must be 'swarm', 'episodic' or 'bbob', got {kind!r}")
     _check_replace("task", id, _TASKS.get(id), override)
     spec = TaskSpec(id, kind, entry_point, dict(kwargs or {}), description, max_episode_steps, _ORIGIN)
     _TASKS[id] = spec
@@ -190,7 +195,9 @@ def register_task(
 def _unknown(what: str, name: str, known: list[str]) -> KeyError:
     close = difflib.get_close_matches(name, known, n=3)
     hint = f" Did you mean {', '.join(map(repr, close))}?" if close else ""
-    return KeyError(f"unknown {what} {name!r}.{hint} Known: {', '.join(sorted(known))}")
+    bbob = [k for k in known if k in _TASKS and _TASKS[k].kind == "bbob" and _TASKS[k].origin == "builtin"]
+    listed = sorted(set(known) - set(bbob)) + ([_BBOB_ID_FORM] if bbob else [])  # 2160 ids in one pattern
+    return KeyError(f"unknown {what} {name!r}.{hint} Known: {', '.join(listed)}")
 
 
 def task_spec(id: str) -> TaskSpec:
@@ -234,6 +241,10 @@ def make(id: str, **kwargs: Any) -> Any:
     if spec.kind == "episodic":
         _check_kwargs(spec, load_entry_point(spec.entry_point), kwargs)
         return gym.make(id, **kwargs)
+    if spec.kind == "bbob":
+        if kwargs:
+            raise TypeError(f"BBOB task {id!r} takes no kwargs, got {sorted(kwargs)}")
+        return load_entry_point(spec.entry_point)(**spec.kwargs)
     task_cls, merged = _swarm_task_class(spec, kwargs)
     return load_entry_point(_SWARM_PARALLEL)(task_cls, **merged)
 
@@ -249,6 +260,8 @@ def make_vec(id: str, num_envs: int = 1, seed: int | None = None, **kwargs: Any)
     if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
         raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
     num_envs = int(num_envs)  # numpy integers too
+    if spec.kind == "bbob":
+        raise ValueError(f"BBOB task {id!r} has no vector env; make({id!r}) evaluates batches of points")
     if spec.kind == "episodic":
         mode = kwargs.pop("vectorization_mode", "sync")
         _check_kwargs(spec, load_entry_point(spec.entry_point), kwargs)
@@ -412,13 +425,18 @@ def _load_plugins() -> None:
 
 # ------------------------------------------------------------------- built-in tasks
 def _builtin_tasks() -> None:
-    from episodic_envs.tasks import TASKS as EPISODIC_TASKS  # the task tables (no task code imported)
+    global _BBOB_ID_FORM
+    from benchmarks.bbob import suite as bbob_suite  # the task tables (no task code imported)
+    from episodic_envs.tasks import TASKS as EPISODIC_TASKS
     from swarm_envs.tasks import TASKS as SWARM_TASKS
 
     for entry in SWARM_TASKS:
         register_task(entry.id, "swarm", entry.entry_point, dict(entry.kwargs), entry.description)
     for e in EPISODIC_TASKS:
         register_task(e.id, "episodic", e.entry_point, description=e.description, max_episode_steps=e.max_episode_steps)
+    for b in bbob_suite.task_entries():
+        register_task(b.id, "bbob", b.entry_point, b.kwargs, b.description)
+    _BBOB_ID_FORM = bbob_suite.ID_FORM
 
 
 # -------------------------------------------------------------- built-in algorithms

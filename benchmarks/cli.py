@@ -20,7 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("benchmarks.runner.cli:bench_main", "run a benchmark grid from a YAML config"),
     "run": ("benchmarks.runner.cli:run_main", "run one algorithm on one task and print its curve"),
     "leaderboard": ("benchmarks.report.cli:leaderboard_main", "render leaderboard/ from the results store"),
-    "bbob": ("benchmarks.bbob:bbob_main", "run optimizers on the COCO bbob suite"),
+    "bbob": ("benchmarks.bbob.track:bbob_main", "run optimizers on the COCO bbob suite"),
 }
 
 
@@ -30,10 +30,16 @@ def list_main(argv: Sequence[str]) -> int:
     p.add_argument("what", nargs="?", choices=["tasks", "algos", "all"], default="all")
     args = p.parse_args(argv)
     if args.what in ("tasks", "all"):
+        from benchmarks.bbob.suite import ID_FORM
+
         print("Tasks:")
+        bbob = registry.list_tasks("bbob")
         for tid in registry.list_tasks():
             spec = registry.task_spec(tid)
-            print(f"  {tid:<32} {spec.kind:<9} {spec.description}")
+            if spec.kind != "bbob" or spec.origin != "builtin":
+                print(f"  {tid:<32} {spec.kind:<9} {spec.description}")
+        if bbob:
+            print(f"  {ID_FORM}  bbob  the COCO bbob problems ({len(bbob)} ids)")
     if args.what in ("algos", "all"):
         print("Algorithms:")
         for name in registry.list_algos():

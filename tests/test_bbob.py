@@ -66,8 +66,8 @@ def test_config_validation_and_shipped_configs():
 def test_f_opt_matches_the_observer_header(tmp_path):
     import cocoex
 
-    with bbob._cwd(tmp_path):
-        f_opt = bbob._f_opt(cocoex, 8, 2, 1)
+    with bbob.working_directory(tmp_path):
+        f_opt = bbob.suite.optimal_value(8, 2, 1)
         suite = cocoex.Suite("bbob", "", "function_indices:8 dimensions:2 instance_indices:1")
         obs = cocoex.Observer("bbob", "result_folder:chk")
         p = next(iter(suite))
@@ -76,7 +76,7 @@ def test_f_opt_matches_the_observer_header(tmp_path):
         p.free()
     dat = next((tmp_path / "exdata" / "chk").rglob("*.dat")).read_text()
     assert float(re.search(r"Fopt \(([^)]*)\)", dat)[1]) == pytest.approx(f_opt, abs=1e-9)
-    assert not (tmp_path / bbob._BEST_PARAMETER_FILE).exists()
+    assert not (tmp_path / bbob.suite._BEST_PARAMETER_FILE).exists()
 
 
 def read_rows(path):

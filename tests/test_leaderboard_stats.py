@@ -11,8 +11,9 @@ from hypothesis import strategies as st
 from rliable import library as rly
 from rliable import metrics
 
+from benchmarks.bbob.summary import read_frame
 from benchmarks.report.data import curve_matrix, row_value
-from benchmarks.report.ecdf import ecdfs, read_summary
+from benchmarks.report.ecdf import ecdfs
 from benchmarks.report.stats import Estimate, iqm_ci, iqm_curve, iqm_per_frame, trimmed_iqm
 
 FIXED = np.array([3.0, -1.0, 7.5, 0.25, 2.0, 10.0, -4.0, 1.5, 6.0, 0.0, 8.0, 2.5])
@@ -86,7 +87,7 @@ def test_ecdf_from_summary(tmp_path: Path) -> None:
             lines.append(f"B,1,5,{inst},{t},{'inf' if k else 50}")
     p = tmp_path / "summary.csv"
     p.write_text("\n".join(lines) + "\n")
-    df = read_summary(p)
+    df = read_frame(p)
     e = ecdfs(df, 5)
     assert e["A"].total == 102 and e["A"].runs == 2 and e["A"].final == pytest.approx(80 / 102)
     assert e["B"].final == pytest.approx(2 / 102) and e["B"].x.tolist() == [10.0, 10.0]
@@ -95,4 +96,4 @@ def test_ecdf_from_summary(tmp_path: Path) -> None:
     bad = tmp_path / "bad.csv"
     bad.write_text("algo,function\nA,1\n")
     with pytest.raises(ValueError, match=r"missing column\(s\) \['dim', 'instance', 'target', 'evals'\]"):
-        read_summary(bad)
+        read_frame(bad)

@@ -11,12 +11,13 @@ import yaml
 from test_runner_fakes import FakeQuadratic, fake_config
 
 import registry
+from benchmarks.bbob.suite import BBOBTask, parse_id
 from benchmarks.runner.cli import bench_main, parse_seed_tokens, run_main
 from benchmarks.runner.config import parse_config
 from benchmarks.runner.grid import expand
 from benchmarks.runner.protocols import derived_seed, run_blackbox, run_learner
 from benchmarks.runner.store import Store
-from benchmarks.runner.tasks import BBOBTask, EpisodicTask, make_task, parse_bbob_id
+from benchmarks.runner.tasks import EpisodicTask, make_task
 from benchmarks.runner.trial import execute_trial
 
 
@@ -110,10 +111,10 @@ def test_learner_must_call_back() -> None:
 
 
 def test_bbob_task_precision_and_ids() -> None:
-    assert parse_bbob_id("bbob/f8-d5-i3") == (8, 5, 3)
+    assert parse_id("bbob/f8-d5-i3") == (8, 5, 3)
     for bad in ("bbob/f8-d4-i1", "bbob/f0-d5-i1", "bbob/f8_d5", "bbob/f8-d5-i0"):
         with pytest.raises(ValueError, match="bbob"):
-            parse_bbob_id(bad)
+            parse_id(bad)
     task = make_task("bbob/f1-d2-i1")
     assert isinstance(task, BBOBTask) and task.dim == 2
     X = np.array([[0.0, 0.0], [1.0, -1.0], [4.0, 4.0]])

@@ -4,7 +4,7 @@ Not a timed test. Instance 1, 3 seeds, no restarts, budget 10 000 n; ``x0 ~ U[�
 ``sigma0 = 2``. Each zoo optimizer (default ``cas_more``; any registered name) runs through
 ``registry.make_optimizer``; the baseline is pycma's ``CMAEvolutionStrategy`` driven directly with
 the same ``x0``/``sigma0`` (pycma's global-RNG seeding is isolated). ``f_opt`` comes from cocoex (see
-:mod:`benchmarks.bbob`). Prints a Markdown table (``–`` = target not reached: the run stopped or the
+:mod:`benchmarks.bbob.suite`). Prints a Markdown table (``–`` = target not reached: the run stopped or the
 budget ran out; the best precision reached is shown in brackets)::
 
     python -m benchmarks.perf.bbob_evals                       # cas_more vs pycma
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -26,14 +25,7 @@ if __package__ in (None, ""):  # run as a plain script: make the repository impo
 import numpy as np
 
 import registry
-from benchmarks.bbob import _cwd, _f_opt
-
-NAMES = {1: "sphere", 2: "ellipsoid (separable)", 8: "Rosenbrock", 10: "ellipsoid", 12: "bent cigar"}
-
-
-def _problem(cocoex, function: int, dim: int, instance: int):
-    suite = cocoex.Suite("bbob", "", f"function_indices:{function} dimensions:{dim} instance_indices:{instance}")
-    return suite.get_problem_by_function_dimension_instance(function, dim, instance)
+from benchmarks.bbob.suite import FUNCTIONS, optimal_value, problem
 
 
 def run_one(algo: str, function: int, dim: int, seed: int, budget: int, target: float = 1e-8) -> tuple[float, float]:
@@ -41,9 +33,8 @@ def run_one(algo: str, function: int, dim: int, seed: int, budget: int, target: 
     import cocoex
 
     cocoex.log_level("warning")
-    with tempfile.TemporaryDirectory() as tmp, _cwd(Path(tmp)):
-        f_opt = _f_opt(cocoex, function, dim, 1)
-    problem = _problem(cocoex, function, dim, 1)
+    f_opt = optimal_value(function, dim, 1)
+    prob = problem(function, dim, 1)
     x0 = np.random.default_rng(seed).uniform(-4, 4, dim)
     evals, best = 0, np.inf
     try:
@@ -55,7 +46,7 @@ def run_one(algo: str, function: int, dim: int, seed: int, budget: int, target: 
                 es = cma.CMAEvolutionStrategy(x0, 2.0, {"seed": seed + 1, "verbose": -9, "verb_log": 0, "verb_disp": 0})
                 while not es.stop() and evals < budget:
                     X = es.ask()
-                    f = [problem(x) for x in X]
+                    f = [prob(x) for x in X]
                     for v in f:
                         evals += 1
                         best = min(best, v - f_opt)
@@ -68,7 +59,7 @@ def run_one(algo: str, function: int, dim: int, seed: int, budget: int, target: 
             opt = registry.make_optimizer(algo, dim, x0=x0, sigma0=2.0, seed=seed)
             while not opt.stop() and evals < budget:
                 X = opt.ask()
-                f = np.array([problem(x) for x in X])
+                f = np.array([prob(x) for x in X])
                 for v in f:
                     evals += 1
                     best = min(best, v - f_opt)
@@ -76,7 +67,7 @@ def run_one(algo: str, function: int, dim: int, seed: int, budget: int, target: 
                         return float(evals), best
                 opt.tell(X, -f)
     finally:
-        problem.free()
+        prob.free()
     return float("inf"), best
 
 
@@ -108,7 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             per.append(", ".join(f"{int(e)}" if np.isfinite(e) else f"– ({b:.1e})" for e, b in res))
             med.append(np.median([e for e, _ in res]))
         meds = [f"{int(m)}" if np.isfinite(m) else "–" for m in med]
-        print(f"| f{fn} {NAMES.get(fn, '')} | " + " | ".join(per) + " | " + " | ".join(meds) + " |", flush=True)
+        print(f"| f{fn} {FUNCTIONS.get(fn, '')} | " + " | ".join(per) + " | " + " | ".join(meds) + " |", flush=True)
     return 0
 
 

@@ -14,8 +14,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from benchmarks.bbob.summary import read_frame
 from benchmarks.report.data import build_groups, export_experiment, load_sources, provenance_of
-from benchmarks.report.ecdf import read_summary
 from benchmarks.report.render import build, write
 from benchmarks.runner.cli import DEFAULT_DB
 from benchmarks.runner.store import Store
@@ -82,7 +82,7 @@ def leaderboard_main(argv: Sequence[str]) -> int:
         for st in stores:
             st.close()
     summary = Path(args.bbob_summary)
-    bbob = read_summary(summary) if summary.exists() else None
+    bbob = read_frame(summary) if summary.exists() else None
     origins = [str(data_dir / "*.json.gz")] if has_exports else []
     sections = build(
         groups,

@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.bbob.suite import is_bbob_id
 from benchmarks.runner.store import Store
-from benchmarks.runner.tasks import is_bbob_id
 
 #: per-iteration curves drawn in the learning-curve figures: (column, title)
 CURVE_METRICS = (

@@ -1,8 +1,7 @@
-"""Runtime ECDFs from the BBOB track's summary CSV.
+"""Runtime ECDFs from the BBOB summary table (:mod:`benchmarks.bbob.summary`).
 
-The BBOB track (``benchmarks/bbob.py``) writes ``results/bbob/summary.csv`` with the columns
-``algo,function,dim,instance,target,evals``: one row per run and target precision
-(``10**(2 - 0.2 k)``, k = 0..50), ``evals`` the evaluations until the target was first reached
+The table (``results/bbob/summary.csv``, read with :func:`benchmarks.bbob.summary.read_frame`) has
+one row per run and target precision, ``evals`` the evaluations until the target was first reached
 (``inf`` if never). The ECDF of an algorithm at ``x`` is the fraction of all (run, target) pairs
 reached within ``x · dim`` evaluations — COCO's "fraction of function, target pairs" over FEvals/DIM.
 """
@@ -10,12 +9,9 @@ reached within ``x · dim`` evaluations — COCO's "fraction of function, target
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
-COLUMNS = ("algo", "function", "dim", "instance", "target", "evals")
 
 
 @dataclass(frozen=True)
@@ -34,16 +30,6 @@ class ECDF:
     def final(self) -> float:
         """Fraction of (run, target) pairs reached at all."""
         return self.x.size / self.total if self.total else 0.0
-
-
-def read_summary(path: str | Path) -> pd.DataFrame:
-    """The summary CSV, checked for its columns; ``evals`` as float (``inf`` = never reached)."""
-    df = pd.read_csv(path)
-    missing = [c for c in COLUMNS if c not in df.columns]
-    if missing:
-        raise ValueError(f"{path}: missing column(s) {missing}; expected {list(COLUMNS)}")
-    df["evals"] = pd.to_numeric(df["evals"], errors="coerce").astype(float).fillna(np.inf)
-    return df
 
 
 def ecdfs(df: pd.DataFrame, dim: int, functions: list[int] | None = None) -> dict[str, ECDF]:

@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 import registry
+from benchmarks.bbob.suite import is_bbob_id, parse_id
 from benchmarks.runner import tasks as task_adapters
 from benchmarks.runner.experiment import AlgoEntry, EvalSchedule, Experiment, TaskEntry
 from benchmarks.runner.grid import trial_settings
@@ -123,19 +124,12 @@ def _task(source: str, label: str, v: Any) -> TaskEntry:
     if "id" not in d:
         raise _err(source, key, "missing required key 'id' (a registered task id or bbob/f<id>-d<dim>-i<inst>)")
     tid = _str(source, f"{key}.id", d["id"])
-    if task_adapters.is_bbob_id(tid):
-        try:
-            task_adapters.parse_bbob_id(tid)
-        except ValueError as exc:
-            raise _err(source, f"{key}.id", str(exc)) from None
-    else:
-        known = registry.list_tasks()
-        if tid not in known:
-            raise _err(
-                source,
-                f"{key}.id",
-                f"unknown task {tid!r}; allowed: registered tasks {known} or bbob/f<1-24>-d<dim>-i<inst>",
-            )
+    try:
+        if is_bbob_id(tid):
+            parse_id(tid)  # names what is wrong with a malformed BBOB id
+        registry.task_spec(tid)
+    except (KeyError, ValueError) as exc:
+        raise _err(source, f"{key}.id", str(exc.args[0] if exc.args else exc)) from None
     return TaskEntry(
         label=label,
         id=tid,
@@ -261,7 +255,7 @@ def load_config(path: str | Path) -> Experiment:
 
 def is_swarm_task(task_id: str) -> bool:
     """Whether ``task_id`` is a registered swarm task (trained on the batched swarm env)."""
-    return not task_adapters.is_bbob_id(task_id) and registry.task_spec(task_id).kind == "swarm"
+    return registry.task_spec(task_id).kind == "swarm"
 
 
 def check_swarm_policy(learner: Any, env: Any) -> None:

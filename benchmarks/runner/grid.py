@@ -19,7 +19,6 @@ from typing import Any
 
 import registry
 from benchmarks.runner.experiment import AlgoEntry, Experiment, TaskEntry
-from benchmarks.runner.tasks import is_bbob_id
 
 
 @dataclass(frozen=True)
@@ -120,7 +119,7 @@ def expand(
                 continue
             s = trial_settings(exp, t, a)
             origin: dict[str, Any] = {
-                "task": "builtin" if is_bbob_id(t.id) else registry.task_spec(t.id).origin,  # COCO's suite
+                "task": registry.task_spec(t.id).origin,
                 "algo": registry.algo_spec(a.algo).origin,
             }
             replaced = [name for name in (t.id, a.algo) if registry.replaces_builtin(name)]

@@ -277,7 +277,7 @@ def uses_swarm_env(task_id: str, learner: Any) -> bool:
         return True
     try:
         return registry.task_spec(task_id).kind == "swarm"
-    except KeyError:  # not a registered task (e.g. bbob/...)
+    except KeyError:  # not a registered task: the learner's env is made (and fails) by name
         return False
 
 

@@ -1,28 +1,23 @@
 """Black-box tasks as the runner sees them: ``dim`` and ``evaluate(params (K, D), seed) -> dict``.
 
-Two kinds:
+Two kinds, both registered tasks:
 
 * episodic tasks — any registered Gymnasium id (``pszoo/...``) whose env exposes ``param_dim``
-  and ``evaluate`` (the episodic-suite contract);
-* BBOB functions through ``cocoex`` — ids ``bbob/f<function>-d<dim>-i<instance>``, e.g.
-  ``bbob/f8-d5-i1``. The runner maximises, so the return is ``-(f(x) - f_opt)``, the negative
-  precision; ``is_success`` is ``f(x) - f_opt <= 1e-8`` (the BBOB final target).
+  and ``evaluate`` (the episodic-suite contract), adapted by :class:`EpisodicTask`;
+* BBOB functions (kind ``"bbob"``, ids ``bbob/f<function>-d<dim>-i<instance>``, e.g.
+  ``bbob/f8-d5-i1``): ``registry.make(id)`` is already a runner task,
+  :class:`benchmarks.bbob.suite.BBOBTask`. The runner maximises, so the return is
+  ``-(f(x) - f_opt)``, the negative precision; ``is_success`` is ``f(x) - f_opt <= 1e-8``.
 """
 
 from __future__ import annotations
 
-import os
-import re
-import tempfile
-import threading
 from collections.abc import Mapping
 from typing import Any, Protocol
 
 import numpy as np
 
-BBOB_PATTERN = re.compile(r"^bbob/f(\d+)-d(\d+)-i(\d+)$")
-BBOB_FINAL_TARGET = 1e-8
-_CHDIR_LOCK = threading.Lock()
+from benchmarks.bbob.suite import BBOBTask, is_bbob_id, parse_id
 
 
 class Task(Protocol):
@@ -36,26 +31,6 @@ class Task(Protocol):
 
     def evaluate(self, params: np.ndarray, seeds: int | None) -> dict[str, np.ndarray]: ...
     def close(self) -> None: ...
-
-
-def is_bbob_id(task_id: str) -> bool:
-    """Whether ``task_id`` names a BBOB function (``bbob/...``)."""
-    return task_id.startswith("bbob/")
-
-
-def parse_bbob_id(task_id: str) -> tuple[int, int, int]:
-    """``bbob/f<f>-d<d>-i<i>`` → ``(f, d, i)``; raises ``ValueError`` naming the expected form."""
-    m = BBOB_PATTERN.match(task_id)
-    if not m:
-        raise ValueError(f"bad BBOB task id {task_id!r}; expected bbob/f<function 1-24>-d<dim>-i<instance>")
-    f, d, i = (int(g) for g in m.groups())
-    if not 1 <= f <= 24:
-        raise ValueError(f"BBOB task {task_id!r}: function must be in 1..24, got {f}")
-    if d not in (2, 3, 5, 10, 20, 40):
-        raise ValueError(f"BBOB task {task_id!r}: dimension must be one of 2, 3, 5, 10, 20, 40; got {d}")
-    if i < 1:
-        raise ValueError(f"BBOB task {task_id!r}: instance must be >= 1, got {i}")
-    return f, d, i
 
 
 class EpisodicTask:
@@ -96,53 +71,6 @@ class EpisodicTask:
         self.env.close()
 
 
-class BBOBTask:
-    """One COCO ``bbob`` problem; return = ``-(f - f_opt)``."""
-
-    default_sigma0 = 2.0
-    has_collision = False
-
-    def __init__(self, task_id: str, kwargs: Mapping[str, Any] | None = None) -> None:
-        if kwargs:
-            raise TypeError(f"BBOB task {task_id!r} takes no kwargs, got {sorted(kwargs)}")
-        import cocoex
-
-        fid, dim, inst = parse_bbob_id(task_id)
-        self.id = task_id
-        self.dim = dim
-        suite = cocoex.Suite("bbob", "", f"function_indices:{fid} dimensions:{dim} instance_indices:{inst}")
-        self.problem = suite[0]
-        self._suite = suite
-        self.default_x0 = np.asarray(self.problem.initial_solution, dtype=np.float64)
-        self.f_opt = self._optimal_value()
-
-    def _optimal_value(self) -> float:
-        """``f(x_opt)``: cocoex writes ``x_opt`` to a file in the working directory, so do it in a temp dir."""
-        with _CHDIR_LOCK, tempfile.TemporaryDirectory() as tmp:
-            cwd = os.getcwd()
-            os.chdir(tmp)
-            try:
-                self.problem._best_parameter("print")
-                x_opt = np.loadtxt("._bbob_problem_best_parameter.txt", ndmin=1)
-            finally:
-                os.chdir(cwd)
-        return float(self.problem(x_opt))
-
-    def evaluate(self, params: np.ndarray, seeds: int | None) -> dict[str, np.ndarray]:
-        X = np.asarray(params, dtype=np.float64)
-        f = np.array([self.problem(x) for x in X], dtype=np.float64)
-        precision = np.maximum(f - self.f_opt, 0.0)
-        return {
-            "return": -precision,
-            "is_success": precision <= BBOB_FINAL_TARGET,
-            "length": np.ones(len(X), dtype=np.int64),
-            "precision": precision,
-        }
-
-    def close(self) -> None:
-        self.problem.free()
-
-
 def initial_distribution(task: Any, x0: Any, sigma0: float | None) -> tuple[np.ndarray, float]:
     """The initial mean and std of a run: the config's values, else the task's defaults."""
     mean = task.default_x0 if x0 is None else np.broadcast_to(np.asarray(x0, dtype=np.float64), (task.dim,)).copy()
@@ -150,7 +78,11 @@ def initial_distribution(task: Any, x0: Any, sigma0: float | None) -> tuple[np.n
 
 
 def make_task(task_id: str, kwargs: Mapping[str, Any] | None = None) -> EpisodicTask | BBOBTask:
-    """The runner task for ``task_id`` (a ``bbob/...`` id or a registered episodic id)."""
+    """The runner task for the registered ``task_id`` (a BBOB problem or an episodic id)."""
+    import registry
+
     if is_bbob_id(task_id):
-        return BBOBTask(task_id, kwargs)
+        parse_id(task_id)  # a malformed or out-of-range id: the message names the expected form
+    if registry.task_spec(task_id).kind == "bbob":
+        return registry.make(task_id, **dict(kwargs or {}))
     return EpisodicTask(task_id, kwargs)

@@ -29,8 +29,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
-import math
 import os
 import shutil
 import sys
@@ -45,12 +43,11 @@ from typing import Any
 import numpy as np
 import yaml
 
-#: precision targets f - f_opt: 10**(2 - 0.2 k), k = 0..50
-TARGETS: np.ndarray = 10.0 ** (2.0 - 0.2 * np.arange(51))
-CSV_COLUMNS = ("algo", "function", "dim", "instance", "target", "evals")
+from benchmarks.bbob.suite import INSTANCES, TARGETS, TargetTracker, optimal_value
+from benchmarks.bbob.summary import write_summary
+
 REFERENCES = ("pycma", "pycma_bipop")
-CONFIG_DIR = Path(__file__).resolve().parent / "bbob_configs"
-_BEST_PARAMETER_FILE = "._bbob_problem_best_parameter.txt"  # written by cocoex into the working directory
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "bbob_configs"
 
 
 @dataclass(frozen=True)
@@ -90,7 +87,7 @@ class BBOBConfig:
             raise ValueError(f"BBOBConfig.restarts must be 'ipop', 'bipop' or 'none', got {self.restarts!r}")
         if not self.algorithms:
             raise ValueError("BBOBConfig.algorithms must name at least one algorithm")
-        for name, lo, hi in (("functions", 1, 24), ("dimensions", 2, 80), ("instances", 1, 10**4)):
+        for name, lo, hi in (("functions", 1, 24), ("dimensions", 2, 80), ("instances", INSTANCES[0], INSTANCES[-1])):
             vals = getattr(self, name)
             if not vals or any(int(v) != v or not lo <= v <= hi for v in vals):
                 raise ValueError(f"BBOBConfig.{name} must be a non-empty list of ints in [{lo}, {hi}], got {vals!r}")
@@ -157,44 +154,6 @@ def load_config(path_or_name: str | os.PathLike[str]) -> BBOBConfig:
 # ----------------------------------------------------------------------------- one run
 class _Done(Exception):
     """Raised by the tracked objective when the budget is used up or the final target is hit."""
-
-
-class TargetTracker:
-    """Counts evaluations and records when each precision target was first reached."""
-
-    def __init__(self, f_opt: float, budget: int, final_target: float) -> None:
-        self.f_opt, self.budget, self.final_target = f_opt, int(budget), final_target
-        self.evals = 0
-        self.best = math.inf
-        self.hit: list[float] = [math.inf] * len(TARGETS)
-        self._next = 0
-
-    def add(self, fvalue: float) -> None:
-        self.evals += 1
-        prec = fvalue - self.f_opt
-        if prec < self.best:
-            self.best = prec
-            while self._next < len(TARGETS) and prec <= TARGETS[self._next] * (1 + 1e-12):
-                self.hit[self._next] = self.evals
-                self._next += 1
-
-    @property
-    def done(self) -> bool:
-        return self.evals >= self.budget or self.best <= self.final_target
-
-
-def _f_opt(cocoex: Any, function: int, dim: int, instance: int) -> float:
-    """``f_opt`` of a bbob problem, from an unobserved copy (cocoex writes x_opt to a file in the cwd)."""
-    suite = cocoex.Suite("bbob", "", f"function_indices:{function} dimensions:{dim} instance_indices:{instance}")
-    problem = suite.get_problem_by_function_dimension_instance(function, dim, instance)
-    try:
-        problem._best_parameter("print")
-        x_opt = np.loadtxt(_BEST_PARAMETER_FILE, ndmin=1)
-        return float(problem(x_opt))
-    finally:
-        problem.free()
-        with contextlib.suppress(FileNotFoundError):
-            os.remove(_BEST_PARAMETER_FILE)
 
 
 def _run_zoo(entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, tracker: TargetTracker, seed: int):
@@ -269,7 +228,7 @@ def _run_pycma(entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, t
 
 
 @contextlib.contextmanager
-def _cwd(path: Path) -> Iterator[None]:
+def working_directory(path: Path) -> Iterator[None]:
     """cocoex writes ``exdata/`` (and a scratch file) into the working directory."""
     old = os.getcwd()
     path.mkdir(parents=True, exist_ok=True)
@@ -296,7 +255,7 @@ def run_algorithm(entry: AlgoEntry, cfg: BBOBConfig, out: Path, progress: bool =
         import registry
 
         registry.algo_spec(entry.name)  # unknown names fail before any output is written
-    with _cwd(out):
+    with working_directory(out):
         cocoex.log_level("warning")
         folder = Path("exdata") / entry.tag
         if folder.exists():
@@ -311,7 +270,7 @@ def run_algorithm(entry: AlgoEntry, cfg: BBOBConfig, out: Path, progress: bool =
         t0 = time.perf_counter()
         for problem in suite:
             f_id, dim, inst = int(problem.id_function), int(problem.dimension), int(problem.id_instance)
-            f_opt = _f_opt(cocoex, f_id, dim, inst)
+            f_opt = optimal_value(f_id, dim, inst)
             problem.observe_with(observer)
             tracker = TargetTracker(f_opt, int(cfg.budget_multiplier * dim), cfg.target)
             try:
@@ -331,42 +290,6 @@ def run_algorithm(entry: AlgoEntry, cfg: BBOBConfig, out: Path, progress: bool =
                     flush=True,
                 )
     return rows
-
-
-def write_summary(path: Path, rows: list[tuple], replace_algos: Sequence[str]) -> None:
-    """Write ``summary.csv``, keeping the rows of algorithms not in ``replace_algos``."""
-    kept: list[list[str]] = []
-    if path.exists():
-        with open(path, newline="") as fh:
-            reader = csv.reader(fh)
-            header = next(reader, None)
-            if header and tuple(header) == CSV_COLUMNS:
-                kept = [r for r in reader if r and r[0] not in set(replace_algos)]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(CSV_COLUMNS)
-        w.writerows(kept)
-        for algo, f_id, dim, inst, target, evals in rows:
-            w.writerow([algo, f_id, dim, inst, f"{target:.10g}", "inf" if math.isinf(evals) else int(evals)])
-    tmp.replace(path)
-
-
-def read_summary(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Parse ``summary.csv`` into dicts with typed values (``evals`` is ``math.inf`` if never reached)."""
-    with open(path, newline="") as fh:
-        return [
-            {
-                "algo": r["algo"],
-                "function": int(r["function"]),
-                "dim": int(r["dim"]),
-                "instance": int(r["instance"]),
-                "target": float(r["target"]),
-                "evals": float(r["evals"]),
-            }  # fmt: skip
-            for r in csv.DictReader(fh)
-        ]
 
 
 def postprocess(out: Path, tags: Sequence[str]) -> Path:

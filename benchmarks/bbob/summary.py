@@ -1,0 +1,67 @@
+"""The BBOB track's summary table: first hits of the 51 precision targets, one row per run and target.
+
+Columns :data:`CSV_COLUMNS` = ``algo,function,dim,instance,target,evals``: ``target`` one of
+:data:`~benchmarks.bbob.suite.TARGETS`, ``evals`` the evaluations until it was first reached
+(``inf`` if never). Written as ``summary.csv`` by ``pszoo bbob`` and read here — the one reader
+of that file (the leaderboard's ECDFs use :func:`read_frame`).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+CSV_COLUMNS = ("algo", "function", "dim", "instance", "target", "evals")
+
+
+def write_summary(path: Path, rows: Iterable[Sequence[Any]], replace_algos: Sequence[str]) -> None:
+    """Write ``path`` (atomically), keeping the rows of algorithms not in ``replace_algos``."""
+    kept: list[list[str]] = []
+    if path.exists():
+        with open(path, newline="") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            if header and tuple(header) == CSV_COLUMNS:
+                kept = [r for r in reader if r and r[0] not in set(replace_algos)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        w.writerows(kept)
+        for algo, f_id, dim, inst, target, evals in rows:
+            w.writerow([algo, f_id, dim, inst, f"{target:.10g}", "inf" if math.isinf(evals) else int(evals)])
+    tmp.replace(path)
+
+
+def read_frame(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """The summary as a DataFrame, checked for its columns; ``evals`` as float (``inf`` = never reached)."""
+    df = pd.read_csv(path)
+    missing = [c for c in CSV_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {missing}; expected {list(CSV_COLUMNS)}")
+    df["evals"] = pd.to_numeric(df["evals"], errors="coerce").astype(float).fillna(np.inf)
+    return df
+
+
+def read_summary(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The summary as dicts with typed values (``evals`` is ``math.inf`` if never reached)."""
+    df = read_frame(path)
+    return [
+        {
+            "algo": str(r.algo),
+            "function": int(r.function),
+            "dim": int(r.dim),
+            "instance": int(r.instance),
+            "target": float(r.target),
+            "evals": float(r.evals),
+        }
+        for r in df.itertuples(index=False)
+    ]
