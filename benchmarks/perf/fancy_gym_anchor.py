@@ -1,0 +1,266 @@
+"""Same-run speed anchor: our episodic ProMP tasks against fancy_gym 0.3.0, interleaved in one run.
+
+fancy_gym 0.3.0 needs the gymnasium 0.29 / MuJoCo 2.3.3 era (it does not import with gymnasium 1.x),
+so it cannot share the project's venv. ``--build`` creates a scratch venv (default
+``/tmp/pszoo-fancy-gym``) with the :data:`PINS` from PyPI; torch (a dependency of fancy_gym's
+``mp_pytorch``) is linked from the project's venv instead of installed, because PyPI's Linux torch
+is the multi-GB CUDA build. The script is manual (not part of CI).
+
+Measurement: a child process in the scratch venv (:mod:`benchmarks.perf.fancy_gym_worker`) keeps
+fancy_gym's envs open. For ``--rounds`` rounds, and in each round for every task in turn, the
+parent times our ``evaluate`` on K episodes in one call (one MuJoCo thread), ``--n`` single-episode
+calls of ours (K=1), and ``--n`` episodes of fancy_gym's black-box env (``reset`` + ``step``). All
+parameters are ``--scale * N(0, 1)`` clipped to each side's bounds (early-optimisation samples
+around the zero ProMP both papers start from). The table reports medians over rounds of wall ms per
+episode (process CPU ms in brackets) and the ratios fancy_gym / ours, so both sides share the
+machine's load.
+
+    python -m benchmarks.perf.fancy_gym_anchor --build           # once (about 2 min, ~200 MB)
+    python -m benchmarks.perf.fancy_gym_anchor --rounds 5 --n 4
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+#: the scratch venv's packages (checked to build and run together on 2026-12-17, Python 3.11)
+PINS = ("fancy_gym==0.3.0", "gymnasium==0.29.1", "mujoco==2.3.3", "mp_pytorch==0.1.3", "numpy==1.26.4", "toml")
+DEFAULT_VENV = Path("/tmp/pszoo-fancy-gym")
+WORKER = Path(__file__).with_name("fancy_gym_worker.py")
+
+
+@dataclass(frozen=True)
+class Pair:
+    """One of our tasks and the fancy_gym env it is measured against."""
+
+    label: str
+    ours: str
+    ours_kwargs: dict[str, Any]
+    fancy: str
+
+
+PAIRS: dict[str, Pair] = {
+    p.label: p
+    for p in (
+        # the hole reacher in fancy_gym's own configuration (same links, ProMP and 200 steps)
+        Pair("hole_reacher", "pszoo/HoleReacherProMP-v0", {"config": "fancy"}, "fancy_ProMP/HoleReacher-v0"),
+        Pair("table_tennis", "pszoo/TableTennisProMP-v0", {"n_threads": 1}, "fancy_ProMP/TableTennis4D-v0"),
+        Pair("beerpong", "pszoo/BeerPongProMP-v0", {"n_threads": 1}, "fancy_ProMP/BeerPong-v0"),
+        Pair("hopper_jump", "pszoo/HopperJumpProMP-v0", {"n_threads": 1}, "fancy_ProMP/HopperJump-v0"),
+    )
+}
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line (validated: positive counts, known task labels)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--venv", type=Path, default=DEFAULT_VENV, help="scratch venv with fancy_gym 0.3.0")
+    ap.add_argument("--build", action="store_true", help="create the scratch venv (if missing) and exit")
+    ap.add_argument("--tasks", nargs="+", default=list(PAIRS), help=f"task labels: {', '.join(PAIRS)}")
+    ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds (medians are reported)")
+    ap.add_argument("--n", type=int, default=4, help="episodes per round for K=1 and for fancy_gym")
+    ap.add_argument("--k", type=int, default=64, help="our batch size")
+    ap.add_argument("--scale", type=float, default=0.1, help="parameter std around the zero ProMP")
+    ap.add_argument("--json", type=Path, default=None, help="also write the raw timings here")
+    args = ap.parse_args(argv)
+    unknown = [t for t in args.tasks if t not in PAIRS]
+    if unknown:
+        ap.error(f"unknown task label(s) {unknown}; expected some of {list(PAIRS)}")
+    for name in ("rounds", "n", "k"):
+        if getattr(args, name) < 1:
+            ap.error(f"--{name} must be >= 1, got {getattr(args, name)}")
+    if not args.scale >= 0:  # also rejects NaN
+        ap.error(f"--scale must be >= 0, got {args.scale}")
+    return args
+
+
+def torch_paths() -> list[Path]:
+    """The project's torch package directories and its dist-info (linked into the scratch venv)."""
+    spec = importlib.util.find_spec("torch")
+    if spec is None or spec.origin is None:
+        raise RuntimeError("torch is not installed in this interpreter; fancy_gym's mp_pytorch needs it")
+    site = Path(spec.origin).parent.parent
+    paths = [site / n for n in ("torch", "torchgen", "functorch") if (site / n).exists()]
+    return paths + sorted(site.glob("torch-*.dist-info"))
+
+
+def venv_python(venv: Path) -> Path:
+    return venv / "bin" / "python"
+
+
+def build_venv(venv: Path) -> None:
+    """Create the scratch venv with :data:`PINS`, torch linked from this interpreter's site-packages."""
+    py = venv_python(venv)
+    if not py.exists():
+        subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    site = Path(
+        subprocess.run(
+            [str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            check=True, capture_output=True, text=True,
+        ).stdout.strip()
+    )  # fmt: skip
+    torch_version = None
+    for src in torch_paths():
+        dst = site / src.name
+        if not dst.exists():
+            dst.symlink_to(src, target_is_directory=True)
+        if src.name.endswith(".dist-info"):
+            torch_version = src.name[len("torch-") : -len(".dist-info")]
+    pins = [*PINS, f"torch=={torch_version}"] if torch_version else list(PINS)  # never a second torch
+    subprocess.run([str(py), "-m", "pip", "install", "-q", *pins], check=True)
+
+
+class FancyWorker:
+    """The child process in the scratch venv (JSON lines over a pipe)."""
+
+    def __init__(self, venv: Path) -> None:
+        py = venv_python(venv)
+        if not py.exists():
+            raise FileNotFoundError(f"no scratch venv at {venv}: run with --build first")
+        env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+        env.pop("PYTHONPATH", None)  # the child must not import this repository
+        self.proc = subprocess.Popen(
+            [str(py), str(WORKER)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env, cwd="/"
+        )
+
+    def ask(self, **req: Any) -> dict[str, Any]:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(json.dumps(req) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            raise RuntimeError(f"the fancy_gym worker exited (code {self.proc.wait()}) on {req}")
+        reply = json.loads(line)
+        if not reply.pop("ok"):
+            raise RuntimeError(f"fancy_gym worker: {reply['error']} (request {req})")
+        return reply
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.ask_quit()
+
+    def ask_quit(self) -> None:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(json.dumps({"cmd": "quit"}) + "\n")
+        self.proc.stdin.close()
+        self.proc.wait(timeout=30)
+
+
+def median_ms(values: list[float]) -> float:
+    """Median of seconds, in milliseconds."""
+    if not values:
+        raise ValueError("no timings")
+    return 1e3 * statistics.median(values)
+
+
+def format_table(rows: list[dict[str, Any]], k: int) -> str:
+    """Markdown table of medians (wall ms per episode, CPU ms in brackets) and the ratios fancy / ours."""
+    lines = [
+        f"| task | fancy_gym env | fancy_gym ms/ep | ours K=1 ms/ep | ours K={k} ms/ep (1 thread) | "
+        f"ratio vs K=1 wall (CPU) | ratio vs K={k} wall (CPU) | control steps per episode (ours / fancy_gym) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        f, f_c = median_ms(r["fancy"]), median_ms(r["fancy_cpu"])
+        o1, o1_c = median_ms(r["k1"]), median_ms(r["k1_cpu"])
+        ok, ok_c = median_ms(r["kk"]), median_ms(r["kk_cpu"])
+        lines.append(
+            f"| {r['label']} | {r['fancy_env']} | {f:.1f} ({f_c:.1f}) | {o1:.2f} ({o1_c:.2f}) | "
+            f"{ok:.3f} ({ok_c:.3f}) | {f / o1:.1f}x ({f_c / o1_c:.1f}x) | {f / ok:.1f}x ({f_c / ok_c:.1f}x) | "
+            f"{_steps(r['ours_steps'])} / {_steps(r['fancy_steps'])} |"
+        )
+    return "\n".join(lines)
+
+
+def _steps(lengths: list[int]) -> str:
+    """Mean episode length, or "?" when the env does not report it (fancy_gym's -1)."""
+    known = [n for n in lengths if n >= 0]
+    return f"{statistics.mean(known):.0f}" if known else "?"
+
+
+def _timed(fn: Any) -> tuple[float, float]:
+    t0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def measure(args: argparse.Namespace) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Interleaved rounds over the tasks; raw timings (seconds per episode) per task."""
+    import gymnasium as gym
+    import numpy as np
+
+    import registry  # noqa: F401  (registers the pszoo/... ids)
+
+    worker = FancyWorker(args.venv)
+    try:
+        versions = worker.ask(cmd="versions")
+        ours, rows = {}, []
+        for label in args.tasks:
+            pair = PAIRS[label]
+            worker.ask(cmd="open", env=pair.fancy)
+            env = gym.make(pair.ours, **pair.ours_kwargs).unwrapped
+            rng = np.random.default_rng(0)
+            bound = np.broadcast_to(np.asarray(env.param_bound, dtype=np.float64), (env.param_dim,))
+            pk = np.clip(args.scale * rng.standard_normal((args.k, env.param_dim)), -bound, bound)
+            env.evaluate(pk[:2], seeds=0)  # warm-up
+            ours[label] = (env, pk)
+            rows.append({"label": label, "ours_env": pair.ours, "fancy_env": pair.fancy,
+                         "fancy": [], "fancy_cpu": [], "k1": [], "k1_cpu": [], "kk": [], "kk_cpu": [],
+                         "ours_steps": [], "fancy_steps": []})  # fmt: skip
+        for rnd in range(args.rounds):
+            for row in rows:
+                env, pk = ours[row["label"]]
+                out: dict[str, Any] = {}
+                w, c = _timed(lambda: out.update(env.evaluate(pk, seeds=rnd)))  # noqa: B023
+                row["ours_steps"].extend(int(x) for x in out["length"][: args.n])
+                row["kk"].append(w / args.k)
+                row["kk_cpu"].append(c / args.k)
+                w, c = _timed(lambda: [env.evaluate(pk[i : i + 1], seeds=rnd) for i in range(args.n)])  # noqa: B023
+                row["k1"].append(w / args.n)
+                row["k1_cpu"].append(c / args.n)
+                rep = worker.ask(cmd="run", env=row["fancy_env"], n=args.n, scale=args.scale, seed=rnd)
+                row["fancy"].append(rep["wall"])
+                row["fancy_cpu"].append(rep["cpu"])
+                row["fancy_steps"].extend(rep["lengths"])
+        for env, _ in ours.values():
+            env.close()
+    finally:
+        worker.close()
+    return rows, versions
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    if args.build:
+        build_venv(args.venv)
+        print(f"scratch venv ready: {args.venv}")
+        return 0
+    t0 = time.time()
+    load0 = os.getloadavg()[0]
+    rows, versions = measure(args)
+    print(
+        f"fancy_gym {versions['fancy_gym']} (gymnasium {versions['gymnasium']}, MuJoCo {versions['mujoco']}) vs "
+        f"this repo, {args.rounds} interleaved rounds, n={args.n}, K={args.k}, scale {args.scale}; "
+        f"load {load0:.1f} -> {os.getloadavg()[0]:.1f}, {time.time() - t0:.0f} s; medians over rounds\n"
+    )
+    print(format_table(rows, args.k))
+    if args.json is not None:
+        args.json.write_text(json.dumps({"versions": versions, "args": vars(args) | {"venv": str(args.venv),
+                                         "json": str(args.json)}, "rows": rows}, indent=1))  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    if __package__ in (None, ""):  # run as a plain script: make the repository importable
+        sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    raise SystemExit(main())

@@ -1,0 +1,61 @@
+"""The manual fancy_gym anchor script (benchmarks/perf/fancy_gym_anchor.py): argument parsing and pure helpers.
+
+The measurement itself needs the scratch venv and is not run here (the script is manual, not CI).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from benchmarks.perf import fancy_gym_anchor as fa
+
+
+def test_defaults_cover_every_pair() -> None:
+    args = fa.parse_args([])
+    assert args.tasks == list(fa.PAIRS) and args.rounds >= 1 and args.n >= 1 and args.k >= 1
+    assert args.venv == fa.DEFAULT_VENV and not args.build
+
+
+@pytest.mark.parametrize(
+    "argv, word",
+    [(["--tasks", "cartpole"], "cartpole"), (["--rounds", "0"], "--rounds"), (["--n", "-1"], "--n"),
+     (["--k", "0"], "--k"), (["--scale", "nan"], "--scale"), (["--scale", "-0.1"], "--scale")],
+)  # fmt: skip
+def test_bad_arguments_are_named(argv: list[str], word: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        fa.parse_args(argv)
+    assert word in capsys.readouterr().err
+
+
+def test_pins_fix_fancy_gym_and_its_era() -> None:
+    pinned = dict(p.split("==") for p in fa.PINS if "==" in p)
+    assert pinned["fancy_gym"] == "0.3.0" and pinned["gymnasium"].startswith("0.29")
+    assert "torch" not in pinned  # torch is linked from the project's venv, never installed from PyPI
+
+
+def test_table_medians_and_ratios() -> None:
+    row = {
+        "label": "beerpong", "fancy_env": "fancy_ProMP/BeerPong-v0",
+        "fancy": [0.10, 0.30, 0.12], "fancy_cpu": [0.1, 0.1, 0.1],
+        "k1": [0.01, 0.02, 0.04], "k1_cpu": [0.01, 0.01, 0.01],
+        "kk": [0.005, 0.004, 0.006], "kk_cpu": [0.002, 0.002, 0.002],
+        "ours_steps": [300, 300], "fancy_steps": [-1, -1],
+    }  # fmt: skip
+    line = fa.format_table([row], 64).splitlines()[-1]
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[2] == "120.0 (100.0)"  # median 0.12 s
+    assert cells[5] == "6.0x (10.0x)"  # 120 ms / 20 ms, CPU 100 / 10
+    assert cells[6] == "24.0x (50.0x)"  # 120 / 5, 100 / 2
+    assert cells[7] == "300 / ?"  # fancy_gym does not report a length here
+
+
+def test_median_of_nothing_raises() -> None:
+    with pytest.raises(ValueError, match="no timings"):
+        fa.median_ms([])
+
+
+def test_worker_script_exists_and_does_not_import_the_repository() -> None:
+    text = fa.WORKER.read_text()
+    assert fa.WORKER.is_file()
+    for name in ("registry", "benchmarks", "episodic_envs", "algos"):
+        assert f"import {name}" not in text and f"from {name}" not in text
