@@ -16,10 +16,13 @@ from __future__ import annotations
 
 import copy
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+
+from algos.common.diagnostics import Diagnostics
 
 
 @dataclass(frozen=True)
@@ -40,7 +43,7 @@ class BlackBoxOptimizerProtocol(Protocol):
     dim: int
 
     def ask(self) -> np.ndarray: ...
-    def tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]: ...
+    def tell(self, X: np.ndarray, f: np.ndarray) -> Mapping[str, Any]: ...
     @property
     def mean(self) -> np.ndarray: ...
     @property
@@ -113,8 +116,8 @@ class BlackBoxOptimizer(ABC):
         self._last_X = X
         return X
 
-    def tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
-        """Update with fitness ``f`` (higher is better) of the samples ``X``; returns diagnostics."""
+    def tell(self, X: np.ndarray, f: np.ndarray) -> Diagnostics:
+        """Update with fitness ``f`` (higher is better) of the samples ``X``; returns its :class:`Diagnostics`."""
         X = np.ascontiguousarray(X, dtype=np.float64)  # also views such as X[::-1] (torch needs positive strides)
         f = np.asarray(f, dtype=np.float64)
         if X.ndim != 2 or X.shape[1] != self.dim:
@@ -131,13 +134,12 @@ class BlackBoxOptimizer(ABC):
         if n_bad == f.size:
             self._last_X = None
             self.iteration += 1
-            return {"n_nonfinite": n_bad, "skipped": True}
+            return Diagnostics(n_nonfinite=n_bad, skipped=True)
         k = int(np.argmax(f))
         if f[k] > self.best_f:
             self.best_f, self.best_x = float(f[k]), X[k].copy()
-        diag = dict(self._tell(X, f))
+        diag = Diagnostics.from_mapping(self._tell(X, f)).replace(n_nonfinite=n_bad)
         self._last_X = None  # the ask is used up only by a tell that went through (a refused one can be retried)
-        diag["n_nonfinite"] = n_bad
         self.iteration += 1
         return diag
 
@@ -200,7 +202,7 @@ class BlackBoxOptimizer(ABC):
     def _ask(self) -> np.ndarray: ...
 
     @abstractmethod
-    def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]: ...
+    def _tell(self, X: np.ndarray, f: np.ndarray) -> Diagnostics | Mapping[str, Any]: ...
 
 
 class Minimize:
@@ -212,7 +214,7 @@ class Minimize:
     def ask(self) -> np.ndarray:
         return self.optimizer.ask()
 
-    def tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
+    def tell(self, X: np.ndarray, f: np.ndarray) -> Mapping[str, Any]:
         return self.optimizer.tell(X, -np.asarray(f, dtype=np.float64))
 
     def __getattr__(self, name: str) -> Any:

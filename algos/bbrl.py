@@ -67,6 +67,7 @@ import torch
 
 from algos.base import BlackBoxOptimizer, StopStatus
 from algos.common.checks import check_hyper, positive_int
+from algos.common.diagnostics import Diagnostics
 from algos.common.gaussian import decoupled_kl
 from algos.common.ranking import xnes_utilities
 
@@ -264,7 +265,7 @@ class _BBRL(BlackBoxOptimizer):
             Z = torch.randn((self.hp.popsize, self.dim), generator=self.gen, dtype=_DT)
             return (self._m + Z @ self._A.T).numpy()
 
-    def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
+    def _tell(self, X: np.ndarray, f: np.ndarray) -> Diagnostics:
         with torch.no_grad(), _one_thread():
             return self._tell_impl(X, f)
 
@@ -273,7 +274,7 @@ class _BBRL(BlackBoxOptimizer):
             return torch.from_numpy(rank_advantages(f))
         return torch.from_numpy((f - f.mean()) / np.std(f))
 
-    def _tell_impl(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
+    def _tell_impl(self, X: np.ndarray, f: np.ndarray) -> Diagnostics:
         old_mean, old_cov = self.mean, self.cov
         if not float(np.std(f)) > 1e-14 * float(np.max(np.abs(f))):  # constant fitness: no information
             self._flat += 1
@@ -303,20 +304,20 @@ class _BBRL(BlackBoxOptimizer):
         self._params.zero_()
         return self._diagnostics(old_mean, old_cov, accepted=True, loss=float(loss))
 
-    def _diagnostics(self, old_mean: np.ndarray, old_cov: np.ndarray, accepted: bool, loss: float) -> dict[str, Any]:
+    def _diagnostics(self, old_mean: np.ndarray, old_cov: np.ndarray, accepted: bool, loss: float) -> Diagnostics:
         new_cov = self.cov
         kl_mean, kl_cov = decoupled_kl(self.mean, new_cov, old_mean, old_cov)
         sd_old, sd_new = np.sqrt(np.diag(old_cov)), np.sqrt(np.diag(new_cov))
-        return {
-            "model_type": self.name,
-            "kl_mean": kl_mean,
-            "kl_cov": kl_cov,
-            "entropy": self.entropy,
-            "step_size_factor": float(np.exp(np.mean(np.log(sd_new / sd_old)))),
-            "accepted_mean": accepted,
-            "accepted_cov": accepted,
-            "loss": loss,
-        }
+        return Diagnostics(
+            model_type=self.name,
+            kl_mean=kl_mean,
+            kl_cov=kl_cov,
+            entropy=self.entropy,
+            step_size_factor=float(np.exp(np.mean(np.log(sd_new / sd_old)))),
+            accepted_mean=accepted,
+            accepted_cov=accepted,
+            extra={"loss": loss},
+        )
 
     @property
     def entropy(self) -> float:

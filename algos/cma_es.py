@@ -26,6 +26,7 @@ import numpy as np
 
 from algos.base import BlackBoxOptimizer, StopStatus
 from algos.common.checks import check_hyper, positive_int
+from algos.common.diagnostics import Diagnostics
 from algos.common.gaussian import entropy_from_chol, kl_cov_part, kl_mean_part
 
 #: options the adapter owns; ``extra_options`` may not set them
@@ -135,7 +136,7 @@ class CMAES(BlackBoxOptimizer):
         except np.linalg.LinAlgError:
             return None
 
-    def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
+    def _tell(self, X: np.ndarray, f: np.ndarray) -> Diagnostics:
         old_mean, old_sigma = self.mean, self.sigma
         old_L = self._chol_cache if self._chol_cache is not None else self._chol()
         self.es.tell(list(X), list(-f))
@@ -147,16 +148,16 @@ class CMAES(BlackBoxOptimizer):
             kl_mean = kl_mean_part(new_mean, old_mean, old_L)
             kl_cov = max(kl_cov_part(new_L, old_L), 0.0)
             entropy = entropy_from_chol(new_L)
-        return {
-            "model_type": "cma",
-            "sigma": self.sigma,
-            "step_size_factor": self.sigma / old_sigma,
-            "kl_mean": kl_mean,
-            "kl_cov": kl_cov,
-            "entropy": entropy,
-            "accepted_mean": True,
-            "accepted_cov": True,
-        }
+        return Diagnostics(
+            model_type="cma",
+            kl_mean=kl_mean,
+            kl_cov=kl_cov,
+            entropy=entropy,
+            step_size_factor=self.sigma / old_sigma,
+            accepted_mean=True,
+            accepted_cov=True,
+            extra={"sigma": self.sigma},
+        )
 
     def stop(self) -> StopStatus:
         """Base criteria, then pycma's termination criteria (``es.stop()``), e.g. ``tolfun``, ``tolx``."""

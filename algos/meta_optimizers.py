@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from algos.base import BlackBoxOptimizer, StopStatus
+from algos.common.diagnostics import Diagnostics
 
 OptimizerFactory = Callable[..., BlackBoxOptimizer]
 
@@ -136,10 +137,10 @@ class Restart(_Wrapper):
     def _ask(self) -> np.ndarray:
         return self.inner.ask()
 
-    def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
-        diag = dict(self.inner.tell(X, f))
+    def _tell(self, X: np.ndarray, f: np.ndarray) -> Diagnostics:
+        diag = Diagnostics.from_mapping(self.inner.tell(X, f))
         self.regime_evals[self.regime] += X.shape[0]
-        diag.update(restart=len(self.restarts), popsize=self.popsize, regime=self.regime)
+        diag = diag.with_extra(restart=len(self.restarts), popsize=self.popsize, regime=self.regime)
         inner_stop = self.inner.stop()
         if inner_stop and self._final is None:
             self._restart(inner_stop.reason)
@@ -204,7 +205,7 @@ class Reevaluate(_Wrapper):
     def _ask(self) -> np.ndarray:
         return np.repeat(self.inner.ask(), self.repeats, axis=0)
 
-    def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
+    def _tell(self, X: np.ndarray, f: np.ndarray) -> Diagnostics:
         r = self.repeats
         if X.shape[0] % r:
             raise ValueError(f"Reevaluate.tell: number of rows {X.shape[0]} is not a multiple of repeats={r}")
@@ -213,9 +214,8 @@ class Reevaluate(_Wrapper):
             raise ValueError(f"Reevaluate.tell: X must hold each sample {r} times in consecutive rows (as asked)")
         F = f.reshape(-1, r)
         fu = F.mean(axis=1) if self.aggregate == "mean" else np.median(F, axis=1)
-        diag = dict(self.inner.tell(Xu, fu))
-        diag["noise_std"] = float(np.mean(F.std(axis=1, ddof=1))) if r > 1 else float("nan")
-        return diag
+        noise_std = float(np.mean(F.std(axis=1, ddof=1))) if r > 1 else float("nan")
+        return Diagnostics.from_mapping(self.inner.tell(Xu, fu)).with_extra(noise_std=noise_std)
 
     def stop(self) -> StopStatus:
         return self.inner.stop()

@@ -24,6 +24,7 @@ import numpy as np
 
 from algos.base import BlackBoxOptimizer, StopStatus
 from algos.common.checks import check_hyper, positive_int
+from algos.common.diagnostics import Diagnostics
 from algos.common.gaussian import decoupled_kl, gaussian_entropy
 from algos.common.ranking import xnes_utilities
 
@@ -98,7 +99,7 @@ class XNES(BlackBoxOptimizer):
         self._Z = self.rng.standard_normal((self.hp.popsize, self.dim))
         return self._m + self._sigma * self._Z @ self._B.T
 
-    def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
+    def _tell(self, X: np.ndarray, f: np.ndarray) -> Diagnostics:
         hp, n = self.hp, self.dim
         A = self._sigma * self._B
         # local coordinates of the told samples (equal to the asked z when X comes from ask)
@@ -125,16 +126,16 @@ class XNES(BlackBoxOptimizer):
             del self._best_history[0]
         new_cov = self.cov
         kl_mean, kl_cov = decoupled_kl(self._m, new_cov, old_mean, old_cov)
-        return {
-            "model_type": "xnes",
-            "sigma": self._sigma,
-            "step_size_factor": sigma_factor,
-            "kl_mean": kl_mean,
-            "kl_cov": kl_cov,
-            "entropy": gaussian_entropy(new_cov),
-            "accepted_mean": True,
-            "accepted_cov": True,
-        }
+        return Diagnostics(
+            model_type="xnes",
+            kl_mean=kl_mean,
+            kl_cov=kl_cov,
+            entropy=gaussian_entropy(new_cov),
+            step_size_factor=sigma_factor,
+            accepted_mean=True,
+            accepted_cov=True,
+            extra={"sigma": self._sigma},
+        )
 
     def stop(self) -> StopStatus:
         """Base criteria, then σ below ``tol_sigma``, a flat best-fitness history, or a too large condition."""

@@ -84,6 +84,15 @@ def test_render_markdown_and_html(fixture_db: Path, tmp_path: Path) -> None:
     assert "http://" not in page and "https://" not in page and "<script" not in page
 
 
+def test_bbob_ecdfs_from_the_runner_runs(fixture_db: Path, tmp_path: Path) -> None:
+    """--bbob-runs draws the ECDFs of the store's bbob/... runs (no track summary needed)."""
+    out = tmp_path / "runs"
+    argv = ["--db", str(fixture_db), "--out", str(out), "--bbob-summary", str(tmp_path / "absent.csv")]
+    assert leaderboard_main([*argv, "--reps", "100", "--curve-reps", "30", "--bbob-runs"]) == 0
+    md = (out / "README.md").read_text()
+    assert "### BBOB 2-D" in md and "BBOB 5-D" not in md and (out / "plots" / "bbob-ecdf-2d.png").stat().st_size > 1000
+
+
 def test_render_without_bbob_and_empty_store(fixture_db: Path, tmp_path: Path) -> None:
     assert _render(fixture_db, tmp_path / "a", bbob=False) == 0
     assert "BBOB" not in (tmp_path / "a" / "README.md").read_text().split("## Provenance")[0].replace("bbob/", "")

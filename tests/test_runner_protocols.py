@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, replace
 from pathlib import Path
 
@@ -131,6 +132,43 @@ def test_bbob_task_precision_and_ids() -> None:
     task.close()
     with pytest.raises(TypeError, match="takes no kwargs"):
         make_task("bbob/f1-d2-i1", {"x": 1})
+
+
+def test_bbob_runs_record_first_target_hits_and_diagnostics() -> None:
+    """The black-box protocol tracks BBOB's 51 targets evaluation by evaluation, within the budget,
+    as the track's tracker does; the optimizer's diagnostics are kept per iteration; the summary
+    table of the ECDFs is derived from the stored hits."""
+    from benchmarks.bbob.suite import TARGETS, TargetTracker
+    from benchmarks.bbob.summary import CSV_COLUMNS, frame_from_runs
+
+    task = make_task("bbob/f1-d2-i1")
+    seen: list[float] = []
+    evaluate = task.evaluate
+
+    def logged(params, seeds):
+        out = evaluate(params, seeds)
+        if seeds != derived_seed(0, 2):  # not the evaluation of the mean (stream 2)
+            seen.extend(out["precision"])
+        return out
+
+    task.evaluate = logged
+    opt = registry.make_optimizer("cma_es", 2, x0=np.full(2, 3.0), sigma0=2.0, seed=1)
+    rows: list[dict] = []
+    budget = 100  # not a multiple of the population (6): the last batch runs past the budget
+    run_blackbox(task, opt, seed=0, budget=budget, eval_every=1000, eval_episodes=1, log=rows.append)
+    task.close()
+    assert rows[-1]["evaluations"] > budget
+    tracker = TargetTracker(f_opt=0.0, budget=budget)
+    for p in seen[:budget]:
+        tracker.add(p)
+    hits = rows[-1]["extra"]["target_hits"]
+    assert [math.inf if h is None else h for h in hits] == tracker.hit
+    assert any(h is not None for h in hits) and all("target_hits" not in r["extra"] for r in rows[:-1])
+    kept = {"opt_kl_mean", "opt_kl_cov", "opt_entropy", "opt_step_size_factor", "opt_n_nonfinite"}
+    assert kept <= set(rows[0]["extra"])
+    df = frame_from_runs([("cma_es", "bbob/f1-d2-i1", rows[-1]["extra"]), ("old", "bbob/f1-d2-i1", {})])
+    assert list(df.columns) == list(CSV_COLUMNS) and len(df) == len(TARGETS) and set(df["algo"]) == {"cma_es"}
+    np.testing.assert_array_equal(df["evals"].to_numpy(), np.array(tracker.hit, dtype=float))
 
 
 def test_episodic_task_contract_checked() -> None:

@@ -37,6 +37,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from ..base import BlackBoxOptimizer, StopStatus
+from ..common.diagnostics import Diagnostics
 from ..common.gaussian import Gaussian, chol_from_sqrt, kl_cov_part, kl_mean_part, lower_inverse
 from .buffer import SampleBuffer
 from .duals import DualSolution, Spectrum, solve_cov, solve_joint, solve_mean
@@ -132,7 +133,7 @@ class MOREFamily(BlackBoxOptimizer):
             return StopStatus(True, f"ill-conditioned covariance (Cholesky diagonal ratio > {MAX_CHOL_RATIO:g})")
         return StopStatus(False)
 
-    def _tell(self, X: np.ndarray, f: np.ndarray) -> dict[str, Any]:
+    def _tell(self, X: np.ndarray, f: np.ndarray) -> Diagnostics:
         self._flat_count = self._flat_count + 1 if float(np.ptp(f)) == 0.0 else 0
         slots, evicted = self.buffer.add(X, f)
         blocks = self.hp.model_blocks()
@@ -161,7 +162,7 @@ class MOREFamily(BlackBoxOptimizer):
             diag.update(accepted_mean=False, accepted_cov=False, reverted=True)
         self.last_model_kind = diag["model_type"]
         diag["entropy"] = self.dist.entropy
-        return diag
+        return Diagnostics.from_mapping(diag)
 
     def _model_step(self, kind: str, slots: np.ndarray, evicted: np.ndarray, X: np.ndarray, blocks) -> dict:
         """Fit the surrogate on the buffer and apply the variant's update in the current frame."""

@@ -3,7 +3,9 @@
 Columns :data:`CSV_COLUMNS` = ``algo,function,dim,instance,target,evals``: ``target`` one of
 :data:`~benchmarks.bbob.suite.TARGETS`, ``evals`` the evaluations until it was first reached
 (``inf`` if never). Written as ``summary.csv`` by ``pszoo bbob`` and read here — the one reader
-of that file (the leaderboard's ECDFs use :func:`read_frame`).
+of that file (the leaderboard's ECDFs use :func:`read_frame`). :func:`frame_from_runs` gives the
+same table for BBOB runs of the runner (``pszoo bench``), from the first hits the black-box protocol
+stores in a run's last row (``extra["target_hits"]``).
 """
 
 from __future__ import annotations
@@ -11,12 +13,14 @@ from __future__ import annotations
 import csv
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+
+from benchmarks.bbob.suite import TARGETS, parse_id
 
 CSV_COLUMNS = ("algo", "function", "dim", "instance", "target", "evals")
 
@@ -49,6 +53,22 @@ def read_frame(path: str | os.PathLike[str]) -> pd.DataFrame:
         raise ValueError(f"{path}: missing column(s) {missing}; expected {list(CSV_COLUMNS)}")
     df["evals"] = pd.to_numeric(df["evals"], errors="coerce").astype(float).fillna(np.inf)
     return df
+
+
+def frame_from_runs(runs: Iterable[tuple[str, str, Mapping[str, Any]]]) -> pd.DataFrame:
+    """The summary table of runner runs, one ``(algo label, task id, last row's extra)`` each; runs
+    without ``target_hits`` (stored before the runner tracked them) are left out."""
+    records = []
+    for algo, task, extra in runs:
+        hits = extra.get("target_hits")
+        if hits is None:
+            continue
+        if len(hits) != len(TARGETS):
+            raise ValueError(f"run of {algo!r} on {task!r}: {len(hits)} target hits, expected {len(TARGETS)}")
+        function, dim, instance = parse_id(task)
+        for target, hit in zip(TARGETS, hits):
+            records.append((algo, function, dim, instance, float(target), math.inf if hit is None else float(hit)))
+    return pd.DataFrame.from_records(records, columns=list(CSV_COLUMNS))
 
 
 def read_summary(path: str | os.PathLike[str]) -> list[dict[str, Any]]:

@@ -14,7 +14,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from benchmarks.bbob.summary import read_frame
+import pandas as pd
+
+from benchmarks.bbob.summary import frame_from_runs, read_frame
 from benchmarks.report.data import build_groups, export_experiment, load_sources, provenance_of
 from benchmarks.report.render import build, write
 from benchmarks.runner.cli import DEFAULT_DB
@@ -37,6 +39,11 @@ def leaderboard_main(argv: Sequence[str]) -> int:
     )
     p.add_argument("--export", action="store_true", help="first export every experiment of the stores to --data")
     p.add_argument("--bbob-summary", default=DEFAULT_BBOB_SUMMARY, help="BBOB track summary CSV (used if present)")
+    p.add_argument(
+        "--bbob-runs",
+        action="store_true",
+        help="also draw ECDFs from the first target hits of the runner's bbob/... runs (label 'algo [experiment]')",
+    )
     p.add_argument("--experiments", nargs="+", default=None, help="only these experiment names")
     p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the tables")
     p.add_argument("--curve-reps", type=int, default=300, help="bootstrap resamples per curve point")
@@ -82,7 +89,18 @@ def leaderboard_main(argv: Sequence[str]) -> int:
         for st in stores:
             st.close()
     summary = Path(args.bbob_summary)
-    bbob = read_frame(summary) if summary.exists() else None
+    frames = [read_frame(summary)] if summary.exists() else []
+    from_runs = pd.DataFrame() if not args.bbob_runs else frame_from_runs(
+        (f"{r['algo']} [{g.experiment}]", g.task_id, g.iterations[r["run_id"]][-1].get("extra", {}))
+        for g in groups
+        if g.is_bbob
+        for rs in g.runs.values()
+        for r in rs
+        if g.iterations.get(r["run_id"])
+    )
+    if len(from_runs):
+        frames.append(from_runs)
+    bbob = pd.concat(frames, ignore_index=True) if frames else None
     origins = [str(data_dir / "*.json.gz")] if has_exports else []
     sections = build(
         groups,

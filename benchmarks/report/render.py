@@ -337,7 +337,8 @@ def bbob_sections(df: pd.DataFrame, plot_dir: Path) -> list[Section]:
     """ECDF figures per dimension: all functions together, then one panel per function."""
     s = Section("BBOB runtime ECDFs", level=2)
     s.paragraphs.append(
-        "From the BBOB track's summary (`results/bbob/summary.csv`): fraction of (run, target) pairs reached "
+        "From the BBOB track's summary (`results/bbob/summary.csv`) and the first target hits of the runner's "
+        "BBOB runs (labelled `algo [experiment]`): fraction of (run, target) pairs reached "
         "within FEvals/DIM evaluations, 51 targets 10^2 … 10^-8. Run counts per algorithm in the legends."
     )
     out = [s]

@@ -4,6 +4,10 @@
   the optimizer stops. Every iteration logs the mean return / success / collision of the samples,
   the evaluations used and the wall time; every ``eval_every`` iterations (and always at the end)
   the mean of the search distribution is evaluated on ``eval_episodes`` episodes with fixed seeds.
+  The optimizer's diagnostics (:data:`OPTIMIZER_DIAGNOSTICS`) go into ``extra["opt_<name>"]``; on a
+  task with precision ``targets`` (BBOB) the last row's ``extra["target_hits"]`` lists, per target,
+  the evaluation that first reached it (``None``: never, within the budget) — the runtimes the
+  ECDFs are drawn from.
 * :func:`run_learner` — the step-based protocol: ``learner.learn(env, total_steps, callback)``
   (see :class:`Learner`). The callback receives a dict per learner iteration with ``steps`` (env
   steps so far) and, optionally, ``episode_returns`` / ``episode_successes`` /
@@ -68,6 +72,43 @@ def _extras(out: Mapping[str, np.ndarray], prefix: str) -> dict[str, float]:
     return extra
 
 
+#: the optimizer's :class:`algos.common.diagnostics.Diagnostics` fields kept per iteration, as ``extra["opt_<name>"]``
+OPTIMIZER_DIAGNOSTICS = ("kl_mean", "kl_cov", "entropy", "step_size_factor", "n_nonfinite")
+
+
+def _diagnostics(diag: Mapping[str, Any] | None) -> dict[str, float]:
+    """The finite numeric :data:`OPTIMIZER_DIAGNOSTICS` of one ``tell`` (an optimizer may report none)."""
+    out = {}
+    for k in OPTIMIZER_DIAGNOSTICS:
+        v = (diag or {}).get(k)
+        if isinstance(v, (int, float, np.number)) and not isinstance(v, bool) and np.isfinite(v):
+            out[f"opt_{k}"] = float(v)
+    return out
+
+
+class _FirstHits:
+    """Evaluation by evaluation, when each precision target of a task (``task.targets``, e.g. BBOB's 51)
+    was first reached, from the per-sample ``precision`` its ``evaluate`` reports; only evaluations
+    within the budget count (the last batch may run past it)."""
+
+    def __init__(self, targets: Any) -> None:
+        self.targets = np.asarray(targets, dtype=np.float64)
+        self.hits: list[int | None] = [None] * self.targets.size
+        self.best = np.inf
+
+    def add(self, precision: Any, done_before: int, budget: int) -> None:
+        prec = np.asarray(precision, dtype=np.float64)[: max(0, budget - done_before)]
+        if not prec.size:
+            return
+        running = np.minimum.accumulate(np.minimum(prec, self.best))
+        self.best = float(running[-1])
+        for j, target in enumerate(self.targets):
+            if self.hits[j] is None:
+                reached = np.flatnonzero(running <= target * (1 + 1e-12))
+                if reached.size:
+                    self.hits[j] = done_before + int(reached[0]) + 1
+
+
 def run_blackbox(
     task: Any,
     optimizer: Any,
@@ -85,14 +126,18 @@ def run_blackbox(
     evaluations = 0
     it = 0
     reason = ""
+    targets = getattr(task, "targets", None)
+    first_hits = _FirstHits(targets) if targets is not None else None
     while not reason:
         ta = time.perf_counter()
         X = np.asarray(optimizer.ask(), dtype=np.float64)
         opt_time += time.perf_counter() - ta
         out = task.evaluate(X, seeds=derived_seed(seed, _ITER_STREAM, it))
         ta = time.perf_counter()
-        optimizer.tell(X, np.asarray(out["return"], dtype=np.float64))
+        diag = optimizer.tell(X, np.asarray(out["return"], dtype=np.float64))
         opt_time += time.perf_counter() - ta
+        if first_hits is not None and "precision" in out:
+            first_hits.add(out["precision"], evaluations, budget)
         evaluations += X.shape[0]
         stop = optimizer.stop()
         if evaluations >= budget:
@@ -109,7 +154,7 @@ def run_blackbox(
             "mean_return": None,
             "mean_success": None,
             "mean_collision": None,
-            "extra": _extras(out, "sample_"),
+            "extra": {**_extras(out, "sample_"), **_diagnostics(diag)},
         }
         if it % eval_every == 0 or reason:
             mean = np.tile(np.asarray(optimizer.mean, dtype=np.float64), (eval_episodes, 1))
@@ -118,6 +163,8 @@ def run_blackbox(
             row["mean_success"] = _rate(ev, "is_success")
             row["mean_collision"] = _rate(ev, "collision")
             row["extra"].update(_extras(ev, "mean_"))
+        if reason and first_hits is not None:
+            row["extra"]["target_hits"] = list(first_hits.hits)  # evaluations to each target, None = never
         row["wall_time"] = time.perf_counter() - t0
         row["opt_time"] = opt_time
         log(row)
