@@ -1,40 +1,26 @@
-"""The black-box episodic env: one ``step`` = one whole movement-primitive episode.
+"""The generic black-box episodic env: one ``step`` = one whole movement-primitive episode.
 
-Contract (every ProMP task in :mod:`episodic_envs.tasks` builds on it)
----------------------------------------------------------------------
-A subclass of :class:`BlackBoxEnv`
+:class:`BlackBoxEnv` runs any :class:`~episodic_envs.model.EpisodicModel` (the model's contract is
+in :mod:`episodic_envs.model`). A task names a thin subclass that builds its model and carries the
+task's docstring, e.g. ``HoleReacherProMPEnv(config="fancy")`` =
+``BlackBoxEnv(HoleReacherModel(make_config("fancy")))`` plus that docstring.
 
-* calls ``super().__init__(param_dim=D, param_bound=B, render_mode=render_mode)`` (``B`` finite,
-  scalar or ``(D,)``), which builds ``action_space = Box(-B, B, (D,), float64)``;
-* implements ``_rollout(params, rngs, return_trajectories) -> dict[str, np.ndarray]`` where
-  ``params`` is ``(K, D)`` float64, finite and already clipped to ``±B``, and ``rngs`` is a sequence
-  of K ``np.random.Generator`` (``rngs[k]`` is ``np.random.default_rng(episode_seed[k])``, built
-  lazily on first access; row ``k`` must draw all of its randomness — context, noise — from
-  ``rngs[k]`` only, so rows are independent of K and of each other). It returns at least
-  ``"return"`` (K,) float (finite!), ``"is_success"`` (K,) bool and ``"length"`` (K,) int, plus
-  task metrics as (K,) arrays (e.g. ``"collision"``). When ``return_trajectories`` is true it may
-  add arrays with a leading K and more dimensions (e.g. ``"des_pos"`` (K, T, n_dof)).
-  Physically invalid episodes (joint limits, simulator instability) must end with a documented
-  penalty; a non-finite return is a bug and raises ``RuntimeError`` here;
-* implements ``_render_frames(params (D,), seed, every) -> list[np.ndarray (H, W, 3) uint8]``
-  for rendering (frames of steps 0, every, 2*every, ... and always the final step);
-* optionally (contextual tasks) sets ``observation_space`` and implements
-  ``_context_observation(seeds (K,)) -> (K, *obs_shape)``: what a contextual learner sees of the
-  episodes with those seeds before acting (e.g. the hole's position); ``contextual = True``.
+The env provides
 
-The base class provides
-
+* ``action_space = Box(-B, B, (D,), float64)`` from the model's ``param_dim``/``param_bound``;
+  ``observation_space``: the model's ``context_space`` (contextual tasks) or a constant ``[0.]``;
 * input validation: params of the wrong shape or with NaN/inf raise ``ValueError`` naming the
-  expected shape; params outside ``±B`` are clipped (as fancy_gym does);
+  expected shape; params outside ``±B`` are clipped (as fancy_gym does); the model's batch is
+  checked (required keys and dtypes; a non-finite return is a model bug and raises ``RuntimeError``);
 * ``reset(seed=...)``: seeds ``self.np_random``; the observation is a constant ``[0.]``
   (non-contextual tasks). A contextual task draws the next episode's seed here and observes its
   context; the following ``step`` runs that episode (a second ``step`` needs a new ``reset``);
 * ``step(params (D,))``: draws ``episode_seed = self.np_random.integers(2**63)`` (contextual tasks:
-  the one drawn by ``reset``), runs
-  ``_rollout(params[None], [np.random.default_rng(episode_seed)], ...)`` and returns
-  ``(obs, return, terminated=True, truncated=False, info)``; ``info`` holds ``episode_seed``,
-  ``is_success``, ``length``, every metric (as Python scalars) and, if
-  ``return_trajectories=True`` was passed to the constructor, ``info["trajectories"]``;
+  the one drawn by ``reset``), runs the model's ``rollout(params[None],
+  [np.random.default_rng(episode_seed)], ...)`` and returns ``(obs, return, terminated=True,
+  truncated=False, info)``; ``info`` holds ``episode_seed``, ``is_success``, ``length``, every
+  metric (as Python scalars) and, if ``return_trajectories=True`` was passed to the constructor,
+  ``info["trajectories"]``;
 * ``evaluate(params (K, D), seeds=None, return_trajectories=False)``: K episodes at once, a dict
   of (K,) arrays (the rollout's keys plus ``"episode_seed"``). ``seeds=None`` draws K seeds from
   ``self.np_random``; an ``int`` derives K seeds from ``np.random.SeedSequence(seed)`` (its first
@@ -45,7 +31,8 @@ The base class provides
   with those seeds (what ``reset`` returns before such an episode), for batched contextual
   learners; non-contextual tasks give zeros;
 * ``render_frames(params, seed, every=1)`` (validated) and ``render()`` for
-  ``render_mode="rgb_array"`` (the final frame of the last episode, or the start pose).
+  ``render_mode="rgb_array"`` (the final frame of the last episode, or the start pose), at
+  ``render_size = (width, height)`` (default 480 x 360; settable).
 """
 
 from __future__ import annotations
@@ -55,6 +42,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from episodic_envs.model import EpisodicModel
 
 __all__ = ["BlackBoxEnv", "episode_seeds"]
 
@@ -107,18 +96,14 @@ class _LazyGenerators(Sequence[np.random.Generator]):
 
 
 class BlackBoxEnv(gym.Env):
-    """Gymnasium env whose action is a movement-primitive parameter vector (see module docstring)."""
+    """Gymnasium env whose action is a movement-primitive parameter vector of ``model`` (see the module docstring)."""
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(
-        self,
-        param_dim: int,
-        param_bound: float | np.ndarray,
-        *,
-        render_mode: str | None = None,
-        return_trajectories: bool = False,
+        self, model: EpisodicModel, *, render_mode: str | None = None, return_trajectories: bool = False
     ) -> None:
+        param_dim, param_bound = model.param_dim, model.param_bound
         if isinstance(param_dim, bool) or not isinstance(param_dim, (int, np.integer)) or param_dim < 1:
             raise ValueError(f"param_dim must be a positive int, got {param_dim!r}")
         bound = np.broadcast_to(np.asarray(param_bound, dtype=np.float64), (int(param_dim),)).copy()
@@ -126,30 +111,25 @@ class BlackBoxEnv(gym.Env):
             raise ValueError(f"param_bound must be finite and positive (scalar or ({param_dim},)), got {param_bound!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.model = model
+        self.metadata = {"render_modes": ["rgb_array"], "render_fps": model.render_fps}
         self.param_dim = int(param_dim)
         self.param_bound = bound
         self.render_mode = render_mode
+        self.render_size = (480, 360)
         self.return_trajectories = bool(return_trajectories)
         self.action_space = gym.spaces.Box(-bound, bound, (self.param_dim,), np.float64)
-        self.observation_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+        #: whether ``reset`` observes the next episode's context (see the module docstring)
+        self.contextual = model.context_space is not None
+        self.observation_space = model.context_space or gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
         self._last_episode: tuple[np.ndarray, int] | None = None
         self._pending_seed: int | None = None
         self._context_obs: np.ndarray | None = None
 
-    #: whether ``reset`` observes the next episode's context (see the module docstring)
-    contextual: bool = False
-
-    # ------------------------------------------------------------------ subclass hooks
-    def _context_observation(self, seeds: np.ndarray) -> np.ndarray:
-        raise NotImplementedError(f"{type(self).__name__} is contextual but does not implement _context_observation")
-
-    def _rollout(
-        self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool
-    ) -> dict[str, np.ndarray]:
-        raise NotImplementedError(f"{type(self).__name__} must implement _rollout")
-
-    def _render_frames(self, params: np.ndarray, seed: int, every: int) -> list[np.ndarray]:
-        raise NotImplementedError(f"{type(self).__name__} does not implement rendering (_render_frames)")
+    @property
+    def n_steps(self) -> int:
+        """Control steps per episode (used e.g. by the GIF helper to thin frames)."""
+        return int(self.model.n_steps)
 
     # ------------------------------------------------------------------ validation
     def _check_params(self, params: Any, batched: bool) -> np.ndarray:
@@ -169,18 +149,17 @@ class BlackBoxEnv(gym.Env):
     def _run(self, params: np.ndarray, seeds: np.ndarray, return_trajectories: bool) -> dict[str, np.ndarray]:
         k = params.shape[0]
         rngs = _LazyGenerators(seeds)
-        out = dict(self._rollout(params, rngs, return_trajectories))
+        out = dict(self.model.rollout(params, rngs, return_trajectories))
+        name = f"{type(self.model).__name__}.rollout"
         for key, kind in _REQUIRED.items():
             if key not in out:
-                raise RuntimeError(f"{type(self).__name__}._rollout did not return {key!r}")
+                raise RuntimeError(f"{name} did not return {key!r}")
             arr = np.asarray(out[key])
             if arr.shape != (k,) or not np.issubdtype(arr.dtype, kind):
-                raise RuntimeError(
-                    f"{type(self).__name__}._rollout: {key!r} must be a ({k},) {kind.__name__} array, "
-                    f"got {arr.dtype} {arr.shape}"
-                )
+                expected = f"a ({k},) {kind.__name__} array"
+                raise RuntimeError(f"{name}: {key!r} must be {expected}, got {arr.dtype} {arr.shape}")
         if not np.all(np.isfinite(out["return"])):
-            raise RuntimeError(f"{type(self).__name__}._rollout returned a non-finite return: {out['return']}")
+            raise RuntimeError(f"{name} returned a non-finite return: {out['return']}")
         out["episode_seed"] = seeds.astype(np.int64)
         return out
 
@@ -200,10 +179,10 @@ class BlackBoxEnv(gym.Env):
         assert space.shape is not None
         if not self.contextual:
             return np.zeros((len(seed_arr), *space.shape), dtype=space.dtype)
-        obs = np.asarray(self._context_observation(seed_arr), dtype=space.dtype)
+        obs = np.asarray(self.model.context_observation(seed_arr), dtype=space.dtype)
         if obs.shape != (len(seed_arr), *space.shape):
             raise RuntimeError(
-                f"{type(self).__name__}._context_observation returned shape {obs.shape}, "
+                f"{type(self.model).__name__}.context_observation returned shape {obs.shape}, "
                 f"expected {(len(seed_arr), *space.shape)}"
             )
         return obs
@@ -249,7 +228,7 @@ class BlackBoxEnv(gym.Env):
             raise ValueError(f"seed must be a non-negative int, got {seed!r}")
         if isinstance(every, (bool, np.bool_)) or not isinstance(every, (int, np.integer)) or every < 1:
             raise ValueError(f"every must be a positive int, got {every!r}")
-        return self._render_frames(arr, int(seed), int(every))
+        return self.model.render_frames(arr, int(seed), int(every), self.render_size)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -257,3 +236,7 @@ class BlackBoxEnv(gym.Env):
         params, seed = self._last_episode or (np.zeros(self.param_dim), 0)
         frames = self.render_frames(params, seed, every=10**9)
         return frames[-1] if self._last_episode is not None else frames[0]
+
+    def close(self) -> None:
+        self.model.close()
+        super().close()

@@ -28,6 +28,9 @@ from scipy.signal import lfilter
 
 from episodic_envs.controllers import PDController
 
+#: ``u = controller(q, qd, q_des, qd_des)``
+ControllerFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
 __all__ = [
     "arm_arm_collision",
     "cumsum_last",
@@ -38,6 +41,7 @@ __all__ = [
     "segments_intersect",
     "self_collision",
     "soil_collision",
+    "sum_sq",
     "track",
 ]
 
@@ -51,6 +55,11 @@ def fold(ufunc: np.ufunc, a: np.ndarray, axis: int = -1) -> np.ndarray:
     for i in range(1, a.shape[-1]):
         ufunc(out, a[..., i], out=out)
     return out
+
+
+def sum_sq(a: np.ndarray) -> np.ndarray:
+    """Sum of squares over the last axis (einsum avoids numpy's slow short-axis reduction)."""
+    return np.einsum("...i,...i->...", a, a)
 
 
 def cumsum_last(a: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -103,12 +112,7 @@ def integrate(q: np.ndarray, qd: np.ndarray, u: np.ndarray, dt: float, control: 
 
 
 def track(
-    q0: np.ndarray,
-    des_pos: np.ndarray,
-    des_vel: np.ndarray,
-    dt: float,
-    control: str,
-    controller: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    q0: np.ndarray, des_pos: np.ndarray, des_vel: np.ndarray, dt: float, control: str, controller: ControllerFn
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Execute desired trajectories ``(K, T, n)`` from rest at ``q0`` ``(K, n)``.
 
@@ -161,12 +165,7 @@ def _track_pd_linear(
 
 
 def _track_loop(
-    q0: np.ndarray,
-    des_pos: np.ndarray,
-    des_vel: np.ndarray,
-    dt: float,
-    control: str,
-    controller: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    q0: np.ndarray, des_pos: np.ndarray, des_vel: np.ndarray, dt: float, control: str, controller: ControllerFn
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Step-by-step execution (the reference the fast paths reproduce)."""
     k, t, n = des_pos.shape

@@ -24,17 +24,18 @@ import numpy as np
 
 from episodic_envs.blackbox import BlackBoxEnv
 from episodic_envs.controllers import Controller, PDController, PositionController, VelocityController
+from episodic_envs.model import EpisodicModel
 from episodic_envs.mujoco_gl import ensure_backend
 from episodic_envs.promp import ProMP
 
-__all__ = ["ProMPWrapper", "make_reacher_promp"]
+__all__ = ["GymnasiumEnvModel", "ProMPWrapper", "make_reacher_promp"]
 
 SuccessFn = Callable[[gym.Env, Mapping[str, Any]], bool]
 MetricsFn = Callable[[gym.Env, Mapping[str, Any]], Mapping[str, float]]
 
 
-class ProMPWrapper(BlackBoxEnv):
-    """ProMP black-box version of a Gymnasium MuJoCo env.
+class GymnasiumEnvModel(EpisodicModel):
+    """A Gymnasium MuJoCo env as an episodic model: ProMP tracking on the inner env (no step twin).
 
     Args:
         env_id: Gymnasium id of the inner env (made with ``env_kwargs``).
@@ -46,6 +47,8 @@ class ProMPWrapper(BlackBoxEnv):
         n_steps: episode length (default: the inner env's ``max_episode_steps``).
         param_bound: bound of every weight (joint-angle offsets in rad).
         success_fn, metrics_fn: ``f(inner_env, last_info)`` at the end of an episode.
+
+    Rendering uses the inner env's own renderer (its size from ``env_kwargs``, e.g. ``width``/``height``).
     """
 
     def __init__(
@@ -61,8 +64,6 @@ class ProMPWrapper(BlackBoxEnv):
         success_fn: SuccessFn | None = None,
         metrics_fn: MetricsFn | None = None,
         env_kwargs: Mapping[str, Any] | None = None,
-        render_mode: str | None = None,
-        return_trajectories: bool = False,
     ) -> None:
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs or {})
@@ -106,10 +107,9 @@ class ProMPWrapper(BlackBoxEnv):
         self.controller = controllers[controller]()
         self.success_fn = success_fn
         self.metrics_fn = metrics_fn
-        self.metadata = {"render_modes": ["rgb_array"], "render_fps": round(1 / self.dt)}
-        super().__init__(
-            self.promp.param_dim, param_bound, render_mode=render_mode, return_trajectories=return_trajectories
-        )
+        self.render_fps = round(1 / self.dt)
+        self.param_dim = self.promp.param_dim
+        self.param_bound = param_bound
 
     def _episode(
         self, env: gym.Env, weights: np.ndarray, rng: np.random.Generator, frames: list | None = None, every: int = 1
@@ -147,8 +147,8 @@ class ProMPWrapper(BlackBoxEnv):
         out["_traj"] = {"des_pos": des_pos[0], "des_vel": des_vel[0], "pos": pos, "vel": vel, "action": act}
         return out
 
-    def _rollout(
-        self, params: np.ndarray, rngs: list[np.random.Generator], return_trajectories: bool
+    def rollout(
+        self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool = False
     ) -> dict[str, np.ndarray]:
         episodes = [self._episode(self._env, p, r) for p, r in zip(params, rngs)]
         out = {
@@ -160,7 +160,7 @@ class ProMPWrapper(BlackBoxEnv):
             out.update({k: np.stack([e["_traj"][k] for e in episodes]) for k in episodes[0]["_traj"]})
         return out
 
-    def _render_frames(self, params: np.ndarray, seed: int, every: int) -> list[np.ndarray]:
+    def render_frames(self, params: np.ndarray, seed: int, every: int, size: tuple[int, int]) -> list[np.ndarray]:
         ensure_backend()  # Gymnasium's MuJoCo renderer reads MUJOCO_GL when it creates its context
         env = gym.make(self.env_id, render_mode="rgb_array", **self.env_kwargs)
         try:
@@ -172,7 +172,20 @@ class ProMPWrapper(BlackBoxEnv):
 
     def close(self) -> None:
         self._env.close()
-        super().close()
+
+
+class ProMPWrapper(BlackBoxEnv):
+    """ProMP black-box version of a Gymnasium MuJoCo env: :class:`BlackBoxEnv` over a :class:`GymnasiumEnvModel`.
+
+    Takes the model's arguments (``env_id, joints, n_basis, controller, kp, kd, n_steps, param_bound,
+    success_fn, metrics_fn, env_kwargs``) plus ``render_mode`` and ``return_trajectories``.
+    """
+
+    def __init__(
+        self, env_id: str, *args: Any, render_mode: str | None = None, return_trajectories: bool = False, **kwargs: Any
+    ) -> None:
+        model = GymnasiumEnvModel(env_id, *args, **kwargs)
+        super().__init__(model, render_mode=render_mode, return_trajectories=return_trajectories)
 
 
 def _reacher_distance(env: gym.Env, info: Mapping[str, Any]) -> float:
@@ -198,7 +211,8 @@ def make_reacher_promp(**kwargs: Any) -> ProMPWrapper:
         success_fn=lambda env, info: _reacher_distance(env, info) < REACHER_SUCCESS_RADIUS,
         metrics_fn=lambda env, info: {"final_distance": _reacher_distance(env, info)},
     )
-    allowed = set(inspect.signature(ProMPWrapper.__init__).parameters) - {"self", "env_id"}
+    allowed = set(inspect.signature(GymnasiumEnvModel.__init__).parameters) - {"self", "env_id"}
+    allowed |= {"render_mode", "return_trajectories"}
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
         raise TypeError(f"make_reacher_promp: unknown keyword argument(s) {unknown}; allowed: {sorted(allowed)}")

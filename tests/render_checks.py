@@ -10,7 +10,7 @@ ARM_COLORS = np.array([(31, 119, 180), (214, 39, 40)])  # matplotlib's tab:blue 
 def arm_drawn_at_joints(env, frame: np.ndarray, joints: np.ndarray) -> None:
     """Assert the pixel under every joint ``(n_arms, n_links + 1, 2)`` of a hole-reacher frame has the
     arm colour (pixel positions through the axes' own data-to-display transform)."""
-    ax = env._renderer._fig.axes[0]
+    ax = env.episode.renderer._fig.axes[0]
     disp = ax.transData.transform(np.asarray(joints, dtype=np.float64).reshape(-1, 2))
     h, w = frame.shape[:2]
     for (x, y), q in zip(disp, np.asarray(joints).reshape(-1, 2)):

@@ -1,4 +1,4 @@
-"""The BlackBoxEnv contract (on a tiny stand-alone task) and the rendering helpers."""
+"""The BlackBoxEnv / StepEnv contract over an EpisodicModel (on a tiny stand-alone task) and the rendering helpers."""
 
 from __future__ import annotations
 
@@ -10,16 +10,16 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from episodic_envs.blackbox import BlackBoxEnv, episode_seeds
+from episodic_envs.model import EpisodicModel
 from episodic_envs.rendering import load_params
 
 
-class NoisyQuadratic(BlackBoxEnv):
+class QuadraticModel(EpisodicModel):
     """return = -|p - target|^2 + noise, target drawn per episode: exercises the rng plumbing."""
 
-    def __init__(self, render_mode: str | None = None, return_trajectories: bool = False) -> None:
-        super().__init__(param_dim=3, param_bound=2.0, render_mode=render_mode, return_trajectories=return_trajectories)
+    param_dim, param_bound, n_steps = 3, 2.0, 7
 
-    def _rollout(self, params: np.ndarray, rngs: list, return_trajectories: bool) -> dict[str, np.ndarray]:
+    def rollout(self, params: np.ndarray, rngs: list, return_trajectories: bool = False) -> dict[str, np.ndarray]:
         target = np.stack([r.normal(size=3) for r in rngs])
         ret = -np.sum((params - target) ** 2, axis=1)
         out = {"return": ret, "is_success": ret > -1.0, "length": np.full(len(params), 7), "dist": np.sqrt(-ret)}
@@ -27,15 +27,24 @@ class NoisyQuadratic(BlackBoxEnv):
             out["path"] = np.linspace(0, 1, 5)[None, :, None] * params[:, None, :]
         return out
 
-    def _render_frames(self, params: np.ndarray, seed: int, every: int) -> list[np.ndarray]:
+    def render_frames(self, params: np.ndarray, seed: int, every: int, size: tuple[int, int]) -> list[np.ndarray]:
         return [np.full((4, 4, 3), int(10 * abs(params[0])) % 255, np.uint8)]
 
 
-class Broken(NoisyQuadratic):
-    def _rollout(self, params: np.ndarray, rngs: list, return_trajectories: bool) -> dict[str, np.ndarray]:
-        out = super()._rollout(params, rngs, return_trajectories)
+def NoisyQuadratic(render_mode: str | None = None, return_trajectories: bool = False) -> BlackBoxEnv:  # noqa: N802
+    return BlackBoxEnv(QuadraticModel(), render_mode=render_mode, return_trajectories=return_trajectories)
+
+
+class BrokenModel(QuadraticModel):
+    def rollout(self, params: np.ndarray, rngs: list, return_trajectories: bool = False) -> dict[str, np.ndarray]:
+        out = super().rollout(params, rngs, return_trajectories)
         out["return"] = out["return"] * np.nan
         return out
+
+
+class BadModel(QuadraticModel):
+    def __init__(self, param_dim: int, param_bound: float) -> None:
+        self.param_dim, self.param_bound = param_dim, param_bound
 
 
 def test_passes_gymnasium_checker() -> None:
@@ -102,16 +111,16 @@ def test_bad_input_raises_and_leaves_state() -> None:
             env.evaluate(np.zeros((3, 3)), seeds=seeds)
     assert env.np_random.bit_generator.state == state
     with pytest.raises(ValueError, match="param_bound"):
-        BlackBoxEnv(param_dim=2, param_bound=np.inf)
+        BlackBoxEnv(BadModel(param_dim=2, param_bound=np.inf))
     with pytest.raises(ValueError, match="param_dim"):
-        BlackBoxEnv(param_dim=0, param_bound=1.0)
+        BlackBoxEnv(BadModel(param_dim=0, param_bound=1.0))
     with pytest.raises(ValueError, match="render_mode"):
         NoisyQuadratic(render_mode="human")
 
 
 def test_non_finite_return_is_reported() -> None:
     with pytest.raises(RuntimeError, match="non-finite"):
-        Broken().evaluate(np.zeros((1, 3)), seeds=0)
+        BlackBoxEnv(BrokenModel()).evaluate(np.zeros((1, 3)), seeds=0)
 
 
 def test_trajectories_on_request() -> None:

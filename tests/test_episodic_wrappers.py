@@ -16,7 +16,7 @@ require_module("mujoco", "mujoco")
 def test_reacher_promp_tracks_and_reports() -> None:
     env = gym.make("pszoo/ReacherProMP-v0")
     base = env.unwrapped
-    assert base.param_dim == 10 and base.joint_names == ["joint0", "joint1"]
+    assert base.param_dim == 10 and base.model.joint_names == ["joint0", "joint1"]
     params = np.zeros((2, 10))
     params[1, 9] = 0.6  # joint1 bends (last basis; constant weights would cancel with the zero start)
     out = base.evaluate(params, seeds=0, return_trajectories=True)

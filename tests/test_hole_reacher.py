@@ -175,7 +175,7 @@ def test_thesis_reward_terms() -> None:
 
 def test_noisy_depth_and_fixed_geometry() -> None:
     env = HoleReacherProMPEnv(noisy=True)
-    assert env.config.depth_noise == (0.98, 1.02)
+    assert env.model.cfg.depth_noise == (0.98, 1.02)
     depths = np.array([env.model.sample_context(np.random.default_rng(i))["hole_depth"] for i in range(200)])
     assert depths.min() >= 0.98 and depths.max() <= 1.02 and depths.std() > 0.005
     ctx = HoleReacherProMPEnv().model.sample_context(np.random.default_rng(0))
@@ -406,17 +406,17 @@ def test_render_draws_the_arm_where_its_joints_are() -> None:
     env = HoleReacherEnv(render_mode="rgb_array", **FIXED)
     env.reset(seed=0)
     first = env.render()
-    joints0 = env.model.joints(env._q, env._ctx)[0][0]
+    joints0 = env.model.joints(env.episode.q, env.episode.ctx)[0][0]
     arm_drawn_at_joints(env, first, joints0)
     for _ in range(15):
         env.step(np.array([1.0, -1.0, 0.5, 0.0, 0.0], dtype=np.float32))
     last = env.render()
-    joints1 = env.model.joints(env._q, env._ctx)[0][0]
+    joints1 = env.model.joints(env.episode.q, env.episode.ctx)[0][0]
     arm_drawn_at_joints(env, last, joints1)
     assert np.abs(joints1[-1] - joints0[-1]).max() > 0.2  # the end effector moved, and so do its pixels
     assert (arm_mask(first) != arm_mask(last)).sum() > 100
     soil = np.array([0x8D, 0x6E, 0x4F])  # the ground to the left of the hole, below y = 0
-    ax = env._renderer._fig.axes[0]
+    ax = env.episode.renderer._fig.axes[0]
     x, y = ax.transData.transform([[FIXED["hole_x"] - 1.0, -0.3]])[0]
     assert np.abs(first[int(round(first.shape[0] - y)), int(round(x))].astype(int) - soil).sum() < 10
 

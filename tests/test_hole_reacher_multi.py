@@ -137,9 +137,9 @@ def test_render_frames() -> None:
     step = MultiHoleReacherEnv(n_arms=4, render_mode="rgb_array")
     step.reset(seed=0)
     first = step.render()
-    arm_drawn_at_joints(step, first, step.model.joints(step._q, step._ctx)[0][0])  # all four arms
+    arm_drawn_at_joints(step, first, step.model.joints(step.episode.q, step.episode.ctx)[0][0])  # all four arms
     for _ in range(10):
         step.step(np.full(step.action_space.shape, 0.8, dtype=np.float32))
     last = step.render()
-    arm_drawn_at_joints(step, last, step.model.joints(step._q, step._ctx)[0][0])
+    arm_drawn_at_joints(step, last, step.model.joints(step.episode.q, step.episode.ctx)[0][0])
     assert (arm_mask(first) != arm_mask(last)).sum() > 100

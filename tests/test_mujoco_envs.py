@@ -146,7 +146,7 @@ def test_joint_limit_violation_ends_episode_with_penalty(task_id: str) -> None:
     assert not out["joint_limit_violation"][0] and out["joint_limit_violation"][1]
     assert out["length"][1] < out["length"][0]
     assert not out["is_success"][1]
-    assert out["return"][1] < -env.task.invalid_penalty
+    assert out["return"][1] < -env.model.invalid_penalty
     assert np.isfinite(out["return"][1])
     env.close()
 
@@ -182,7 +182,7 @@ def test_step_twin_full_episode(task_id: str) -> None:
     np.testing.assert_array_equal(obs, obs2)
     assert obs.shape == (2 * n_act + 1,) and env.action_space.shape == (n_act,)
     rng = np.random.default_rng(0)
-    assert env.spec is not None and env.spec.max_episode_steps == n_steps == env.unwrapped.task.n_steps
+    assert env.spec is not None and env.spec.max_episode_steps == n_steps == env.unwrapped.model.n_steps
     total, steps, terminated, truncated = 0.0, 0, False, False
     while not (terminated or truncated):
         obs, r, terminated, truncated, info = env.step(rng.uniform(-0.05, 0.05, n_act))

@@ -167,10 +167,10 @@ def test_hopper_every_landing_ranks_above_every_miss(
 # ----------------------------------------------------------------------------- constructed physics
 def test_hopper_standing_on_the_box_is_detected() -> None:
     from episodic_envs import mujoco_core as mc
-    from episodic_envs.mujoco_envs import Episodes
+    from episodic_envs.mujoco_model import Episodes
     from episodic_envs.tasks import hopper_jump as hj
 
-    task = hj.HopperJumpTask(noisy=False)
+    task = hj.HopperJumpModel(noisy=False, n_threads=1)
     sim = mc.BatchedSim(task.build_model("pd"), n_threads=1)
     eps = task.setup(sim, [np.random.default_rng(0)] * 2)
     init = eps.init_state.copy()
@@ -213,7 +213,7 @@ def test_beerpong_contacts_classified() -> None:
     from episodic_envs import mujoco_core as mc
     from episodic_envs.tasks import beerpong as bp
 
-    task = bp.BeerPongTask(noisy=False)
+    task = bp.BeerPongModel(noisy=False, n_threads=1)
     sim = mc.BatchedSim(task.build_model("torque"), n_threads=1)
     eps = task.setup(sim, [np.random.default_rng(0)] * 3)
     init = eps.init_state.copy()

@@ -99,8 +99,8 @@ def test_table_tennis_arm_on_the_table_ends_the_episode() -> None:
 
     env = gym.make("pszoo/TableTennisProMP-v0", noisy=True, n_threads=1).unwrapped
     params = np.random.default_rng(0).uniform(-1.5, 1.5, (48, env.param_dim))
-    out, rec, eps, end = env.task.rollout(env.sim, params, [np.random.default_rng(i) for i in range(48)])
-    model = env.sim.model
+    out, rec, eps, end = env.model.record(params, [np.random.default_rng(i) for i in range(48)])
+    model = env.model.sim.model
     data = mujoco.MjData(model)
     arm = [g for g in range(model.ngeom) if model.geom_contype[g] & tt.ARM_CONTACT_BIT]
     (hx, hy), top = tt.TABLE_HALF, tt.TABLE_HEIGHT
@@ -126,8 +126,8 @@ def test_table_tennis_arm_on_the_table_ends_the_episode() -> None:
             gap = min(gap, float(d.min()))
         return gap
 
-    fs = env.task.frame_skip
-    contact = env.task.forbidden_contact(env.sim, rec)
+    fs = env.model.frame_skip
+    contact = env.model.forbidden_contact(env.model.sim, rec)
     hit = np.flatnonzero(out["forbidden_contact"])
     assert len(hit) >= 2  # random swings do reach the table
     for k in hit:

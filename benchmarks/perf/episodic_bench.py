@@ -48,11 +48,12 @@ def reference_episode(promp_env: HoleReacherProMPEnv, twin: HoleReacherEnv, para
     """One episode, step by step in Python: plan the ProMP, then control and step the twin env."""
     model = promp_env.model
     twin.reset(seed=seed)
-    des_pos, des_vel = model.promp.trajectory(params[None], twin._q)
+    ep = twin.episode
+    des_pos, des_vel = model.promp.trajectory(params[None], ep.q)
     ctrl = model.controller
     total = 0.0
     for t in range(model.cfg.n_steps):
-        u = ctrl(twin._q, twin._qd, des_pos[:, t], des_vel[:, t]) if isinstance(ctrl, PDController) else des_vel[:, t]
+        u = ctrl(ep.q, ep.qd, des_pos[:, t], des_vel[:, t]) if isinstance(ctrl, PDController) else des_vel[:, t]
         _, r, terminated, truncated, _ = twin.step(np.clip(u[0], -model.cfg.max_action, model.cfg.max_action))
         total += r
         if terminated or truncated:

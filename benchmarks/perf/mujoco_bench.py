@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 import registry  # noqa: E402,F401
 from episodic_envs import mujoco_core as mc  # noqa: E402
 from episodic_envs.controllers import PDController  # noqa: E402
-from episodic_envs.mujoco_envs import MujocoTask  # noqa: E402
+from episodic_envs.mujoco_model import MujocoModel  # noqa: E402
 
 TASKS = {
     "pszoo/TableTennisProMP-v0": (66.0, 96.0),
@@ -36,7 +36,7 @@ TASKS = {
 }
 
 
-def reference_episode(task: MujocoTask, model: mujoco.MjModel, params: np.ndarray, seed: int) -> float:
+def reference_episode(task: MujocoModel, model: mujoco.MjModel, params: np.ndarray, seed: int) -> float:
     """One episode the fancy_gym way (Python loop, PD torque in numpy, one mj_step per call); returns R_task."""
     sim = mc.BatchedSim(model, n_threads=1)
     try:
@@ -90,9 +90,9 @@ def bench(task_id: str, k: int, reps: int, n_ref: int) -> dict[str, float]:
     env.evaluate(pk, seeds=0)  # warm-up: thread pool, model copies
     t1, c1 = _best_time(lambda: env.evaluate(p1, seeds=0), reps)
     tk, ck = _best_time(lambda: env.evaluate(pk, seeds=0), reps)
-    torque_model = env.task.build_model("torque")
-    tref, cref = _best_time(lambda: [reference_episode(env.task, torque_model, p1[0], s) for s in range(n_ref)], reps)
-    threads = env.sim.n_threads
+    torque_model = env.model.build_model("torque")
+    tref, cref = _best_time(lambda: [reference_episode(env.model, torque_model, p1[0], s) for s in range(n_ref)], reps)
+    threads = env.model.sim.n_threads
     env.close()
     return {
         "k1": t1,

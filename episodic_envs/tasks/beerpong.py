@@ -9,7 +9,9 @@ import numpy as np
 
 from episodic_envs import mujoco_core as mc
 from episodic_envs import wam
-from episodic_envs.mujoco_envs import Control, Episodes, MujocoProMPEnv, MujocoStepEnv, MujocoTask
+from episodic_envs.blackbox import BlackBoxEnv
+from episodic_envs.mujoco_model import Control, Episodes, MujocoModel
+from episodic_envs.step_env import StepEnv
 from episodic_envs.tasks.table_tennis import rho
 
 # --- scene ------------------------------------------------------------------------------------------
@@ -101,8 +103,8 @@ def contact_starts(contact: np.ndarray, min_gap: int) -> np.ndarray:
     return c & (idx - prev_on > min_gap)
 
 
-class BeerPongTask(MujocoTask):
-    """Physics, noise and reward of the beerpong task (shared by the ProMP env and its step twin)."""
+class BeerPongModel(MujocoModel):
+    """Physics, noise and reward of the beerpong task (the model of both envs below)."""
 
     n_steps = N_STEPS
     frame_skip = FRAME_SKIP
@@ -115,11 +117,12 @@ class BeerPongTask(MujocoTask):
     camera = "side"
     joints = wam.JOINTS[:N_MP_JOINTS]
 
-    def __init__(self, noisy: bool = True) -> None:
-        self.noisy = bool(noisy)
-        self.kp, self.kd = KP[:N_MP_JOINTS].copy(), KD[:N_MP_JOINTS].copy()
-        self._finish_init(self.build_model("pd"))
-        model = self.build_model("pd")
+    kp, kd = KP[:N_MP_JOINTS], KD[:N_MP_JOINTS]
+    param_bound = PARAM_BOUND
+
+    def __init__(self, noisy: bool = True, n_threads: int | None = None) -> None:
+        super().__init__(noisy, n_threads)
+        model = self.sim.model
         self._ball_dof = model.jnt_dofadr[model.joint("ball_free").id]
         self._wrist_qadr = model.jnt_qposadr[model.joint(wam.JOINTS[-1]).id]
         self.cup_center = np.array([CUP_POS[0], CUP_POS[1], TABLE_HEIGHT + CUP_BOTTOM + BALL_RADIUS])
@@ -233,7 +236,8 @@ class BeerPongTask(MujocoTask):
         return {"ball": sim.sensor(rec.sensordata[:, at], "ball_pos")}
 
 
-_DOC = """
+class BeerPongProMPEnv(BlackBoxEnv):
+    """Beerpong with a ProMP policy for WAM joints 1-6 (black-box, one ``step`` = one episode).
 
     ## Description
     The WAM (see :mod:`episodic_envs.wam`) holds a 40 mm ball on a holder at its flange and throws it
@@ -242,30 +246,6 @@ _DOC = """
     holder until it is released before control step 62; then it flies freely (it does not collide
     with the arm). MuJoCo timestep 2 ms, control step 10 ms (frame skip 5), 300 control steps (3 s).
 
-    ## Rewards
-    Thesis App. B.5.3 (see :func:`beerpong_reward`): from the minimum (after release) and final
-    distance of the ball to the cup centre (on the cup's axis, one ball radius above its bottom),
-    whether the first contact after release is the table (the minimum distance is taken up to
-    the second table bounce, see :func:`beerpong_reward`), how often the ball bounced on the table
-    and whether (and when) it entered the cup: the ball's centre inside the cup's inner radius,
-    below its rim, at any step after the release (``cup_entry_step`` in ``info``; it need not still
-    be there at the end). Table bounces are counted up to the entry (``table_bounces``; contacts
-    separated by less than 10 ms are one bounce). Sparse in time: ``-0.1 tau_t`` per control step
-    (``tau_t``: sum of squared normalised torques of the 7 joints), ``R_task`` at the last step.
-    Success: into the cup after exactly one bounce on the table (cond. 4); a ball that enters after
-    two or more bounces is a miss.
-
-    ## Starting State
-    Fixed arm posture; ``noisy=True`` adds N(0, {noise}^2) m/s to each component of the ball's
-    velocity at the release.
-"""
-
-
-class BeerPongProMPEnv(MujocoProMPEnv):
-    __doc__ = (
-        """Beerpong with a ProMP policy for WAM joints 1-6 (black-box, one ``step`` = one episode)."""
-        + _DOC.format(noise=RELEASE_VEL_NOISE)
-        + """
     ## Action Space
     ``Box(-1.5, 1.5, (12,))``: ProMP weights (rad, offsets from the start posture), 2 normalised RBF
     basis functions for each of joints 1-6 (joint 7 holds its start angle), DoF-major; phase
@@ -273,6 +253,22 @@ class BeerPongProMPEnv(MujocoProMPEnv):
 
     ## Observation Space
     ``Box(-1, 1, (1,))``, constantly 0 (non-contextual).
+
+    ## Rewards
+    Thesis App. B.5.3 (see :func:`beerpong_reward`): from the minimum (after release, up to the
+    second table bounce) and final distance of the ball to the cup centre (on the cup's axis, one
+    ball radius above its bottom), whether the first contact after release is the table, how often
+    the ball bounced on the table and whether (and when) it entered the cup: its centre inside the
+    cup's inner radius, below the rim, at any step after the release (``cup_entry_step`` in
+    ``info``; it need not still be there at the end). Bounces are counted up to the entry
+    (``table_bounces``; contacts less than 10 ms apart are one bounce). Sparse in time: ``-0.1
+    tau_t`` per control step (``tau_t``: sum of squared normalised torques of the 7 joints),
+    ``R_task`` at the last step. Success: into the cup after exactly one bounce on the table
+    (cond. 4); a ball that enters after two or more bounces is a miss.
+
+    ## Starting State
+    Fixed arm posture, the ball on the holder; ``noisy=True`` adds N(0, 0.03^2) m/s to each
+    component of the ball's velocity at the release.
 
     ## Episode End
     After 300 control steps. A desired joint position outside the joint range, or a simulator
@@ -289,38 +285,34 @@ class BeerPongProMPEnv(MujocoProMPEnv):
     >>> out["is_success"].dtype
     dtype('bool')
     """
-    )
 
-    def __init__(
-        self,
-        noisy: bool = True,
-        n_threads: int | None = None,
-        render_mode: str | None = None,
-        return_trajectories: bool = False,
-    ) -> None:
-        super().__init__(
-            BeerPongTask(noisy),
-            PARAM_BOUND,
-            render_mode=render_mode,
-            return_trajectories=return_trajectories,
-            n_threads=n_threads,
-        )
+    def __init__(self, noisy: bool = True, n_threads: int | None = None, **env_kwargs: Any) -> None:
+        super().__init__(BeerPongModel(noisy, n_threads), **env_kwargs)
 
 
-class BeerPongEnv(MujocoStepEnv):
-    __doc__ = (
-        """Step-based twin of :class:`BeerPongProMPEnv` (same physics, release, noise and reward)."""
-        + _DOC.format(noise=RELEASE_VEL_NOISE)
-        + """
+class BeerPongEnv(StepEnv):
+    """Step-based twin of :class:`BeerPongProMPEnv`: the agent commands the throwing torques.
+
+    ## Description
+    The arm, ball, release, table, cup, noise and reward of :class:`BeerPongProMPEnv`, one control
+    step (10 ms, five 2 ms physics steps on torque motors) per ``step``; the ball is released before
+    step 62 whatever the agent does.
+
     ## Action Space
-    ``Box(-1, 1, (6,))``: normalised torques of joints 1-6 (joint 7 gets none).
+    ``Box(-1, 1, (6,))``: normalised torques of joints 1-6 (joint 7 gets none); values outside are
+    clipped.
 
     ## Observation Space
     ``Box(-inf, inf, (13,))``: 6 joint angles, 6 joint velocities and ``t / 300``.
 
+    ## Rewards
+    ``-0.1 tau_t`` each step plus ``R_task`` (App. B.5.3, as the ProMP version) at the last step.
+
+    ## Starting State
+    As the ProMP version; the release noise is drawn from ``np_random`` (``info["episode_seed"]``).
+
     ## Episode End
-    ``truncated`` after 300 control steps (reward ``-0.1 tau_t`` each step plus ``R_task`` at the
-    last); ``terminated`` at a simulator instability (reward ``-2``).
+    ``truncated`` after 300 control steps; ``terminated`` at a simulator instability (reward ``-2``).
 
     ## Arguments
     ``noisy=True``, ``render_mode=None|"rgb_array"``.
@@ -332,10 +324,9 @@ class BeerPongEnv(MujocoStepEnv):
     >>> obs.shape
     (13,)
     """
-    )
 
     def __init__(self, noisy: bool = True, render_mode: str | None = None) -> None:
-        super().__init__(BeerPongTask(noisy), render_mode=render_mode)
+        super().__init__(BeerPongModel(noisy, n_threads=1), render_mode=render_mode)
 
 
-__all__: list[Any] = ["BeerPongEnv", "BeerPongProMPEnv", "BeerPongTask", "beerpong_reward"]
+__all__ = ["BeerPongEnv", "BeerPongModel", "BeerPongProMPEnv", "beerpong_reward"]

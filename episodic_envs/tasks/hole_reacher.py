@@ -39,13 +39,16 @@ import numpy as np
 from episodic_envs import planar
 from episodic_envs.blackbox import BlackBoxEnv
 from episodic_envs.controllers import Controller, PDController, VelocityController
+from episodic_envs.model import EpisodicModel, StepEpisode
 from episodic_envs.promp import ProMP
+from episodic_envs.step_env import StepEnv
 
 __all__ = [
     "FANCY",
     "THESIS",
     "HoleReacherConfig",
     "HoleReacherEnv",
+    "HoleReacherEpisode",
     "HoleReacherModel",
     "HoleReacherProMPEnv",
     "make_config",
@@ -192,16 +195,14 @@ def make_config(
 Context = dict[str, np.ndarray]
 
 
-def _sum_sq(a: np.ndarray) -> np.ndarray:
-    """Sum of squares over the last axis (einsum avoids numpy's slow short-axis reduction)."""
-    return np.einsum("...i,...i->...", a, a)
-
-
-class HoleReacherModel:
-    """Vectorised physics, collisions and reward of the hole reacher, shared by both envs.
+class HoleReacherModel(EpisodicModel):
+    """Vectorised physics, collisions, reward and rendering of the hole reacher (an :class:`EpisodicModel`).
 
     Batched arrays carry leading dims ``(...)`` (``(K, T)`` in ProMP rollouts, ``(1,)`` in the
-    step env); context entries are broadcast to them by :meth:`broadcast`.
+    step twin); context entries are broadcast to them by :meth:`broadcast`. The multi-arm task
+    subclasses it and overrides the task hooks — :meth:`sample_context`, :attr:`deterministic`,
+    :meth:`joints`, :meth:`collisions`, :meth:`reward`, :meth:`ee_height`, :meth:`final_metrics`;
+    the episode pipeline (:meth:`rollout`, the step twin, rendering) is shared.
     """
 
     def __init__(self, config: HoleReacherConfig, n_arms: int = 1) -> None:
@@ -225,6 +226,11 @@ class HoleReacherModel:
             self.controller = PDController(config.kp, config.kd, limit=config.max_action)
         else:
             self.controller = VelocityController(limit=config.max_action)
+        self.param_dim = self.promp.param_dim
+        self.param_bound = config.param_bound
+        self.n_steps = config.n_steps
+        self.render_fps = round(1 / config.dt / 5)
+        self.context_space = self._context_space()
 
     # ------------------------------------------------------------------ context
     def sample_context(self, rng: np.random.Generator) -> dict[str, Any]:
@@ -285,14 +291,9 @@ class HoleReacherModel:
 
     # ------------------------------------------------------------------ reward
     def reward(
-        self,
-        joints: np.ndarray,
-        u: np.ndarray,
-        u_prev: np.ndarray,
-        collided: np.ndarray,
-        terminal: np.ndarray,
+        self, joints: np.ndarray, u: np.ndarray, u_prev: np.ndarray, collided: np.ndarray, terminal: np.ndarray,
         ctx: Context,
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """Per-step reward and success flag ``(...)`` (success only meaningful at terminal steps)."""
         c = self.cfg
         ee = joints[..., -1, :]
@@ -301,13 +302,13 @@ class HoleReacherModel:
         dist = np.sqrt(dist_sq)
         if c.reward == "fancy":
             acc = (u - u_prev) / c.dt
-            r = -5e-8 * _sum_sq(acc) + np.where(terminal, -dist_sq - 100.0 * collided, 0.0)
+            r = -5e-8 * planar.sum_sq(acc) + np.where(terminal, -dist_sq - 100.0 * collided, 0.0)
             success = terminal & ~collided & (dist < 0.005)
             return r, success
         y = ee[..., 1]
         near = np.exp(-dist)
         task = np.where(terminal, np.where(collided, 0.25, 1.0) * near, np.where(y >= 0, near, 1.0 - y))
-        cost = _sum_sq(u)
+        cost = planar.sum_sq(u)
         r = task - 0.01 * cost if c.reward == "dense" else np.where(terminal, task, 0.0) - 0.001 * cost
         inside = (np.abs(ee[..., 0] - ctx["hole_x"]) < 0.5 * ctx["hole_width"]) & (y < 0)
         return r, terminal & ~collided & inside
@@ -391,7 +392,7 @@ class HoleReacherModel:
         out.update({name: f[rows, last] for name, f in flags.items()})
         out.update(self.final_metrics(joints[rows, last], ctx))
         out["max_depth"] = np.maximum(0.0, -np.min(np.where(alive, self.ee_height(joints), np.inf), axis=1))
-        out["action_cost"] = np.where(alive, _sum_sq(u), 0.0).sum(axis=1)
+        out["action_cost"] = np.where(alive, planar.sum_sq(u), 0.0).sum(axis=1)
         if return_trajectories:
             nan_after = ~alive
             out.update(
@@ -404,6 +405,115 @@ class HoleReacherModel:
                 step_reward=np.where(nan_after, np.nan, r),
             )
         return out
+
+    # ------------------------------------------------------------------ contexts (observed)
+    def _context_space(self) -> gym.spaces.Box | None:
+        """fancy_gym's tasks observe their context (even a fixed one); the thesis's fixed task does not."""
+        c = self.cfg
+        if not (c.reward == "fancy" or c.random_start or c.hole_x is None or c.hole_width is None):
+            return None
+        n = c.n_links
+        lo: list[float] = []
+        hi: list[float] = []
+        if c.random_start:  # cos, sin of the start angles and the (zero) start velocities
+            lo += [-1.0] * (2 * n) + [-np.inf] * n
+            hi += [1.0] * (2 * n) + [np.inf] * n
+        if c.hole_width is None:
+            lo, hi = lo + [0.0], hi + [np.inf]
+        lo, hi = lo + [-np.inf] * 2, hi + [np.inf] * 2  # end-effector minus goal
+        return gym.spaces.Box(np.array(lo, np.float32), np.array(hi, np.float32), dtype=np.float32)
+
+    def context_observation(self, seeds: np.ndarray) -> np.ndarray:
+        """fancy_gym's context: its HoleReacher observation at reset under its MP wrapper's context mask.
+
+        ``[cos q0, sin q0, qd0 (= 0)]`` if the start angle is random, the hole width if it is random,
+        and the end-effector position minus the goal (which holds the hole's position) — in that order.
+        """
+        c = self.cfg
+        ctx = self.contexts([np.random.default_rng(int(s)) for s in seeds])
+        q0 = ctx["q0"]
+        ee = self.joints(q0, ctx)[0][:, -1]
+        parts = []
+        if c.random_start:
+            parts += [np.cos(q0), np.sin(q0), np.zeros_like(q0)]
+        if c.hole_width is None:
+            parts.append(ctx["hole_width"][:, None])
+        parts.append(ee - ctx["goal"])
+        return np.concatenate(parts, axis=1).astype(np.float32)
+
+    # ------------------------------------------------------------------ rendering
+    def renderer(self, ctx: dict[str, Any], size: tuple[int, int]) -> Any:
+        """A :class:`~episodic_envs.rendering.PlanarArmRenderer` of one episode's context (unstacked)."""
+        from episodic_envs.rendering import PlanarArmRenderer
+
+        goals = np.asarray(ctx["goal"]).reshape(-1, 2)
+        bases = np.asarray(ctx.get("bases", np.zeros((1, 2)))).reshape(-1, 2)
+        return PlanarArmRenderer(ctx["hole_x"], ctx["hole_width"], ctx["hole_depth"], goals, bases, self.reach, size)
+
+    def render_frames(self, params: np.ndarray, seed: int, every: int, size: tuple[int, int]) -> list[np.ndarray]:
+        out = self.rollout(params[None], [np.random.default_rng(seed)], return_trajectories=True)
+        ctx = self.contexts([np.random.default_rng(seed)])
+        renderer = self.renderer({k: v[0] for k, v in ctx.items()}, size)
+        length = int(out["length"][0])
+        q0_joints = self.joints(ctx["q0"], ctx)[0][0]
+        frames = [renderer.frame(q0_joints, "t = 0")]
+        steps = list(range(every - 1, length, every))
+        if not steps or steps[-1] != length - 1:
+            steps.append(length - 1)
+        for i in steps:
+            collided = bool(out["collision"][0]) and i == length - 1
+            frames.append(renderer.frame(out["joints"][0, i], f"t = {i + 1}", collided))
+        return frames
+
+    # ------------------------------------------------------------------ step-based twin
+    def step_spaces(self) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+        """Observation ``[q, qd, t / n_steps]`` (float32) and joint commands ``±max_action`` (float32)."""
+        n, bound = self.n_dof, np.float32(self.cfg.max_action)
+        high = np.concatenate((np.full(2 * n, np.inf), [1.0])).astype(np.float32)
+        low = np.concatenate((np.full(2 * n, -np.inf), [0.0])).astype(np.float32)
+        return gym.spaces.Box(low, high, dtype=np.float32), gym.spaces.Box(-bound, bound, (n,), np.float32)
+
+    def start_episode(self, rng: np.random.Generator) -> HoleReacherEpisode:
+        return HoleReacherEpisode(self, rng)
+
+
+class HoleReacherEpisode(StepEpisode):
+    """One step-based episode of a :class:`HoleReacherModel`: the arm state ``q``, ``qd`` ``(1, n_dof)``,
+    the previous command, the step count ``t`` and the context (drawn from ``rng`` in fancy_gym's order)."""
+
+    def __init__(self, model: HoleReacherModel, rng: np.random.Generator) -> None:
+        self.model = model
+        self.ctx = model.contexts([rng])
+        self.q = self.ctx["q0"].copy()
+        self.qd = np.zeros_like(self.q)
+        self.u_prev = np.zeros_like(self.q)
+        self.t = 0
+        self.renderer: Any = None
+
+    def observation(self) -> np.ndarray:
+        return np.concatenate((self.q[0], self.qd[0], [self.t / self.model.cfg.n_steps])).astype(np.float32)
+
+    def step(self, action: np.ndarray) -> tuple[float, bool, bool, dict[str, Any]]:
+        model, c = self.model, self.model.cfg
+        u = (np.clip(action, -c.max_action, c.max_action) if c.clip_actions else action)[None]
+        self.q, self.qd = planar.integrate(self.q, self.qd, u, c.dt, c.control)
+        joints, angles = model.joints(self.q, self.ctx)
+        flags = model.collisions(joints, angles, self.q, self.ctx)
+        collided = functools.reduce(np.logical_or, flags.values())
+        self.t += 1
+        last = self.t >= c.n_steps
+        terminal = collided | last
+        r, success = model.reward(joints, u, self.u_prev, collided, terminal, self.ctx)
+        self.u_prev = u
+        info: dict[str, Any] = {"is_success": bool(success[0]), "collision": bool(collided[0])}
+        info.update({k: bool(v[0]) for k, v in flags.items()})
+        return float(r[0]), bool(collided[0]), bool(last and not collided[0]), info
+
+    def render(self, size: tuple[int, int]) -> np.ndarray:
+        if self.renderer is None:
+            self.renderer = self.model.renderer({k: v[0] for k, v in self.ctx.items()}, size)
+        joints = self.model.joints(self.q, self.ctx)[0][0]
+        return self.renderer.frame(joints, f"t = {self.t}")
 
 
 class HoleReacherProMPEnv(BlackBoxEnv):
@@ -471,84 +581,11 @@ class HoleReacherProMPEnv(BlackBoxEnv):
         return_trajectories: bool = False,
         **overrides: Any,
     ) -> None:
-        self._setup(HoleReacherModel(make_config(config, noisy=noisy, **overrides)), render_mode, return_trajectories)
-
-    def _setup(self, model: HoleReacherModel, render_mode: str | None, return_trajectories: bool) -> None:
-        self.model = model
-        self.config = model.cfg
-        self.n_steps = self.config.n_steps
-        self.metadata = {"render_modes": ["rgb_array"], "render_fps": round(1 / self.config.dt / 5)}
-        super().__init__(
-            model.promp.param_dim,
-            self.config.param_bound,
-            render_mode=render_mode,
-            return_trajectories=return_trajectories,
-        )
-        c = self.config
-        # fancy_gym's tasks observe their context (even a fixed one); the thesis's fixed task does not
-        self.contextual = bool(c.reward == "fancy" or c.random_start or c.hole_x is None or c.hole_width is None)
-        if self.contextual:
-            n = c.n_links
-            lo: list[float] = []
-            hi: list[float] = []
-            if c.random_start:  # cos, sin of the start angles and the (zero) start velocities
-                lo += [-1.0] * (2 * n) + [-np.inf] * n
-                hi += [1.0] * (2 * n) + [np.inf] * n
-            if c.hole_width is None:
-                lo, hi = lo + [0.0], hi + [np.inf]
-            lo, hi = lo + [-np.inf] * 2, hi + [np.inf] * 2  # end-effector minus goal
-            self.observation_space = gym.spaces.Box(
-                np.array(lo, np.float32), np.array(hi, np.float32), dtype=np.float32
-            )
-
-    def _context_observation(self, seeds: np.ndarray) -> np.ndarray:
-        """fancy_gym's context: its HoleReacher observation at reset under its MP wrapper's context mask.
-
-        ``[cos q0, sin q0, qd0 (= 0)]`` if the start angle is random, the hole width if it is random,
-        and the end-effector position minus the goal (which holds the hole's position) — in that order.
-        """
-        c = self.config
-        ctx = self.model.contexts([np.random.default_rng(int(s)) for s in seeds])
-        q0 = ctx["q0"]
-        ee = self.model.joints(q0, ctx)[0][:, -1]
-        parts = []
-        if c.random_start:
-            parts += [np.cos(q0), np.sin(q0), np.zeros_like(q0)]
-        if c.hole_width is None:
-            parts.append(ctx["hole_width"][:, None])
-        parts.append(ee - ctx["goal"])
-        return np.concatenate(parts, axis=1).astype(np.float32)
-
-    def _rollout(
-        self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool
-    ) -> dict[str, np.ndarray]:
-        return self.model.rollout(params, rngs, return_trajectories)
-
-    def _render_frames(self, params: np.ndarray, seed: int, every: int) -> list[np.ndarray]:
-        out = self.model.rollout(params[None], [np.random.default_rng(seed)], return_trajectories=True)
-        ctx = self.model.contexts([np.random.default_rng(seed)])
-        renderer = _renderer(self.model, {k: v[0] for k, v in ctx.items()})
-        length = int(out["length"][0])
-        q0_joints = self.model.joints(ctx["q0"], ctx)[0][0]
-        frames = [renderer.frame(q0_joints, "t = 0")]
-        steps = list(range(every - 1, length, every))
-        if not steps or steps[-1] != length - 1:
-            steps.append(length - 1)
-        for i in steps:
-            collided = bool(out["collision"][0]) and i == length - 1
-            frames.append(renderer.frame(out["joints"][0, i], f"t = {i + 1}", collided))
-        return frames
+        model = HoleReacherModel(make_config(config, noisy=noisy, **overrides))
+        super().__init__(model, render_mode=render_mode, return_trajectories=return_trajectories)
 
 
-def _renderer(model: HoleReacherModel, ctx: dict[str, Any]) -> Any:
-    from episodic_envs.rendering import PlanarArmRenderer
-
-    goals = np.asarray(ctx["goal"]).reshape(-1, 2)
-    bases = np.asarray(ctx.get("bases", np.zeros((1, 2)))).reshape(-1, 2)
-    return PlanarArmRenderer(ctx["hole_x"], ctx["hole_width"], ctx["hole_depth"], goals, bases, model.reach)
-
-
-class HoleReacherEnv(gym.Env):
+class HoleReacherEnv(StepEnv):
     """Step-based twin of :class:`HoleReacherProMPEnv`: one control step per ``step``.
 
     ## Description
@@ -584,8 +621,6 @@ class HoleReacherEnv(gym.Env):
     (11,)
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
-
     def __init__(
         self,
         config: str | HoleReacherConfig = "thesis",
@@ -593,70 +628,4 @@ class HoleReacherEnv(gym.Env):
         render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
-        self._setup(HoleReacherModel(make_config(config, noisy=noisy, **overrides)), render_mode)
-
-    def _setup(self, model: HoleReacherModel, render_mode: str | None) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.model = model
-        self.config = model.cfg
-        self.render_mode = render_mode
-        n, bound = model.n_dof, np.float32(self.config.max_action)
-        self.action_space = gym.spaces.Box(-bound, bound, (n,), np.float32)
-        high = np.concatenate((np.full(2 * n, np.inf), [1.0])).astype(np.float32)
-        low = np.concatenate((np.full(2 * n, -np.inf), [0.0])).astype(np.float32)
-        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
-        self._ctx: Context | None = None
-        self._renderer: Any = None
-
-    def _obs(self) -> np.ndarray:
-        return np.concatenate((self._q[0], self._qd[0], [self._t / self.config.n_steps])).astype(np.float32)
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
-        self._ctx = self.model.contexts([self.np_random])
-        self._q = self._ctx["q0"].copy()
-        self._qd = np.zeros_like(self._q)
-        self._u_prev = np.zeros_like(self._q)
-        self._t = 0
-        self._done = False
-        self._renderer = None
-        return self._obs(), {}
-
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._ctx is None:
-            raise RuntimeError("call reset() before step()")
-        if self._done:
-            raise RuntimeError("the episode has ended; call reset()")
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (self.model.n_dof,):
-            raise ValueError(f"action must have shape ({self.model.n_dof},), got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a}")
-        c = self.config
-        u = (np.clip(a, -c.max_action, c.max_action) if c.clip_actions else a)[None]
-        self._q, self._qd = planar.integrate(self._q, self._qd, u, c.dt, c.control)
-        joints, angles = self.model.joints(self._q, self._ctx)
-        flags = self.model.collisions(joints, angles, self._q, self._ctx)
-        collided = functools.reduce(np.logical_or, flags.values())
-        self._t += 1
-        last = self._t >= c.n_steps
-        terminal = collided | last
-        r, success = self.model.reward(joints, u, self._u_prev, collided, terminal, self._ctx)
-        self._u_prev = u
-        self._done = bool(terminal[0])
-        info: dict[str, Any] = {"is_success": bool(success[0]), "collision": bool(collided[0])}
-        info.update({k: bool(v[0]) for k, v in flags.items()})
-        return self._obs(), float(r[0]), bool(collided[0]), bool(last and not collided[0]), info
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        if self._ctx is None:
-            self.reset()
-        assert self._ctx is not None
-        if self._renderer is None:
-            ctx1 = {k: v[0] for k, v in self._ctx.items()}
-            self._renderer = _renderer(self.model, ctx1)
-        joints = self.model.joints(self._q, self._ctx)[0][0]
-        return self._renderer.frame(joints, f"t = {self._t}")
+        super().__init__(HoleReacherModel(make_config(config, noisy=noisy, **overrides)), render_mode=render_mode)

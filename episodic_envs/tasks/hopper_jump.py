@@ -10,7 +10,9 @@ import mujoco
 import numpy as np
 
 from episodic_envs import mujoco_core as mc
-from episodic_envs.mujoco_envs import Control, Episodes, MujocoProMPEnv, MujocoStepEnv, MujocoTask
+from episodic_envs.blackbox import BlackBoxEnv
+from episodic_envs.mujoco_model import Control, Episodes, MujocoModel
+from episodic_envs.step_env import StepEnv
 
 #: Gymnasium's Hopper-v5 model, loaded with MjSpec and extended at run time
 HOPPER_XML = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets", "hopper.xml")
@@ -96,8 +98,8 @@ def hopper_reward_terms(
     }
 
 
-class HopperJumpTask(MujocoTask):
-    """Physics, noise and reward of the hopper jump (shared by the ProMP env and its step twin)."""
+class HopperJumpModel(MujocoModel):
+    """Physics, noise and reward of the hopper jump (the model of both envs below)."""
 
     n_steps = N_STEPS
     frame_skip = FRAME_SKIP
@@ -108,11 +110,8 @@ class HopperJumpTask(MujocoTask):
     check_joint_limits = False  # targets beyond a limit just press the joint against it
     camera = "track"
     joints = JOINTS
-
-    def __init__(self, noisy: bool = True) -> None:
-        self.noisy = bool(noisy)
-        self.kp, self.kd = KP.copy(), KD.copy()
-        self._finish_init(self.build_model("pd"))
+    kp, kd = KP, KD
+    param_bound = PARAM_BOUND
 
     def build_model(self, control: Control) -> mujoco.MjModel:
         spec = mujoco.MjSpec.from_file(HOPPER_XML)
@@ -205,13 +204,24 @@ class HopperJumpTask(MujocoTask):
         return {"torso": sim.part(rec.state[:, at], "qpos")[..., :3], "sole": sim.sensor(rec.sensordata[:, at], "sole")}
 
 
-_DOC = """
+class HopperJumpProMPEnv(BlackBoxEnv):
+    """Hopper jump onto a box with a ProMP policy (black-box, one ``step`` = one episode).
 
     ## Description
     Gymnasium's Hopper (its installed ``hopper.xml``, loaded with ``mujoco.MjSpec``) stands in front
-    of a box (0.8 m x 0.8 m top, centre x ~ U{box_x}, top height ~ U{box_h}) and must jump onto it
-    (thesis 5.5.2.4). MuJoCo timestep 2 ms (RK4, as Gymnasium), control step 8 ms (frame skip 4),
-    250 control steps (2 s).
+    of a box (0.8 m x 0.8 m top, centre x ~ U(0.73, 0.8) m, top height ~ U(0.25, 0.3) m) and must
+    jump onto it (thesis 5.5.2.4). MuJoCo timestep 2 ms (RK4, as Gymnasium), control step 8 ms
+    (frame skip 4), 250 control steps (2 s).
+
+    ## Action Space
+    ``Box(-3, 3, (9,))``: ProMP weights (rad, offsets from the standing pose), 3 narrow normalised
+    RBF basis functions x 3 joints (thigh, leg, foot), DoF-major, over a 1 s phase (postures at
+    0, 0.5 and 1 s; the last is held). Targets beyond a joint limit just press the joint against it.
+    Desired positions/velocities are tracked by PD control ``a = clip(kp (q_d - q) + kd (qd_d - qd),
+    -1, 1)`` (kp = 1, kd = 0.1 per rad, rad/s; torque = 200 a N m) inside MuJoCo.
+
+    ## Observation Space
+    ``Box(-1, 1, (1,))``, constantly 0 (non-contextual).
 
     ## Rewards
     Thesis App. B.5.4 (see :func:`hopper_reward_terms`): ``R_task = R_height + R_dist + R_min_dist
@@ -233,25 +243,7 @@ _DOC = """
     Gymnasium's standing pose, no reset noise; noise (``noisy=True``) on the box distance and height.
 
     ## Episode End
-    After 250 control steps (the step twin: ``truncated``); a simulator instability ends it early
-    with return ``-10 - cost`` (the step twin: ``terminated``, reward ``-10``).
-"""
-
-
-class HopperJumpProMPEnv(MujocoProMPEnv):
-    __doc__ = (
-        """Hopper jump onto a box with a ProMP policy (black-box, one ``step`` = one episode)."""
-        + _DOC.format(box_x=BOX_X_RANGE, box_h=BOX_HEIGHT_RANGE)
-        + """
-    ## Action Space
-    ``Box(-3, 3, (9,))``: ProMP weights (rad, offsets from the standing pose), 3 narrow normalised
-    RBF basis functions x 3 joints (thigh, leg, foot), DoF-major, over a 1 s phase (postures at
-    0, 0.5 and 1 s; the last is held). Targets beyond a joint limit just press the joint against it.
-    Desired positions/velocities are tracked by PD control ``a = clip(kp (q_d - q) + kd (qd_d - qd),
-    -1, 1)`` (kp = 1, kd = 0.1 per rad, rad/s; torque = 200 a N m) inside MuJoCo.
-
-    ## Observation Space
-    ``Box(-1, 1, (1,))``, constantly 0 (non-contextual).
+    After 250 control steps; a simulator instability ends it early with return ``-10 - cost``.
 
     ## Arguments
     ``noisy=True`` (box noise), ``n_threads=None`` (rollout threads, default: usable CPUs, <= 8),
@@ -264,34 +256,33 @@ class HopperJumpProMPEnv(MujocoProMPEnv):
     >>> out["return"].shape
     (4,)
     """
-    )
 
-    def __init__(
-        self,
-        noisy: bool = True,
-        n_threads: int | None = None,
-        render_mode: str | None = None,
-        return_trajectories: bool = False,
-    ) -> None:
-        super().__init__(
-            HopperJumpTask(noisy),
-            PARAM_BOUND,
-            render_mode=render_mode,
-            return_trajectories=return_trajectories,
-            n_threads=n_threads,
-        )
+    def __init__(self, noisy: bool = True, n_threads: int | None = None, **env_kwargs: Any) -> None:
+        super().__init__(HopperJumpModel(noisy, n_threads), **env_kwargs)
 
 
-class HopperJumpEnv(MujocoStepEnv):
-    __doc__ = (
-        """Step-based twin of :class:`HopperJumpProMPEnv` (same physics, noise and reward)."""
-        + _DOC.format(box_x=BOX_X_RANGE, box_h=BOX_HEIGHT_RANGE)
-        + """
+class HopperJumpEnv(StepEnv):
+    """Step-based twin of :class:`HopperJumpProMPEnv`: the agent commands the hopper's torques.
+
+    ## Description
+    The hopper, box, noise and reward of :class:`HopperJumpProMPEnv`, one control step (8 ms, four
+    2 ms RK4 steps on torque motors) per ``step``.
+
     ## Action Space
-    ``Box(-1, 1, (3,))``: normalised torques of thigh, leg, foot (x 200 N m).
+    ``Box(-1, 1, (3,))``: normalised torques of thigh, leg, foot (x 200 N m); values outside are
+    clipped.
 
     ## Observation Space
     ``Box(-inf, inf, (7,))``: the 3 joint angles, their velocities and ``t / 250``.
+
+    ## Rewards
+    ``-1e-4 tau_t`` each step plus ``R_task`` (App. B.5.4, as the ProMP version) at the last step.
+
+    ## Starting State
+    As the ProMP version; the box is drawn from ``np_random`` (``info["episode_seed"]``).
+
+    ## Episode End
+    ``truncated`` after 250 control steps; ``terminated`` at a simulator instability (reward ``-10``).
 
     ## Arguments
     ``noisy=True``, ``render_mode=None|"rgb_array"``.
@@ -303,10 +294,9 @@ class HopperJumpEnv(MujocoStepEnv):
     >>> obs.shape
     (7,)
     """
-    )
 
     def __init__(self, noisy: bool = True, render_mode: str | None = None) -> None:
-        super().__init__(HopperJumpTask(noisy), render_mode=render_mode)
+        super().__init__(HopperJumpModel(noisy, n_threads=1), render_mode=render_mode)
 
 
-__all__: list[Any] = ["HopperJumpEnv", "HopperJumpProMPEnv", "HopperJumpTask", "hopper_reward_terms"]
+__all__ = ["HopperJumpEnv", "HopperJumpModel", "HopperJumpProMPEnv", "hopper_reward_terms"]

@@ -26,16 +26,9 @@ from typing import Any
 import numpy as np
 
 from episodic_envs import planar
-from episodic_envs.tasks.hole_reacher import (
-    THESIS,
-    Context,
-    HoleReacherConfig,
-    HoleReacherEnv,
-    HoleReacherModel,
-    HoleReacherProMPEnv,
-    _sum_sq,
-    make_config,
-)
+from episodic_envs.blackbox import BlackBoxEnv
+from episodic_envs.step_env import StepEnv
+from episodic_envs.tasks.hole_reacher import THESIS, Context, HoleReacherConfig, HoleReacherModel, make_config
 
 __all__ = ["MultiHoleReacherEnv", "MultiHoleReacherModel", "MultiHoleReacherProMPEnv", "multi_arm_layout"]
 
@@ -131,14 +124,9 @@ class MultiHoleReacherModel(HoleReacherModel):
         }
 
     def reward(
-        self,
-        joints: np.ndarray,
-        u: np.ndarray,
-        u_prev: np.ndarray,
-        collided: np.ndarray,
-        terminal: np.ndarray,
+        self, joints: np.ndarray, u: np.ndarray, u_prev: np.ndarray, collided: np.ndarray, terminal: np.ndarray,
         ctx: Context,
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """6.1.3: r_t = -1e-5 tau_t, plus at the final/colliding step R_task = 0.25 exp(-d) after a
         collision, else 0.25 + exp(-d), with d the mean end-effector-to-goal distance."""
         ee = joints[..., -1, :]
@@ -146,7 +134,7 @@ class MultiHoleReacherModel(HoleReacherModel):
         mean_dist = planar.fold(np.add, np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2)) / self.n_arms
         near = np.exp(-mean_dist)
         task = np.where(collided, 0.25 * near, 0.25 + near)
-        r = np.where(terminal, task, 0.0) - ACTION_COST * _sum_sq(u)
+        r = np.where(terminal, task, 0.0) - ACTION_COST * planar.sum_sq(u)
         half = 0.5 * np.asarray(ctx["hole_width"])[..., None]
         inside = (np.abs(ee[..., 0] - np.asarray(ctx["hole_x"])[..., None]) < half) & (ee[..., 1] < 0)
         return r, terminal & ~collided & planar.fold(np.logical_and, inside)
@@ -161,8 +149,13 @@ class MultiHoleReacherModel(HoleReacherModel):
             "mean_ee_height": ee[..., 1].mean(axis=-1),
         }
 
+    @property
+    def block_size(self) -> int:
+        """Parameters per arm (one block of factorized MORE)."""
+        return self.cfg.n_basis * self.cfg.n_links
 
-class MultiHoleReacherProMPEnv(HoleReacherProMPEnv):
+
+class MultiHoleReacherProMPEnv(BlackBoxEnv):
     """n-arm hole reacher as a black-box ProMP task (thesis 6.1.3, factorized MORE's benchmark).
 
     ## Description
@@ -214,15 +207,16 @@ class MultiHoleReacherProMPEnv(HoleReacherProMPEnv):
         return_trajectories: bool = False,
         **kwargs: Any,
     ) -> None:
-        self._setup(MultiHoleReacherModel(n_arms, noisy, **kwargs), render_mode, return_trajectories)
+        model = MultiHoleReacherModel(n_arms, noisy, **kwargs)
+        super().__init__(model, render_mode=render_mode, return_trajectories=return_trajectories)
 
     @property
     def block_size(self) -> int:
         """Parameters per arm (one block of factorized MORE)."""
-        return self.config.n_basis * self.config.n_links
+        return self.model.block_size
 
 
-class MultiHoleReacherEnv(HoleReacherEnv):
+class MultiHoleReacherEnv(StepEnv):
     """Step-based twin of :class:`MultiHoleReacherProMPEnv`: one control step per ``step``.
 
     ## Description
@@ -256,4 +250,4 @@ class MultiHoleReacherEnv(HoleReacherEnv):
     def __init__(
         self, n_arms: int = 4, noisy: bool | None = None, render_mode: str | None = None, **kwargs: Any
     ) -> None:
-        self._setup(MultiHoleReacherModel(n_arms, noisy, **kwargs), render_mode)
+        super().__init__(MultiHoleReacherModel(n_arms, noisy, **kwargs), render_mode=render_mode)

@@ -9,7 +9,9 @@ import numpy as np
 
 from episodic_envs import mujoco_core as mc
 from episodic_envs import wam
-from episodic_envs.mujoco_envs import Control, Episodes, MujocoProMPEnv, MujocoStepEnv, MujocoTask
+from episodic_envs.blackbox import BlackBoxEnv
+from episodic_envs.mujoco_model import Control, Episodes, MujocoModel
+from episodic_envs.step_env import StepEnv
 
 # --- scene (ITTF dimensions; the robot stands behind the +x end) ---------------------------------
 TABLE_HALF = (1.37, 0.7625)  # 2.74 m x 1.525 m
@@ -73,8 +75,8 @@ def table_tennis_reward(
     return reward, cond
 
 
-class TableTennisTask(MujocoTask):
-    """Physics, noise and reward of the table-tennis task (shared by the ProMP env and its step twin)."""
+class TableTennisModel(MujocoModel):
+    """Physics, noise and reward of the table-tennis task (the model of both envs below)."""
 
     n_steps = N_STEPS
     frame_skip = FRAME_SKIP
@@ -84,11 +86,8 @@ class TableTennisTask(MujocoTask):
     invalid_penalty = 1.0
     camera = "side"
     joints = wam.JOINTS
-
-    def __init__(self, noisy: bool = True) -> None:
-        self.noisy = bool(noisy)
-        self.kp, self.kd = KP.copy(), KD.copy()
-        self._finish_init(self.build_model("pd"))
+    kp, kd = KP, KD
+    param_bound = PARAM_BOUND
 
     def build_model(self, control: Control) -> mujoco.MjModel:
         spec = wam.new_scene("table_tennis")
@@ -205,14 +204,26 @@ class TableTennisTask(MujocoTask):
         }
 
 
-_DOC = """
+class TableTennisProMPEnv(BlackBoxEnv):
+    """Table tennis with a ProMP policy for the 7 WAM joints (black-box, one ``step`` = one episode).
 
     ## Description
     A 7-DoF Barrett WAM (our own MJCF: published DH kinematics, link masses, joint limits; gravity
     compensated) stands behind the +x end of an ITTF table (2.74 m x 1.525 m, top at 0.76 m). A
-    40 mm, 2.7 g ball is launched from above the opponent's half (start {pos}, velocity {vel} m/s),
-    bounces once on the robot's half and must be returned to land near the opponent's far edge
-    (x = -1.37 m). MuJoCo timestep 2 ms, control step 8 ms (frame skip 4), 350 control steps (2.8 s).
+    40 mm, 2.7 g ball is launched from above the opponent's half (start (-0.62, 0.3, 1.0), velocity
+    (3.0, 0.0, 1.45) m/s), bounces once on the robot's half and must be returned to land near the
+    opponent's far edge (x = -1.37 m). MuJoCo timestep 2 ms, control step 8 ms (frame skip 4), 350
+    control steps (2.8 s). The arm's links and the racket (blade and handle) collide with the table
+    and the net, as a real robot would; they do not collide with the ball (except the blade), the
+    floor or each other.
+
+    ## Action Space
+    ``Box(-1.5, 1.5, (14,))``: ProMP weights (rad, offsets from the start posture), 2 normalised RBF
+    basis functions per joint, DoF-major; phase duration 1.4 s, then the last target is held.
+    Tracked by PD control inside MuJoCo (fancy_gym's WAM gains, torques clipped to the WAM limits).
+
+    ## Observation Space
+    ``Box(-1, 1, (1,))``, constantly 0 (non-contextual).
 
     ## Rewards
     Thesis App. B.5.2 (see :func:`table_tennis_reward`): from the minimum ball-racket distance, the
@@ -223,33 +234,13 @@ _DOC = """
 
     ## Starting State
     The arm at a fixed posture (racket near the ball's path); the ball's initial x-velocity is
-    ``{vx} + U(-{noise}, {noise})`` m/s when ``noisy=True``.
-
-    ## Contacts
-    The arm's links and the racket (blade and handle) collide with the table and the net, as a real
-    robot would; touching either is forbidden and ends the episode (``forbidden_contact`` in
-    ``info``). They do not collide with the ball (except the blade), the floor or each other.
-"""
-
-
-class TableTennisProMPEnv(MujocoProMPEnv):
-    __doc__ = (
-        """Table tennis with a ProMP policy for the 7 WAM joints (black-box, one ``step`` = one episode)."""
-        + _DOC.format(pos=BALL_POS, vel=BALL_VEL, vx=BALL_VEL[0], noise=BALL_VX_NOISE)
-        + """
-    ## Action Space
-    ``Box(-1.5, 1.5, (14,))``: ProMP weights (rad, offsets from the start posture), 2 normalised RBF
-    basis functions per joint, DoF-major; phase duration 1.4 s, then the last target is held.
-    Tracked by PD control inside MuJoCo (fancy_gym's WAM gains, torques clipped to the WAM limits).
-
-    ## Observation Space
-    ``Box(-1, 1, (1,))``, constantly 0 (non-contextual).
+    ``3.0 + U(-0.1, 0.1)`` m/s when ``noisy=True``.
 
     ## Episode End
     After 350 control steps. A desired joint position outside the joint range, the arm or racket
-    touching the table or net, or a simulator instability ends the episode at that step with return
-    ``-1 - excess - cost`` (``excess``: time integral of the limit excess, rad s; 0 for the others)
-    and no success.
+    touching the table or net (``forbidden_contact`` in ``info``), or a simulator instability ends
+    the episode at that step with return ``-1 - excess - cost`` (``excess``: time integral of the
+    limit excess, rad s; 0 for the others) and no success.
 
     ## Arguments
     ``noisy=True``, ``n_threads=None`` (rollout threads), ``render_mode=None|"rgb_array"``,
@@ -262,41 +253,38 @@ class TableTennisProMPEnv(MujocoProMPEnv):
     >>> sorted(out)[:3]
     ['action_cost', 'ball_vx', 'condition']
     """
-    )
 
-    def __init__(
-        self,
-        noisy: bool = True,
-        n_threads: int | None = None,
-        render_mode: str | None = None,
-        return_trajectories: bool = False,
-    ) -> None:
-        super().__init__(
-            TableTennisTask(noisy),
-            PARAM_BOUND,
-            render_mode=render_mode,
-            return_trajectories=return_trajectories,
-            n_threads=n_threads,
-        )
+    def __init__(self, noisy: bool = True, n_threads: int | None = None, **env_kwargs: Any) -> None:
+        super().__init__(TableTennisModel(noisy, n_threads), **env_kwargs)
 
 
-class TableTennisEnv(MujocoStepEnv):
-    __doc__ = (
-        """Step-based twin of :class:`TableTennisProMPEnv` (same physics, noise and reward)."""
-        + _DOC.format(pos=BALL_POS, vel=BALL_VEL, vx=BALL_VEL[0], noise=BALL_VX_NOISE)
-        + """
+class TableTennisEnv(StepEnv):
+    """Step-based twin of :class:`TableTennisProMPEnv`: the agent commands the WAM's torques.
+
+    ## Description
+    The arm, racket, table, ball, noise and reward of :class:`TableTennisProMPEnv`, one control step
+    (8 ms, four 2 ms physics steps on torque motors) per ``step`` (thesis 5.5.2.2).
+
     ## Action Space
-    ``Box(-1, 1, (7,))``: normalised joint torques (x the WAM torque limits).
+    ``Box(-1, 1, (7,))``: normalised joint torques (x the WAM torque limits); values outside are
+    clipped.
 
     ## Observation Space
     ``Box(-inf, inf, (15,))``: 7 joint angles, 7 joint velocities and ``t / 350``.
 
+    ## Rewards
+    ``-1e-3 tau_t`` per step; ``R_task`` (App. B.5.2, as the ProMP version) in the step that ends the
+    interaction or at the time limit.
+
+    ## Starting State
+    As the ProMP version; the episode's noise is drawn from ``np_random`` (``info["episode_seed"]``).
+
     ## Episode End
-    As in thesis 5.5.2.2, the agent acts until the racket touches the ball (reward ``-1e-3 tau_t``
-    per step); that step then simulates the rest of the 350 control steps without the agent (zero
-    torques) and returns ``R_task`` as well, ending the episode (``terminated``). Without a hit the
-    episode is ``truncated`` after 350 steps with ``R_task``. The arm or racket touching the table
-    or net, or a simulator instability, ends it (``terminated``) with reward ``-1``.
+    The agent acts until the racket touches the ball; that step then simulates the rest of the 350
+    control steps without the agent (zero torques) and returns ``R_task`` as well, ending the
+    episode (``terminated``). Without a hit the episode is ``truncated`` after 350 steps with
+    ``R_task``. The arm or racket touching the table or net, or a simulator instability, ends it
+    (``terminated``) with reward ``-1``.
 
     ## Arguments
     ``noisy=True``, ``render_mode=None|"rgb_array"``.
@@ -308,10 +296,9 @@ class TableTennisEnv(MujocoStepEnv):
     >>> obs.shape
     (15,)
     """
-    )
 
     def __init__(self, noisy: bool = True, render_mode: str | None = None) -> None:
-        super().__init__(TableTennisTask(noisy), render_mode=render_mode)
+        super().__init__(TableTennisModel(noisy, n_threads=1), render_mode=render_mode)
 
 
-__all__: list[Any] = ["TableTennisEnv", "TableTennisProMPEnv", "TableTennisTask", "rho", "table_tennis_reward"]
+__all__ = ["TableTennisEnv", "TableTennisModel", "TableTennisProMPEnv", "rho", "table_tennis_reward"]

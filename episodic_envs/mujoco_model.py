@@ -1,17 +1,19 @@
-"""Env façades shared by the MuJoCo tasks: the ProMP black-box env and its step-based twin.
+"""The MuJoCo family of episodic models: one batched episode pipeline for table tennis, beerpong
+and the hopper jump.
 
-A task (table tennis, beerpong, hopper jump) is a :class:`MujocoTask`: it builds its MJCF model
-(with PD actuators for the ProMP env, plain torque motors for the step twin), draws the per-episode
-context (noise) from the episode's generator, and computes its task reward from a recorded
-episode. Everything else lives here once:
+A task (:mod:`episodic_envs.tasks.table_tennis`, ``beerpong``, ``hopper_jump``) is a
+:class:`MujocoModel` subclass: class constants (episode length, frame skip, ProMP shape, gains,
+costs, bound), its MJCF model (with PD actuators for the ProMP rollouts, plain torque motors for the
+step twin), the per-episode context (noise) drawn from the episode's generator, and its task reward
+computed from a recorded episode. Everything else lives here once:
 
-* :meth:`MujocoTask.rollout` — the batched ProMP episode: desired trajectories of all K parameter
-  rows (:class:`episodic_envs.promp.ProMP`), joint-limit check, PD controls, one
-  :meth:`BatchedSim.run <episodic_envs.mujoco_core.BatchedSim.run>` per phase (``events`` split an
-  episode, e.g. the beerpong ball release), action cost, instability check, penalties.
-* :class:`MujocoProMPEnv` — the :class:`~episodic_envs.blackbox.BlackBoxEnv` subclass (``step`` =
-  one episode, ``evaluate`` = K episodes at once).
-* :class:`MujocoStepEnv` — the step-based twin: action = normalised joint torques, one control step
+* :meth:`MujocoModel.rollout` / :meth:`MujocoModel.record` — the batched ProMP episode: desired
+  trajectories of all K parameter rows (:class:`episodic_envs.promp.ProMP`), joint-limit check, PD
+  controls, one :meth:`BatchedSim.run <episodic_envs.mujoco_core.BatchedSim.run>` per phase
+  (``events`` split an episode, e.g. the beerpong ball release), action cost, instability check,
+  penalties. The generic :class:`~episodic_envs.blackbox.BlackBoxEnv` runs it.
+* :class:`MujocoEpisode` — the step-based twin's episode (run by the generic
+  :class:`~episodic_envs.step_env.StepEnv`): action = normalised joint torques, one control step
   (``frame_skip`` physics steps) per ``step``, observation = joint positions, joint velocities and
   normalised time (thesis 5.5.2); reward ``-c * tau_t`` each step plus the task reward of the same
   recorded episode at the last step.
@@ -24,12 +26,13 @@ Invalid episodes end at the first offending control step ``t_end`` with return
 ``excess`` is the time integral (rad s) of the desired trajectory's joint-limit excess (0 otherwise).
 Invalid: a desired joint position outside the joint range (tasks with ``check_joint_limits``), a
 simulator instability (:func:`~episodic_envs.mujoco_core.first_unstable_step`) or a contact the task
-forbids (:meth:`MujocoTask.forbidden_contact`, e.g. the arm on the table).
+forbids (:meth:`MujocoModel.forbidden_contact`, e.g. the arm on the table).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -38,7 +41,7 @@ import mujoco
 import numpy as np
 
 from episodic_envs import mujoco_core as mc
-from episodic_envs.blackbox import BlackBoxEnv
+from episodic_envs.model import EpisodicModel, StepEpisode
 from episodic_envs.promp import ProMP
 
 Control = Literal["pd", "torque"]
@@ -57,12 +60,13 @@ class Episodes:
         return sim.model if self.models is None else self.models[k]
 
 
-class MujocoTask(ABC):
-    """Physics, context and reward of one MuJoCo episodic task (no Gymnasium here).
+class MujocoModel(EpisodicModel, ABC):
+    """Physics, context and reward of one MuJoCo episodic task (an :class:`EpisodicModel`).
 
-    Subclasses set the class constants below and, in ``__init__``, ``joints`` (names of the MP-driven
-    joints, in parameter order), ``kp``/``kd`` (normalised PD gains), ``torque_limit`` and call
-    :meth:`_finish_init` after building their model once.
+    Subclasses set the class constants below (``joints``: the MP-driven joints in parameter order;
+    ``kp``/``kd``: their normalised PD gains; ``param_bound``) and implement :meth:`build_model`,
+    :meth:`setup` and :meth:`task_reward`. ``noisy`` switches the task's noise; ``n_threads`` is the
+    rollout thread count (default: usable CPUs, at most 8; results do not depend on it).
     """
 
     #: control steps per episode, physics steps per control step
@@ -87,6 +91,20 @@ class MujocoTask(ABC):
     joints: tuple[str, ...]
     kp: np.ndarray
     kd: np.ndarray
+    param_bound: float
+
+    render_fps = 20
+    step_render_fps = 25
+
+    def __init__(self, noisy: bool = True, n_threads: int | None = None) -> None:
+        self.noisy = bool(noisy)
+        self.kp, self.kd = np.array(self.kp, dtype=np.float64), np.array(self.kd, dtype=np.float64)
+        model = self.build_model("pd")
+        self._finish_init(model)
+        #: the PD-actuated simulator of the ProMP rollouts
+        self.sim = mc.BatchedSim(model, n_threads)
+        self._step_sim: mc.BatchedSim | None = None
+        self._step_renderer: mujoco.Renderer | None = None
 
     # ------------------------------------------------------------------ subclass hooks
     @abstractmethod
@@ -94,7 +112,7 @@ class MujocoTask(ABC):
         """The task model with PD actuators (``"pd"``) or torque motors (``"torque"``)."""
 
     @abstractmethod
-    def setup(self, sim: mc.BatchedSim, rngs: list[np.random.Generator]) -> Episodes:
+    def setup(self, sim: mc.BatchedSim, rngs: Sequence[np.random.Generator]) -> Episodes:
         """Initial states (and context) of one episode per generator; row k uses ``rngs[k]`` only."""
 
     @abstractmethod
@@ -182,13 +200,15 @@ class MujocoTask(ABC):
         )
 
     def rollout(
-        self,
-        sim: mc.BatchedSim,
-        params: np.ndarray,
-        rngs: list[np.random.Generator],
-        return_trajectories: bool = False,
+        self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool = False
+    ) -> dict[str, np.ndarray]:
+        return self.record(params, rngs, return_trajectories)[0]
+
+    def record(
+        self, params: np.ndarray, rngs: Sequence[np.random.Generator], return_trajectories: bool = False
     ) -> tuple[dict[str, np.ndarray], mc.Recording, Episodes, np.ndarray]:
-        """K ProMP episodes: the result dict, the recording, the set-up and the end step of each row."""
+        """K ProMP episodes: the batch, the recording, the set-up and the end step of each row."""
+        sim = self.sim
         k = params.shape[0]
         eps = self.setup(sim, rngs)
         q_des, qd_des = self.promp.trajectory(params, start_pos=self.q_start(sim, eps))
@@ -231,188 +251,140 @@ class MujocoTask(ABC):
             out.update(self.trajectories(sim, rec, eps))
         return out, rec, eps, end
 
-
-class MujocoProMPEnv(BlackBoxEnv):
-    """Black-box ProMP env over a :class:`MujocoTask` (see :mod:`episodic_envs.blackbox` for the API)."""
-
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
-
-    def __init__(
-        self,
-        task: MujocoTask,
-        param_bound: float | np.ndarray,
-        *,
-        render_mode: str | None = None,
-        return_trajectories: bool = False,
-        n_threads: int | None = None,
-        render_size: tuple[int, int] = (480, 360),
-    ) -> None:
-        super().__init__(task.param_dim, param_bound, render_mode=render_mode, return_trajectories=return_trajectories)
-        self.task = task
-        self.sim = mc.BatchedSim(task.build_model("pd"), n_threads)
-        self.render_size = (int(render_size[0]), int(render_size[1]))
-
-    @property
-    def n_steps(self) -> int:
-        """Control steps per episode (used e.g. by the GIF helper to thin frames)."""
-        return self.task.n_steps
-
-    def _rollout(
-        self, params: np.ndarray, rngs: list[np.random.Generator], return_trajectories: bool
-    ) -> dict[str, np.ndarray]:
-        return self.task.rollout(self.sim, params, rngs, return_trajectories)[0]
-
-    def _render_frames(self, params: np.ndarray, seed: int, every: int) -> list[np.ndarray]:
-        _, rec, eps, end = self.task.rollout(self.sim, params[None], [np.random.default_rng(seed)])
-        fs = self.task.frame_skip
-        last = int(min(end[0] + 1, self.task.n_steps))
+    # ------------------------------------------------------------------ rendering, step twin, lifetime
+    def render_frames(self, params: np.ndarray, seed: int, every: int, size: tuple[int, int]) -> list[np.ndarray]:
+        _, rec, eps, end = self.record(params[None], [np.random.default_rng(seed)])
+        fs = self.frame_skip
+        last = int(min(end[0] + 1, self.n_steps))
         idx = sorted({*range(0, last + 1, every), last})
         states = np.stack([eps.init_state[0] if i == 0 else rec.state[0, i * fs - 1] for i in idx])
-        w, h = self.render_size
-        return mc.render_states(eps.model(self.sim, 0), states, width=w, height=h, camera=self.task.camera)
+        return mc.render_states(eps.model(self.sim, 0), states, width=size[0], height=size[1], camera=self.camera)
+
+    def step_spaces(self) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+        """Observation ``[q (n), qd (n), t / T]`` and normalised torques ``[-1, 1]^n`` of the MP joints."""
+        n = self.n_dof
+        return gym.spaces.Box(-np.inf, np.inf, (2 * n + 1,), np.float64), gym.spaces.Box(-1.0, 1.0, (n,), np.float64)
+
+    @property
+    def step_sim(self) -> mc.BatchedSim:
+        """The torque-motor simulator of the step twin (built on first use, one thread)."""
+        if self._step_sim is None:
+            self._step_sim = mc.BatchedSim(self.build_model("torque"), n_threads=1)
+        return self._step_sim
+
+    def step_renderer(self, model: mujoco.MjModel, size: tuple[int, int]) -> mujoco.Renderer:
+        """The twin's off-screen renderer (made on first use for ``model`` and kept)."""
+        if self._step_renderer is None:
+            self._step_renderer = mc.make_renderer(model, width=size[0], height=size[1])
+        return self._step_renderer
+
+    def start_episode(self, rng: np.random.Generator) -> MujocoEpisode:
+        return MujocoEpisode(self, rng)
 
     def close(self) -> None:
-        self.sim.close()
-        super().close()
+        if self._step_renderer is not None:
+            self._step_renderer.close()
+            self._step_renderer = None
+        for sim in (self.sim, self._step_sim):
+            if sim is not None:
+                sim.close()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the renderer (simulators rebuild their pools)."""
+        return {**self.__dict__, "_step_renderer": None}
 
 
-class MujocoStepEnv(gym.Env):
-    """Step-based twin of a :class:`MujocoTask` (see the module docstring).
+class MujocoEpisode(StepEpisode):
+    """One step-based episode of a :class:`MujocoModel` (see the module docstring).
 
-    Observation ``[q (n), qd (n), t / T]`` of the MP-driven joints; action: normalised torques in
-    ``[-1, 1]^n`` of those joints (other actuators get 0; actions outside are clipped to the box).
-    Gymnasium's semantics: ``truncated=True`` at the time limit (``n_steps`` control steps, also the
-    registered ``spec.max_episode_steps``), ``terminated=True`` at a simulator instability or a
+    Actions outside ``[-1, 1]`` are clipped. ``terminated=True`` at a simulator instability or a
     forbidden contact (reward ``-invalid_penalty`` that step, ``is_success=False``) and when the
-    task's interaction is over (e.g. after the table-tennis hit; the rest of the episode is then
-    simulated at once and its task reward paid in that step).
+    task's interaction is over (e.g. after the table-tennis hit: the rest of the episode is then
+    simulated at once and its task reward paid in that step); ``truncated=True`` at the time limit.
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 25}
+    def __init__(self, model: MujocoModel, rng: np.random.Generator) -> None:
+        self.model = model
+        self.sim = model.step_sim
+        episode_seed = int(rng.integers(2**63))
+        self.reset_info = {"episode_seed": episode_seed}
+        self.eps = model.setup(self.sim, [np.random.default_rng(episode_seed)])
+        self.mj_model = self.eps.model(self.sim, 0)
+        self.data = mujoco.MjData(self.mj_model)
+        mujoco.mj_setState(self.mj_model, self.data, self.eps.init_state[0], mc.FULL_STATE)
+        mujoco.mj_forward(self.mj_model, self.data)
+        n_phys = model.n_steps * model.frame_skip
+        self.states = np.zeros((1, n_phys, self.sim.nstate))
+        self.sens = np.zeros((1, n_phys, self.mj_model.nsensordata))
+        self.t = 0
+        self.t0 = float(self.data.time)
 
-    def __init__(
-        self, task: MujocoTask, *, render_mode: str | None = None, render_size: tuple[int, int] = (480, 360)
-    ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.task = task
-        self.render_mode = render_mode
-        self.render_size = (int(render_size[0]), int(render_size[1]))
-        self.sim = mc.BatchedSim(task.build_model("torque"), n_threads=1)
-        n = task.n_dof
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float64)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2 * n + 1,), np.float64)
-        self._data: mujoco.MjData | None = None
-        self._renderer: mujoco.Renderer | None = None
-        self._t = 0
-        self._done = False
+    def observation(self) -> np.ndarray:
+        q = self.data.qpos[self.model.qadr]
+        qd = self.data.qvel[self.model.dadr]
+        return np.concatenate([q, qd, [self.t / self.model.n_steps]]).astype(np.float64)
 
-    def _obs(self) -> np.ndarray:
-        d = self._data
-        assert d is not None
-        q = d.qpos[self.task.qadr]
-        qd = d.qvel[self.task.dadr]
-        return np.concatenate([q, qd, [self._t / self.task.n_steps]]).astype(np.float64)
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
-        episode_seed = int(self.np_random.integers(2**63))
-        self._eps = self.task.setup(self.sim, [np.random.default_rng(episode_seed)])
-        self._model = self._eps.model(self.sim, 0)
-        self._data = mujoco.MjData(self._model)
-        mujoco.mj_setState(self._model, self._data, self._eps.init_state[0], mc.FULL_STATE)
-        mujoco.mj_forward(self._model, self._data)
-        n_phys = self.task.n_steps * self.task.frame_skip
-        self._states = np.zeros((1, n_phys, self.sim.nstate))
-        self._sens = np.zeros((1, n_phys, self._model.nsensordata))
-        self._t = 0
-        self._done = False
-        self._t0 = float(self._data.time)
-        return self._obs(), {"episode_seed": episode_seed}
-
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._data is None:
-            raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a}")
-        if self._done:
-            raise RuntimeError("episode is over; call reset()")
-        self._advance(np.clip(a, -1.0, 1.0))
-        task, fs = self.task, self.task.frame_skip
-        seg = mc.Recording(self._states[:, : self._t * fs], self._sens[:, : self._t * fs])
+    def step(self, action: np.ndarray) -> tuple[float, bool, bool, dict[str, Any]]:
+        self._advance(np.clip(action, -1.0, 1.0))
+        task, fs = self.model, self.model.frame_skip
+        seg = mc.Recording(self.states[:, : self.t * fs], self.sens[:, : self.t * fs])
         tau = float(task.action_cost_terms(self.sim, seg.sensordata[:, -fs:])[0, 0])
         reward = -task.action_cost_weight * np.nan_to_num(tau)
         info: dict[str, Any] = {}
         unstable, forbidden = self._invalid(seg)
         over = False
-        if not (unstable or forbidden) and self._t < task.n_steps and task.interaction_over(self.sim, seg, self._eps):
+        if not (unstable or forbidden) and self.t < task.n_steps and task.interaction_over(self.sim, seg, self.eps):
             over = True
-            while self._t < task.n_steps:  # the rest of the episode without the agent (zero torques)
+            while self.t < task.n_steps:  # the rest of the episode without the agent (zero torques)
                 self._advance(np.zeros(task.n_dof))
-            seg = mc.Recording(self._states, self._sens)
+            seg = mc.Recording(self.states, self.sens)
             unstable, forbidden = self._invalid(seg)
         terminated = bool(unstable or forbidden or over)
-        truncated = bool(not terminated and self._t >= task.n_steps)
+        truncated = bool(not terminated and self.t >= task.n_steps)
         if unstable or forbidden:
             reward -= task.invalid_penalty
             info.update(is_success=False, unstable=unstable, forbidden_contact=forbidden)
             if unstable:
-                mujoco.mj_resetData(self._model, self._data)  # keep the observation finite
-        elif self._t >= task.n_steps:
-            out = task.task_reward(self.sim, seg, self._eps)
+                mujoco.mj_resetData(self.mj_model, self.data)  # keep the observation finite
+        elif self.t >= task.n_steps:
+            out = task.task_reward(self.sim, seg, self.eps)
             reward += float(out.pop("task_reward")[0])
             info.update({key: np.asarray(v)[0].item() for key, v in out.items()})
             info.update(unstable=False, forbidden_contact=False)
-        self._done = terminated or truncated
-        return self._obs(), float(reward), terminated, truncated, info
+        return float(reward), terminated, truncated, info
 
     def _invalid(self, seg: mc.Recording) -> tuple[bool, bool]:
         """Whether the recorded part of the episode became unstable / had a forbidden contact."""
         n = seg.state.shape[1]
-        unstable = bool(mc.first_unstable_step(self.sim, seg, self._t0)[0] < n)
-        forbidden = bool(self.task.forbidden_contact(self.sim, seg)[0].any())
+        unstable = bool(mc.first_unstable_step(self.sim, seg, self.t0)[0] < n)
+        forbidden = bool(self.model.forbidden_contact(self.sim, seg)[0].any())
         return unstable, forbidden
 
     def _advance(self, torques: np.ndarray) -> None:
         """Simulate one control step with normalised ``torques`` of the MP joints and record it."""
-        task, m, d = self.task, self._model, self._data
-        assert d is not None
-        if self._t in task.events:
+        task, m, d = self.model, self.mj_model, self.data
+        if self.t in task.events:
             state = np.empty(self.sim.nstate)
             mujoco.mj_getState(m, d, state, mc.FULL_STATE)
-            state = task.apply_event(self.sim, task.events.index(self._t), state[None].copy(), self._eps)[0]
+            state = task.apply_event(self.sim, task.events.index(self.t), state[None].copy(), self.eps)[0]
             mujoco.mj_setState(m, d, state, mc.FULL_STATE)
         ctrl = np.zeros(m.nu)
         ctrl[: task.n_dof] = torques
-        phase = int(np.searchsorted(task.events, self._t, side="right"))
+        phase = int(np.searchsorted(task.events, self.t, side="right"))
         control = np.concatenate([ctrl, task.extra_controls(phase)])
         fs = task.frame_skip
         for i in range(fs):
             mujoco.mj_setState(m, d, control, task.control_spec)
             mujoco.mj_step(m, d)
-            j = self._t * fs + i
-            mujoco.mj_getState(m, d, self._states[0, j], mc.FULL_STATE)
-            self._sens[0, j] = d.sensordata
-        self._t += 1
+            j = self.t * fs + i
+            mujoco.mj_getState(m, d, self.states[0, j], mc.FULL_STATE)
+            self.sens[0, j] = d.sensordata
+        self.t += 1
 
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array" or self._data is None:
-            return None
-        if self._renderer is None:
-            w, h = self.render_size
-            self._renderer = mc.make_renderer(self._model, width=w, height=h)
-        self._renderer.update_scene(self._data, camera=self.task.camera)
-        return self._renderer.render().copy()
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        self.sim.close()
-        super().close()
+    def render(self, size: tuple[int, int]) -> np.ndarray:
+        renderer = self.model.step_renderer(self.mj_model, size)
+        renderer.update_scene(self.data, camera=self.model.camera)
+        return renderer.render().copy()
 
 
-__all__ = ["Episodes", "MujocoProMPEnv", "MujocoStepEnv", "MujocoTask"]
+__all__ = ["Episodes", "MujocoEpisode", "MujocoModel"]
