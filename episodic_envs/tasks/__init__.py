@@ -1,4 +1,6 @@
-"""Episodic tasks: each module defines a ProMP black-box env and its step-based twin.
+"""Episodic tasks: each module defines a model (:class:`episodic_envs.model.EpisodicModel`) and two
+thin env classes over it, the ProMP black-box env (:class:`~episodic_envs.blackbox.BlackBoxEnv`) and
+its step-based twin (:class:`~episodic_envs.step_env.StepEnv`), which carry the task's docstring.
 
 :data:`TASKS` is the one table of the registered episodic ids (``registry`` registers every row
 with Gymnasium), so adding a task is one task module plus its lines here. Importing this package
