@@ -146,6 +146,14 @@ def _all(*checks: Callable[[Sequence[Group]], Verdict]) -> Callable[[Sequence[Gr
     return check
 
 
+def _succeeds_ahead_of_cma_es(experiment: str, threshold: float) -> Callable[[Sequence[Group]], Verdict]:
+    """CAS-MORE's final success rate is above ``threshold`` and above CMA-ES's (task label = experiment)."""
+    return _all(
+        _level(experiment, experiment, "cas_more", "final_success_rate", threshold, "success rate"),
+        _ordered(experiment, experiment, "final_success_rate", "cas_more", ["cma_es"], "success rate"),
+    )
+
+
 def _table_5_1(groups: Sequence[Group]) -> Verdict:
     """Optimizer time per iteration on the hole reacher (dense, deterministic): the thesis's order."""
     g = _group(groups, "table5_1", "dense_deterministic")
@@ -232,10 +240,7 @@ CHAPTER_5: tuple[Claim, ...] = (
         "Fig. 5.9",
         "table tennis: CAS-MORE returns ~90 % of the balls into the target zone, CMA-ES ~60 %",
         "table_tennis",
-        _all(
-            _level("table_tennis", "table_tennis", "cas_more", "final_success_rate", 0.8, "success rate"),
-            _ordered("table_tennis", "table_tennis", "final_success_rate", "cas_more", ["cma_es"], "success rate"),
-        ),
+        _succeeds_ahead_of_cma_es("table_tennis", 0.8),
     ),
     Claim(
         "Fig. 5.11",
@@ -257,10 +262,7 @@ CHAPTER_5: tuple[Claim, ...] = (
         "Fig. 5.13",
         "hopper jump: CAS-MORE and MORE-LS solve the task; CMA-ES fails under noise",
         "hopper_jump",
-        _all(
-            _level("hopper_jump", "hopper_jump", "cas_more", "final_success_rate", 0.5, "success rate"),
-            _ordered("hopper_jump", "hopper_jump", "final_success_rate", "cas_more", ["cma_es"], "success rate"),
-        ),
+        _succeeds_ahead_of_cma_es("hopper_jump", 0.5),
     ),
     Claim(
         "Table 5.1",
