@@ -5,13 +5,15 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 from episodic_envs.blackbox import BlackBoxEnv, episode_seeds
-from episodic_envs.model import EpisodicModel
+from episodic_envs.model import EpisodicModel, StepEpisode
 from episodic_envs.rendering import load_params
+from episodic_envs.step_env import StepEnv
 
 
 class QuadraticModel(EpisodicModel):
@@ -29,6 +31,32 @@ class QuadraticModel(EpisodicModel):
 
     def render_frames(self, params: np.ndarray, seed: int, every: int, size: tuple[int, int]) -> list[np.ndarray]:
         return [np.full((4, 4, 3), int(10 * abs(params[0])) % 255, np.uint8)]
+
+    def step_spaces(self) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+        return gym.spaces.Box(-np.inf, np.inf, (4,), np.float64), gym.spaces.Box(-1.0, 1.0, (3,), np.float64)
+
+    def start_episode(self, rng: np.random.Generator) -> StepEpisode:
+        return WalkEpisode(rng.normal(size=3))
+
+
+class WalkEpisode(StepEpisode):
+    """Twin of the quadratic: walk towards a drawn target for 7 steps (or until within 0.1 of it)."""
+
+    def __init__(self, target: np.ndarray) -> None:
+        self.target, self.pos, self.t = target, np.zeros(3), 0
+        self.reset_info = {"target_norm": float(np.linalg.norm(target))}
+
+    def observation(self) -> np.ndarray:
+        return np.concatenate([self.pos, [self.t]])
+
+    def step(self, action: np.ndarray) -> tuple[float, bool, bool, dict]:
+        self.pos = self.pos + np.clip(action, -1.0, 1.0)
+        self.t += 1
+        dist = float(np.linalg.norm(self.pos - self.target))
+        return -dist, dist < 0.1, self.t >= 7 and dist >= 0.1, {"dist": dist}
+
+    def render(self, size: tuple[int, int]) -> np.ndarray:
+        return np.full((size[1], size[0], 3), self.t, np.uint8)
 
 
 def NoisyQuadratic(render_mode: str | None = None, return_trajectories: bool = False) -> BlackBoxEnv:  # noqa: N802
@@ -142,6 +170,42 @@ def test_render_and_frames() -> None:
         env.render_frames(np.zeros(3), seed=0, every=0)
     with pytest.raises(ValueError, match="seed"):
         env.render_frames(np.zeros(3), seed=-2)
+
+
+def test_step_env_contract() -> None:
+    """The generic twin: Gymnasium's checker, seeding, call order, action checks, rendering, time limit."""
+    env = StepEnv(QuadraticModel(), render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the checker's style hints (unbounded observation box)
+        check_env(StepEnv(QuadraticModel()), skip_render_check=True)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(3))
+    env.render_size = (6, 5)
+    assert env.render().shape == (5, 6, 3) and env.episode is not None  # render before reset resets
+    obs, info = env.reset(seed=4)
+    again, info2 = StepEnv(QuadraticModel()).reset(seed=4)
+    np.testing.assert_array_equal(obs, again)
+    assert info == info2 and set(info) == {"target_norm"}
+    for bad, word in [(np.zeros(2), r"\(3,\)"), (np.array([0.0, np.nan, 0.0]), "finite")]:
+        with pytest.raises(ValueError, match=word):
+            env.step(bad)
+    assert env.episode.t == 0  # the bad actions changed nothing
+    for t in range(7):
+        obs, r, terminated, truncated, info = env.step(np.zeros(3))
+        assert obs[-1] == t + 1 and r == -info["dist"]
+    assert truncated and not terminated
+    assert env.render()[0, 0, 0] == 7
+    with pytest.raises(RuntimeError, match="ended"):
+        env.step(np.zeros(3))
+    with pytest.raises(NotImplementedError, match="twin"):
+        StepEnv(NoTwin())
+
+
+class NoTwin(EpisodicModel):
+    param_dim, param_bound, n_steps = 1, 1.0, 1
+
+    def rollout(self, params: np.ndarray, rngs: list, return_trajectories: bool = False) -> dict[str, np.ndarray]:
+        raise AssertionError("not called")
 
 
 def test_episode_seeds_helper() -> None:

@@ -456,3 +456,32 @@ def test_thesis_promp_env_stays_non_contextual() -> None:
     fancy.step(np.zeros(25))
     with pytest.raises(RuntimeError, match="reset"):
         fancy.step(np.zeros(25))  # contextual: the observed episode was used up
+
+
+#: Returns of ``evaluate(uniform(-0.6, 0.6) params from default_rng(case), seeds=7)`` recorded before
+#: the issue-15.2 refactor (one model + generic envs), which kept them bit for bit; a change of the
+#: physics or the reward must update them knowingly. Tolerance 1e-12 (relative): round-off only.
+PINNED = {
+    0: (
+        dict(),
+        [-0.4659958760074417, -0.4361641591054458, 1.1743512708709682, -0.5883722237197484, -0.1509758590979033],
+    ),
+    1: (
+        dict(reward="sparse", noisy=True),
+        [-0.10491336616168029, -0.09974497436867612, -0.0896321277066851, -0.11017745457706005, -0.10961288581946643],
+    ),
+    4: (
+        dict(control="torque"),
+        [-9.640348174523147, -6.2153105216294104, -3.9951602607380616, -13.984841555462026, -5.892417461735192],
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(PINNED))
+def test_thesis_returns_are_pinned(case: int) -> None:
+    kwargs, returns = PINNED[case]
+    env = HoleReacherProMPEnv(**kwargs)
+    params = np.random.default_rng(case).uniform(-1, 1, (5, env.param_dim)) * 0.6
+    out = env.evaluate(params, seeds=7)
+    np.testing.assert_allclose(out["return"], returns, rtol=1e-12, atol=1e-12)
+    assert np.all(out["length"] == 200) and not out["collision"].any()

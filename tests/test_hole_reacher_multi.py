@@ -143,3 +143,15 @@ def test_render_frames() -> None:
     last = step.render()
     arm_drawn_at_joints(step, last, step.model.joints(step.episode.q, step.episode.ctx)[0][0])
     assert (arm_mask(first) != arm_mask(last)).sum() > 100
+
+
+def test_four_arm_returns_are_pinned() -> None:
+    """Returns recorded before the issue-15.2 refactor (kept bit for bit); tolerance 1e-12 (round-off)."""
+    env = MultiHoleReacherProMPEnv(n_arms=4)
+    params = np.random.default_rng(8).uniform(-1, 1, (5, 60)) * 0.6
+    out = env.evaluate(params, seeds=7)
+    expected = [
+        2.203715449520921e-4, 6.554659892083712e-4, 0.25066970839904545, 1.422675341854549e-4, 7.695902755209896e-4
+    ]
+    np.testing.assert_allclose(out["return"], expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(out["length"], [44, 25, 200, 43, 22])
