@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -16,6 +17,16 @@ from benchmarks.report.ecdf import ECDF  # noqa: E402
 from benchmarks.report.stats import iqm_curve  # noqa: E402
 
 DPI = 90
+
+
+def save(fig: Any, path: Path, title: str) -> Path:
+    """Give ``fig`` its title, write it to ``path`` (folders made) and close it."""
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
 
 
 def _colors(names: list[str]) -> dict[str, tuple[float, ...]]:
@@ -50,12 +61,7 @@ def learning_curves(group: Group, path: Path, reps: int = 500, seed: int = 0, n_
         ax.set_xlabel(group.budget_unit)
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=7, loc="best")
-    fig.suptitle(f"{group.experiment} / {group.task} ({group.task_id}) — IQM, 95 % CI — {group.label()}", fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    return save(fig, path, f"{group.experiment} / {group.task} ({group.task_id}) — IQM, 95 % CI — {group.label()}")
 
 
 def ecdf_figure(panels: Mapping[str, Mapping[str, ECDF]], dim: int, path: Path, ncols: int = 4) -> Path:
@@ -82,9 +88,4 @@ def ecdf_figure(panels: Mapping[str, Mapping[str, ECDF]], dim: int, path: Path, 
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     axes[0][0].legend(fontsize=7, loc="upper left")
-    fig.suptitle(f"BBOB runtime ECDFs, {dim}-D, 51 targets 1e2 … 1e-8", fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    return save(fig, path, f"BBOB runtime ECDFs, {dim}-D, 51 targets 1e2 … 1e-8")

@@ -163,12 +163,7 @@ def swarm_curves(
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="best")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=plots.DPI)
-    plots.plt.close(fig)
-    return path
+    return plots.save(fig, path, title)
 
 
 def _finals(reps: Sequence[Representation], fn: Any) -> dict[str, np.ndarray]:

@@ -73,13 +73,12 @@ def _panels(n: int) -> tuple[Any, Any]:
     return fig, axes[0]
 
 
-def _save(fig: Any, path: Path, title: str) -> Path:
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=plots.DPI)
-    plots.plt.close(fig)
-    return path
+def _opening(doc: Mapping[str, Any], title: str) -> tuple[Section, dict[str, Any], Any, Any]:
+    """A protocol's section with its header, the policy colours and one figure panel per setting."""
+    s = Section(f"{doc['name']} — {title}", level=3)
+    s.paragraphs += _header(doc)
+    fig, axes = _panels(len(doc["settings"]))
+    return s, _colors(doc), fig, axes
 
 
 def _colors(doc: Mapping[str, Any]) -> dict[str, Any]:
@@ -88,10 +87,7 @@ def _colors(doc: Mapping[str, Any]) -> dict[str, Any]:
 
 # ------------------------------------------------------------------------- protocols
 def distance_section(doc: Mapping[str, Any], plot_dir: Path) -> Section:
-    s = Section(f"{doc['name']} — mean distance between agents (thesis Fig. 4.5)", level=3)
-    s.paragraphs += _header(doc)
-    colors = _colors(doc)
-    fig, axes = _panels(len(doc["settings"]))
+    s, colors, fig, axes = _opening(doc, "mean distance between agents (thesis Fig. 4.5)")
     rows = []
     for ax, st in zip(axes, doc["settings"]):
         for r in _runs(doc, st["key"]):
@@ -110,7 +106,7 @@ def distance_section(doc: Mapping[str, Any], plot_dir: Path) -> Section:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     title = f"{doc['name']}: mean ± 95 % CI over episodes (log scale, cut at {DIST_FLOOR})"
-    img = _save(fig, plot_dir / f"swarm-eval-{doc['name']}.png", title)
+    img = plots.save(fig, plot_dir / f"swarm-eval-{doc['name']}.png", title)
     s.images.append((f"{PLOTS_DIR}/{img.name}", f"mean inter-agent distance, {doc['name']}"))
     s.tables.append(Table(
         f"{doc['name']} — mean distance between agents (world units, world 100 x 100) at selected steps, and the "
@@ -131,10 +127,7 @@ def _reach(curve: np.ndarray, frac: float) -> str:
 
 
 def capture_section(doc: Mapping[str, Any], plot_dir: Path) -> Section:
-    s = Section(f"{doc['name']} — probability that the evader is caught (thesis Figs. 4.8, 4.9)", level=3)
-    s.paragraphs += _header(doc)
-    colors = _colors(doc)
-    fig, axes = _panels(len(doc["settings"]))
+    s, colors, fig, axes = _opening(doc, "probability that the evader is caught (thesis Figs. 4.8, 4.9)")
     rows = []
     for ax, st in zip(axes, doc["settings"]):
         for r in _runs(doc, st["key"]):
@@ -150,7 +143,7 @@ def capture_section(doc: Mapping[str, Any], plot_dir: Path) -> Section:
         ax.set_ylabel("P(caught by t)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    img = _save(fig, plot_dir / f"swarm-eval-{doc['name']}.png", f"{doc['name']}: fraction of episodes ended by t")
+    img = plots.save(fig, plot_dir / f"swarm-eval-{doc['name']}.png", f"{doc['name']}: fraction of episodes ended by t")
     s.images.append((f"{PLOTS_DIR}/{img.name}", f"capture probability, {doc['name']}"))
     T = doc["runs"][0]["steps"]
     s.tables.append(Table(
@@ -203,7 +196,7 @@ def multi_section(doc: Mapping[str, Any], plot_dir: Path) -> Section:
     axes[1].legend(fontsize=7)
     for ax in axes:
         ax.grid(alpha=0.3)
-    img = _save(fig, plot_dir / f"swarm-eval-{doc['name']}.png", f"{doc['name']}: PursuitMulti-v0")
+    img = plots.save(fig, plot_dir / f"swarm-eval-{doc['name']}.png", f"{doc['name']}: PursuitMulti-v0")
     s.images.append((f"{PLOTS_DIR}/{img.name}", f"evaders caught, {doc['name']}"))
     s.tables.append(Table(
         f"{doc['name']} — evaders caught per {runs[0]['steps']}-step episode (mean [95 % CI], median).",
