@@ -37,12 +37,7 @@ SWARM_TINY = {
 }
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _twin_rows(name: str, seed: int = 0, budget: int = 256, **hyper) -> tuple[str, list[dict]]:

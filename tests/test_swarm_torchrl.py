@@ -22,12 +22,7 @@ from swarm_envs.torchrl import SwarmTorchRLEnv, expand_done  # noqa: E402
 RDV = "pszoo/RendezvousGlobal-v0"
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.mark.parametrize("task_id", registry.list_tasks("swarm"))
