@@ -250,6 +250,33 @@ class _LearnerRows:
         self.log(row)
         self.it += 1
 
+    def conclude(
+        self, learner: Any, evaluate_last: Callable[[dict[str, Any]], None] | None, stamp: bool = False
+    ) -> str | None:
+        """After ``learn``: check it logged, evaluate the final policy on the last row unless it was
+        (a diverged policy's evaluation error is kept in ``extra["eval_error"]``; ``stamp`` re-times
+        the row), and return the learner's ``stop_reason``."""
+        if not self.rows:
+            raise RuntimeError(f"{type(learner).__name__}.learn returned without calling the callback once")
+        reason = getattr(learner, "stop_reason", None)
+        last = self.rows[-1]
+        if evaluate_last is not None and last["mean_return"] is None:  # the final policy is always evaluated
+            try:
+                evaluate_last(last)
+            except ValueError as exc:  # a diverged policy may act non-finitely; keep the rows
+                if reason is None:
+                    raise
+                last["extra"]["eval_error"] = str(exc)
+            if stamp:
+                self.stamp(last)
+        return reason
+
+    def outcome(self, reason: str | None, budget: int) -> str:
+        """The trial's stop reason: the learner's, else whether the budget was used."""
+        if reason:
+            return str(reason)
+        return "budget" if self.steps >= budget else "learner returned"
+
 
 def run_learner(
     make_env: Callable[[], Any],
@@ -278,26 +305,17 @@ def run_learner(
         book.finish(row)
         return not last
 
-    reason = None
+    def evaluate_last(row: dict[str, Any]) -> None:
+        row.update(_evaluate_policy(eval_env, learner, seed, eval_episodes))
+
     try:
         learner.learn(env, total_steps=budget, callback=callback)
-        if not book.rows:
-            raise RuntimeError(f"{type(learner).__name__}.learn returned without calling the callback once")
-        reason = getattr(learner, "stop_reason", None)
-        if eval_env is not None and book.rows[-1]["mean_return"] is None:  # the final policy is always evaluated
-            try:
-                book.rows[-1].update(_evaluate_policy(eval_env, learner, seed, eval_episodes))
-            except ValueError as exc:  # a diverged policy may act non-finitely; keep the rows
-                if reason is None:
-                    raise
-                book.rows[-1]["extra"]["eval_error"] = str(exc)
+        reason = book.conclude(learner, evaluate_last if eval_env is not None else None)
     finally:
         env.close()
         if eval_env is not None:
             eval_env.close()
-    if reason:
-        return str(reason)
-    return "budget" if book.steps >= budget else "learner returned"
+    return book.outcome(reason, budget)
 
 
 # ------------------------------------------------------------------------ swarm learners
@@ -434,26 +452,12 @@ def run_swarm_learner(
         book.finish(row)
         return not last
 
-    reason = None
     try:
         learner.learn(env, total_steps=budget, callback=callback)
-        rows = book.rows
-        if not rows:
-            raise RuntimeError(f"{type(learner).__name__}.learn returned without calling the callback once")
-        reason = getattr(learner, "stop_reason", None)
-        if rows[-1]["mean_return"] is None:
-            try:  # the final policy is always evaluated
-                evaluate(rows[-1])
-            except ValueError as exc:  # a diverged policy may act non-finitely; keep the rows
-                if reason is None:
-                    raise
-                rows[-1]["extra"]["eval_error"] = str(exc)
-            book.stamp(rows[-1])
+        reason = book.conclude(learner, evaluate, stamp=True)
         if checkpoint is not None and hasattr(learner, "save"):  # the saved policy = the evaluated one
-            rows[-1]["extra"]["checkpoint"] = str(learner.save(checkpoint) or checkpoint)
+            book.rows[-1]["extra"]["checkpoint"] = str(learner.save(checkpoint) or checkpoint)
     finally:
         env.close()
         eval_env.close()
-    if reason:
-        return str(reason)
-    return "budget" if book.steps >= budget else "learner returned"
+    return book.outcome(reason, budget)
