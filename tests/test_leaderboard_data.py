@@ -163,12 +163,12 @@ def test_summary_contents_and_claims_links(tmp_path: Path) -> None:
     assert leaderboard_main(_args(board, db)) == 0
     md, page = (board / "README.md").read_text(), (board / "index.html").read_text()
     head = md.split("## Contents")[0]
-    assert "## Summary" in head and "(#thesis-claims-of-chapter-5)" in head and "(swarm/README.md)" in head
-    assert "## Thesis claims of chapter 5" in md and "| Fig. 5.7 (dense, noise-free) |" in md
+    assert "## Summary" in head and "(#thesis-claims-of-chapters-5-and-6)" in head and "(swarm/README.md)" in head
+    assert "## Thesis claims of chapters 5 and 6" in md and "| Fig. 5.7 (dense, noise-free) |" in md
     ids = set(re.findall(r' id="([^"]+)"', page))
     targets = set(re.findall(r'href="#([^"]+)"', page))
     assert targets and targets <= ids  # every contents / summary link lands on a heading
-    for title in ("Summary", "Thesis claims of chapter 5", "Experiment hole_reacher", "Provenance"):
+    for title in ("Summary", "Thesis claims of chapters 5 and 6", "Experiment hole_reacher", "Provenance"):
         assert anchor(title) in ids
     toc = md.split("## Contents")[1].split("\n## ")[0]
     assert "[Experiment hole_reacher](#experiment-hole_reacher)" in toc
@@ -193,3 +193,27 @@ def test_export_keeps_the_training_curve_between_evaluations(tmp_path: Path) -> 
     assert rows_in_store > 2
     assert sum(len(v) for v in doc["iterations"].values()) == rows_in_store  # short run: every row
     assert lb_data._stride(100) == 1 and lb_data._stride(1000) == 5 and 1000 // lb_data._stride(1000) >= 200
+
+
+def test_fig6_3_claim_needs_learning_and_the_lead_over_cas_more() -> None:
+    def row(algo: str, seed: int, final: float, budget: int = 640) -> dict:
+        return {**_run_row(seed, "h", final), "run_id": f"{algo}{seed}{budget}", "algo": algo, "budget": budget,
+                "experiment": "fig6_3_multi_arm", "task": "four_arms"}  # fmt: skip
+
+    def first(run: dict, value: float) -> list[dict]:
+        return [{"iteration": 0, "mean_return": value}, {"iteration": 9, "mean_return": run["final_mean_return"]}]
+
+    fact = [row("factorized_more", s, 0.6 + 0.01 * s) for s in range(4)]
+    full = [row("cas_more", s, 0.30 + 0.01 * s) for s in range(4)]
+    old = [row("factorized_more", s, 0.0, budget=64) for s in range(4)]  # a smaller budget: not the one checked
+    its = {r["run_id"]: first(r, 0.25) for r in fact + full + old}
+    check = dict((c.source, c) for c in claims.THESIS_CLAIMS)["Fig. 6.3 (4 arms)"].check
+    v = check(build_groups([Source(fact + full + old, its)]))
+    assert v.verdict == claims.HOLDS and "budget 640" in v.budget
+    assert "gain of factorized_more's mean return over its first iteration: 0.365" in v.measured
+    # no learning (final = first): the claim fails even though factorized is ahead
+    flat = {r["run_id"]: first(r, r["final_mean_return"]) for r in fact + full}
+    assert check(build_groups([Source(fact + full, flat)])).verdict == claims.FAILS
+    assert dict((c.source, v) for c, v in claims.evaluate(claims.CHAPTER_6, []))["Fig. 6.3 (8 arms)"].verdict == (
+        claims.NOT_RUN
+    )

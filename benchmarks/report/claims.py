@@ -1,6 +1,7 @@
-"""The thesis's chapter-5 claims, checked against the measured results (the leaderboard's claims table).
+"""The thesis's chapter-5 and chapter-6 claims, checked against the measured results (the claims table).
 
-Each :class:`Claim` names a figure or table of thesis chapter 5, states what the thesis says in one
+Each :class:`Claim` names a figure or table of thesis chapter 5 or 6 (:data:`CHAPTER_5`,
+:data:`CHAPTER_6`, both in :data:`THESIS_CLAIMS`), states what the thesis says in one
 sentence, and checks it on the leaderboard's groups: it returns what was measured (IQM [95 % CI]
 over seeds of final values, with the budget and seed count) and a verdict:
 
@@ -56,10 +57,9 @@ def _est(e: Estimate) -> str:
 
 
 def _group(groups: Sequence[Group], experiment: str, task: str | None = None) -> Group | None:
-    for g in groups:
-        if g.experiment == experiment and (task is None or g.task == task):
-            return g
-    return None
+    """The group of ``experiment`` / ``task``; where it was run at several budgets, the largest one."""
+    found = [g for g in groups if g.experiment == experiment and (task is None or g.task == task)]
+    return max(found, key=lambda g: g.budget) if found else None
 
 
 def final(group: Group, algo: str, key: str, reps: int = 1000) -> Estimate | None:
@@ -152,6 +152,26 @@ def _succeeds_ahead_of_cma_es(experiment: str, threshold: float) -> Callable[[Se
         _level(experiment, experiment, "cas_more", "final_success_rate", threshold, "success rate"),
         _ordered(experiment, experiment, "final_success_rate", "cas_more", ["cma_es"], "success rate"),
     )
+
+
+def _learns(experiment: str, task: str, algo: str) -> Callable[[Sequence[Group]], Verdict]:
+    """Check "``algo`` learns": the final return of the mean minus its first evaluated one, IQM over seeds, > 0."""
+
+    def check(groups: Sequence[Group]) -> Verdict:
+        g = _group(groups, experiment, task)
+        runs = [] if g is None else g.runs.get(algo, [])
+        gains = []
+        for r in runs:
+            first = next((row for row in g.iterations.get(r["run_id"], []) if row.get("mean_return") is not None), None)
+            if first is not None and r.get("final_mean_return") is not None:
+                gains.append(float(r["final_mean_return"]) - float(first["mean_return"]))
+        if g is None or not gains:
+            return Verdict(f"{algo} on {experiment}/{task} not run", NOT_RUN, "" if g is None else g.label())
+        e = iqm_ci({algo: np.asarray(gains)}, reps=1000, seed=0)[algo]
+        verdict = HOLDS if e.low > 0 else NOT_SIGNIFICANT if e.value > 0 else FAILS
+        return Verdict(f"gain of {algo}'s mean return over its first iteration: {_est(e)}", verdict, g.label())
+
+    return check
 
 
 def _table_5_1(groups: Sequence[Group]) -> Verdict:
@@ -262,7 +282,10 @@ CHAPTER_5: tuple[Claim, ...] = (
         "Fig. 5.13",
         "hopper jump: CAS-MORE and MORE-LS solve the task; CMA-ES fails under noise",
         "hopper_jump",
-        _succeeds_ahead_of_cma_es("hopper_jump", 0.5),
+        _all(
+            _succeeds_ahead_of_cma_es("hopper_jump", 0.5),
+            _level("hopper_jump", "hopper_jump", "more_ls", "final_success_rate", 0.5, "success rate"),
+        ),
     ),
     Claim(
         "Table 5.1",
@@ -273,9 +296,31 @@ CHAPTER_5: tuple[Claim, ...] = (
 )
 
 
+F63 = "fig6_3_multi_arm"
+
+
+def _factorized_claim(task: str, arms: int) -> Claim:
+    """Fig. 6.3, one arm count: factorized CAS-MORE learns and ends ahead of CAS-MORE with as few samples."""
+    return Claim(
+        f"Fig. 6.3 ({arms} arms)",
+        "factorized (block-diagonal) CAS-MORE learns with few samples and beats CAS-MORE with the same low "
+        "sample count (checked here; its parity with the full model on many more samples is not run)",
+        F63,
+        _all(
+            _learns(F63, task, "factorized_more"),
+            _ordered(F63, task, "final_mean_return", "factorized_more", ["cas_more"], "return of the mean"),
+        ),
+    )
+
+
+CHAPTER_6: tuple[Claim, ...] = (_factorized_claim("four_arms", 4), _factorized_claim("eight_arms", 8))
+#: every checked claim, in the claims table's order
+THESIS_CLAIMS: tuple[Claim, ...] = CHAPTER_5 + CHAPTER_6
+
+
 def evaluate(claims: Sequence[Claim], groups: Sequence[Group]) -> list[tuple[Claim, Verdict]]:
     """Each claim with its verdict on ``groups``."""
     return [(c, c.check(groups)) for c in claims]
 
 
-__all__ = ["CHAPTER_5", "Claim", "Verdict", "compare", "evaluate", "final", "worst"]
+__all__ = ["CHAPTER_5", "CHAPTER_6", "THESIS_CLAIMS", "Claim", "Verdict", "compare", "evaluate", "final", "worst"]

@@ -174,10 +174,10 @@ def build(
     sections = [intro]
     if not groups:
         intro.paragraphs.append("No finished runs in the store yet.")
-    # the claims table once any chapter-5 experiment is shown (then every claim, run or not)
+    # the claims table once any chapter-5/6 experiment is shown (then every claim, run or not)
     shown = {g.experiment for g in groups}
-    has_ch5 = any(c.experiment in shown for c in claims_mod.CHAPTER_5)
-    verdicts = claims_mod.evaluate(claims_mod.CHAPTER_5, groups) if has_ch5 else []
+    has_claims = any(c.experiment in shown for c in claims_mod.THESIS_CLAIMS)
+    verdicts = claims_mod.evaluate(claims_mod.THESIS_CLAIMS, groups) if has_claims else []
     summary = summary_section(groups, experiments or {}, verdicts, out_dir)
     sections.append(summary)
     if verdicts:
@@ -299,14 +299,14 @@ def _final_mean(g: Group, algo: str) -> float | None:
     return v
 
 
-CLAIMS_TITLE = "Thesis claims of chapter 5"
+CLAIMS_TITLE = "Thesis claims of chapters 5 and 6"
 
 
 def claims_section(verdicts: Sequence[tuple[claims_mod.Claim, claims_mod.Verdict]]) -> Section:
-    """The claims table: each chapter-5 claim, what we measured (with its budget), whether it holds."""
+    """The claims table: each chapter-5/6 claim, what we measured (with its budget), whether it holds."""
     s = Section(CLAIMS_TITLE, level=2)
     s.paragraphs.append(
-        "Each claim of thesis chapter 5 checked on the results below: IQM [95 % CI] over seeds of the final "
+        "Each claim of thesis chapters 5 and 6 checked on the results below: IQM [95 % CI] over seeds of the final "
         "values; *holds* = ordered as claimed with non-overlapping CIs (or the stated level reached), "
         "*not significant* = the CIs overlap, *does not hold* = the opposite order with non-overlapping CIs "
         "(or the stated level missed), "
@@ -316,7 +316,7 @@ def claims_section(verdicts: Sequence[tuple[claims_mod.Claim, claims_mod.Verdict
     rows = [[c.source, c.statement, v.measured, v.budget or "–", v.verdict] for c, v in verdicts]
     s.tables.append(
         Table(
-            "thesis chapter-5 claims against the measured results",
+            "thesis chapter-5 and chapter-6 claims against the measured results",
             ["source", "claim", "measured", "budget", "holds?"],
             rows,
         )
