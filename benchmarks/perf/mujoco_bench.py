@@ -3,8 +3,8 @@
 Each task is compared with a reference measured in the same run: the same episode simulated the
 way fancy_gym does it — one ``MjData``, a Python loop over control steps computing the PD torque
 in numpy (:class:`episodic_envs.controllers.PDController`, sample-and-hold) and calling
-``mj_step`` once per physics step from Python. The table also lists fancy_gym's published
-per-episode times on this machine class (REFERENCE.md) and our speed-up over their fastest value.
+``mj_step`` once per physics step from Python. fancy_gym itself is measured against ours in one run
+by :mod:`benchmarks.perf.fancy_gym_anchor` (it needs its own venv).
 
 Run ``python -m benchmarks.perf.mujoco_bench`` (or ``python benchmarks/perf/mujoco_bench.py``);
 ``--reps`` repeats each measurement (best of), ``--k`` sets the batch size.
@@ -29,11 +29,7 @@ from episodic_envs import mujoco_core as mc  # noqa: E402
 from episodic_envs.controllers import PDController  # noqa: E402
 from episodic_envs.mujoco_model import MujocoModel  # noqa: E402
 
-TASKS = {
-    "pszoo/TableTennisProMP-v0": (66.0, 96.0),
-    "pszoo/BeerPongProMP-v0": (113.0, 190.0),
-    "pszoo/HopperJumpProMP-v0": (100.0, 150.0),
-}
+TASKS = ("pszoo/TableTennisProMP-v0", "pszoo/BeerPongProMP-v0", "pszoo/HopperJumpProMP-v0")
 
 
 def reference_episode(task: MujocoModel, model: mujoco.MjModel, params: np.ndarray, seed: int) -> float:
@@ -117,19 +113,14 @@ def main(argv: list[str] | None = None) -> int:
         f"MuJoCo {mujoco.__version__}, {os.cpu_count()} CPUs (load {load:.1f}), K={args.k}, best of {args.reps}; "
         "wall ms per episode (CPU ms per episode, all threads, in brackets)\n"
     )
-    print(
-        f"| task | threads | ref. loop | K=1 | K={args.k} | K={args.k} ep/s | vs ref. K=1 / K={args.k} (wall) | "
-        f"fancy_gym | vs fancy_gym K={args.k} wall (CPU) |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print(f"| task | threads | ref. loop | K=1 | K={args.k} | K={args.k} ep/s | vs ref. K=1 / K={args.k} (wall) |")
+    print("|---|---|---|---|---|---|---|")
     for task_id in args.tasks:
         r = bench(task_id, args.k, args.reps, args.n_ref)
-        lo, hi = TASKS[task_id]
         print(
             f"| {task_id.split('/')[1]} | {r['threads']} | {1e3 * r['ref']:.1f} ({1e3 * r['cref']:.1f}) | "
             f"{1e3 * r['k1']:.1f} ({1e3 * r['c1']:.1f}) | {1e3 * r['kk']:.2f} ({1e3 * r['ck']:.2f}) | "
-            f"{1 / r['kk']:.0f} | {r['ref'] / r['k1']:.1f}x / {r['ref'] / r['kk']:.1f}x | {lo:.0f}-{hi:.0f} | "
-            f"{lo / (1e3 * r['kk']):.1f}x ({lo / (1e3 * r['ck']):.1f}x) |",
+            f"{1 / r['kk']:.0f} | {r['ref'] / r['k1']:.1f}x / {r['ref'] / r['kk']:.1f}x |",
             flush=True,
         )
     return 0
