@@ -199,3 +199,38 @@ def test_a_crashing_optimizer_ends_only_its_run(tmp_path, capsys, monkeypatch):
     assert len(rows) == 2 * 51  # both instances still have their rows
     first = [r for r in rows if r["instance"] == 1]
     assert first[0]["evals"] < math.inf and first[-1]["evals"] == math.inf  # early hits kept, then stopped
+
+
+@pytest.mark.usefixtures("coco")
+def test_the_track_runs_through_the_runner_into_the_store(tmp_path):
+    """Every problem of every algorithm is one runner run (protocol "coco") in the store; summary.csv
+    is derived from the stored first hits; a rerun of an algorithm replaces its runs, others stay."""
+    import json
+
+    from benchmarks.runner.store import Store
+
+    db = tmp_path / "shared.sqlite"
+    bbob.run(tiny(), tmp_path / "out", db=db)
+    assert (tmp_path / "exdata" / "cma_es").is_dir()  # the observer data lies beside the store
+    with Store(db) as store:
+        runs = store.runs("bbob")
+        assert sorted({r["algo"] for r in runs}) == ["cma_es", "pycma"] and len(runs) == 2 * 2 * 2
+        assert {r["task_id"] for r in runs} == {"bbob/f1-d2-i1", "bbob/f1-d2-i2", "bbob/f8-d2-i1", "bbob/f8-d2-i2"}
+        assert all(json.loads(r["config_json"])["protocol"] == "coco" and r["budget"] == 300 for r in runs)
+        frame = bbob.store_frame(store)
+    csv_rows = read_rows(tmp_path / "out" / "summary.csv")
+    assert len(csv_rows) == len(frame) == 2 * 2 * 2 * 51
+    bbob.run(tiny(algos=("cma_es",), functions=(1,)), tmp_path / "out", db=db)
+    with Store(db) as store:
+        runs = store.runs("bbob")
+    assert sum(r["algo"] == "cma_es" for r in runs) == 2 and sum(r["algo"] == "pycma" for r in runs) == 4
+
+
+def test_the_default_protocol_keeps_the_run_hashes():
+    """The trial protocol field enters a run's settings only when it is not the default."""
+    from dataclasses import replace
+
+    specs = bbob.trial_specs(AlgoEntry("cma_es"), tiny(functions=(1,), instances=(1,)))
+    assert specs[0].protocol == "coco" and specs[0].settings()["protocol"] == "coco"
+    plain = replace(specs[0], protocol="")
+    assert "protocol" not in plain.settings() and plain.config_hash != specs[0].config_hash

@@ -21,6 +21,7 @@ first reached, evaluation by evaluation.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
@@ -119,19 +120,30 @@ def task_entries() -> Iterator[TaskEntry]:
                 yield TaskEntry(task_id(f, d, i), ENTRY_POINT, kwargs, f"COCO bbob f{f} ({name}), {d}-D, instance {i}")
 
 
-def problem(function: int, dim: int, instance: int) -> Any:
-    """A fresh, unobserved ``cocoex`` problem (free it with ``.free()``)."""
+def problem_suite(function: int, dim: int, instance: int) -> tuple[Any, Any]:
+    """``(suite, problem)``: a fresh, unobserved ``cocoex`` problem and the suite that owns it — keep
+    the suite referenced while the problem is used (a problem outliving its suite is freed memory)."""
     import cocoex
 
     suite = cocoex.Suite("bbob", "", f"function_indices:{function} dimensions:{dim} instance_indices:{instance}")
-    return suite.get_problem_by_function_dimension_instance(function, dim, instance)
+    return suite, suite.get_problem_by_function_dimension_instance(function, dim, instance)
+
+
+@contextlib.contextmanager
+def open_problem(function: int, dim: int, instance: int) -> Iterator[Any]:
+    """A fresh, unobserved ``cocoex`` problem for the ``with`` block, freed at its end."""
+    suite, p = problem_suite(function, dim, instance)
+    try:
+        yield p
+    finally:
+        p.free()
+        del suite
 
 
 def optimal_value(function: int, dim: int, instance: int) -> float:
     """``f_opt`` of a problem, from an unobserved copy: cocoex writes ``x_opt`` to a file in the
     working directory, so that happens in a temporary one."""
-    p = problem(function, dim, instance)
-    try:
+    with open_problem(function, dim, instance) as p:
         with _CHDIR_LOCK, tempfile.TemporaryDirectory() as tmp:
             cwd = os.getcwd()
             os.chdir(tmp)
@@ -141,8 +153,6 @@ def optimal_value(function: int, dim: int, instance: int) -> float:
             finally:
                 os.chdir(cwd)
         return float(p(x_opt))
-    finally:
-        p.free()
 
 
 class TargetTracker:
@@ -192,7 +202,7 @@ class BBOBTask:
         self.function, self.dim, self.instance = int(function), int(dim), int(instance)
         self.id = task_id(function, dim, instance)
         parse_id(self.id)
-        self.problem = problem(self.function, self.dim, self.instance)
+        self._suite, self.problem = problem_suite(self.function, self.dim, self.instance)
         self.default_x0 = np.asarray(self.problem.initial_solution, dtype=np.float64)
         self.f_opt = optimal_value(self.function, self.dim, self.instance)
 

@@ -2,10 +2,10 @@
 
 Columns :data:`CSV_COLUMNS` = ``algo,function,dim,instance,target,evals``: ``target`` one of
 :data:`~benchmarks.bbob.suite.TARGETS`, ``evals`` the evaluations until it was first reached
-(``inf`` if never). Written as ``summary.csv`` by ``pszoo bbob`` and read here — the one reader
-of that file (the leaderboard's ECDFs use :func:`read_frame`). :func:`frame_from_runs` gives the
-same table for BBOB runs of the runner (``pszoo bench``), from the first hits the black-box protocol
-stores in a run's last row (``extra["target_hits"]``).
+(``inf`` if never). ``pszoo bbob`` writes it as ``summary.csv`` from its runs in the store; it is
+read here — the one reader of that file (the leaderboard's ECDFs use :func:`read_frame`).
+:func:`frame_from_runs` builds the table from runner runs (the track's, and ``pszoo bench``'s BBOB
+runs), from the first hits the protocols store in a run's last row (``extra["target_hits"]``).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import csv
 import math
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -25,23 +25,16 @@ from benchmarks.bbob.suite import TARGETS, parse_id
 CSV_COLUMNS = ("algo", "function", "dim", "instance", "target", "evals")
 
 
-def write_summary(path: Path, rows: Iterable[Sequence[Any]], replace_algos: Sequence[str]) -> None:
-    """Write ``path`` (atomically), keeping the rows of algorithms not in ``replace_algos``."""
-    kept: list[list[str]] = []
-    if path.exists():
-        with open(path, newline="") as fh:
-            reader = csv.reader(fh)
-            header = next(reader, None)
-            if header and tuple(header) == CSV_COLUMNS:
-                kept = [r for r in reader if r and r[0] not in set(replace_algos)]
+def write_summary(path: Path, frame: pd.DataFrame) -> None:
+    """Write the summary table ``frame`` (columns :data:`CSV_COLUMNS`) to ``path``, atomically."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".csv.tmp")
     with open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(CSV_COLUMNS)
-        w.writerows(kept)
-        for algo, f_id, dim, inst, target, evals in rows:
-            w.writerow([algo, f_id, dim, inst, f"{target:.10g}", "inf" if math.isinf(evals) else int(evals)])
+        for algo, f_id, dim, inst, target, evals in frame[list(CSV_COLUMNS)].itertuples(index=False):
+            runtime = "inf" if math.isinf(evals) else int(evals)
+            w.writerow([algo, int(f_id), int(dim), int(inst), f"{target:.10g}", runtime])
     tmp.replace(path)
 
 

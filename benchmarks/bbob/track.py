@@ -29,13 +29,14 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import os
 import shutil
 import sys
 import time
 import warnings
 import zlib
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -43,10 +44,14 @@ from typing import Any
 import numpy as np
 import yaml
 
-from benchmarks.bbob.suite import INSTANCES, TARGETS, TargetTracker, optimal_value
-from benchmarks.bbob.summary import write_summary
+from benchmarks.bbob.suite import INSTANCES, TARGETS, TargetTracker, open_problem, optimal_value, parse_id, task_id
+from benchmarks.bbob.summary import frame_from_runs, write_summary
+from benchmarks.runner.trial import EXDATA_DIR
 
 REFERENCES = ("pycma", "pycma_bipop")
+#: the store's experiment name of the track's runs, and the store's file name under ``--out``
+EXPERIMENT = "bbob"
+DEFAULT_DB_NAME = "bbob.sqlite"
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "bbob_configs"
 
 
@@ -156,8 +161,10 @@ class _Done(Exception):
     """Raised by the tracked objective when the budget is used up or the final target is hit."""
 
 
-def _run_zoo(entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, tracker: TargetTracker, seed: int):
-    """A registered optimizer with restarts, until the tracker says done."""
+def _run_zoo(
+    entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, tracker: TargetTracker, seed: int
+) -> int:
+    """A registered optimizer with restarts, until the tracker says done; returns the number of restarts."""
     from algos.base import Minimize
     from algos.meta_optimizers import Restart, UniformX0
 
@@ -188,10 +195,14 @@ def _run_zoo(entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, tra
         if len(opt.optimizer.restarts) > n_restarts:
             n_restarts = len(opt.optimizer.restarts)
             observer.signal_restart(problem)
+    return n_restarts
 
 
-def _run_pycma(entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, tracker: TargetTracker, seed: int):
-    """pycma's own ``fmin2`` with IPOP or BIPOP restarts (the reference), global RNG state isolated."""
+def _run_pycma(
+    entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, tracker: TargetTracker, seed: int
+) -> int:
+    """pycma's own ``fmin2`` with IPOP or BIPOP restarts (the reference), global RNG state isolated;
+    returns the number of restarts."""
     import cma
 
     n = problem.dimension
@@ -209,10 +220,12 @@ def _run_pycma(entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, t
         "maxfevals": tracker.budget, "ftarget": tracker.f_opt + cfg.target, **entry.hyper,
     }  # fmt: skip
     last_es: list[Any] = []
+    restarts = [0]
 
     def on_iteration(es: Any) -> None:
         if last_es and es is not last_es[0]:
             observer.signal_restart(problem)
+            restarts[0] += 1
         last_es[:] = [es]
 
     state = np.random.get_state()
@@ -225,6 +238,7 @@ def _run_pycma(entry: AlgoEntry, cfg: BBOBConfig, problem: Any, observer: Any, t
         pass
     finally:
         np.random.set_state(state)
+    return restarts[0]
 
 
 @contextlib.contextmanager
@@ -244,60 +258,111 @@ def _run_seed(cfg_seed: int, tag: str, function: int, dim: int, instance: int) -
     return int(np.random.SeedSequence([cfg_seed, tag_code, function, dim, instance]).generate_state(1)[0])
 
 
-def run_algorithm(entry: AlgoEntry, cfg: BBOBConfig, out: Path, progress: bool = False) -> list[tuple]:
-    """Run one algorithm on every selected problem; returns the CSV rows. Writes ``out/exdata/<tag>``."""
+def trial_specs(entry: AlgoEntry, cfg: BBOBConfig, experiment: str = EXPERIMENT) -> list[Any]:
+    """One runner trial (``protocol="coco"``) per selected problem for ``entry``, in COCO's suite order."""
+    from benchmarks.runner.grid import TrialSpec
+
+    settings = {
+        "algorithm": dict(entry.hyper), "restarts": cfg.restarts, "x0_range": cfg.x0_range, "target": cfg.target,
+    }  # fmt: skip
+    origin = {"task": "builtin", "algo": "pycma reference" if entry.name in REFERENCES else _algo_origin(entry.name)}
+    return [
+        TrialSpec(
+            experiment=experiment, task=task_id(f, d, i), task_id=task_id(f, d, i), algo=entry.tag,
+            algo_name=entry.name, kind="blackbox", seed=cfg.seed, budget=int(cfg.budget_multiplier * d),
+            sigma0=cfg.sigma0, x0=None, hyper=settings, task_kwargs={}, eval_every=1, eval_episodes=1,
+            origin=origin, protocol="coco",
+        )  # fmt: skip
+        for d in cfg.dimensions
+        for f in cfg.functions
+        for i in cfg.instances
+    ]
+
+
+def _algo_origin(name: str) -> str:
+    import registry
+
+    return registry.algo_spec(name).origin  # unknown names fail before any output is written
+
+
+def _check_algorithm(entry: AlgoEntry) -> None:
+    """Fail before any output for an unknown optimizer or hyper-parameter (``KeyError`` / ``TypeError``)."""
+    if entry.name in REFERENCES:
+        return
+    import registry
+
+    registry.make_optimizer(entry.name, 2, x0=np.zeros(2), sigma0=1.0, seed=0, **entry.hyper)
+
+
+_OBSERVERS: dict[tuple[str, str], Any] = {}
+
+
+def _observer(out: Path, tag: str) -> Any:
+    """The algorithm's COCO observer for ``out/exdata/<tag>``, kept for all its trials in this process."""
     import cocoex
 
-    out = Path(out).resolve()
-    rows: list[tuple] = []
-    runner = _run_pycma if entry.name in REFERENCES else _run_zoo
-    if runner is _run_zoo:
-        import registry
-
-        registry.algo_spec(entry.name)  # unknown names fail before any output is written
-    with working_directory(out):
+    key = (str(out), tag)
+    if key not in _OBSERVERS:
         cocoex.log_level("warning")
-        folder = Path("exdata") / entry.tag
-        if folder.exists():
-            shutil.rmtree(folder)
-        sel = (
-            f"function_indices:{','.join(map(str, cfg.functions))} "
-            f"dimensions:{','.join(map(str, cfg.dimensions))} "
-            f"instance_indices:{','.join(map(str, cfg.instances))}"
-        )
-        suite = cocoex.Suite(cfg.suite, "", sel)
-        observer = cocoex.Observer(cfg.suite, f"result_folder:{entry.tag} algorithm_name:{entry.tag}")
-        t0 = time.perf_counter()
-        for problem in suite:
-            f_id, dim, inst = int(problem.id_function), int(problem.dimension), int(problem.id_instance)
-            f_opt = optimal_value(f_id, dim, inst)
-            problem.observe_with(observer)
-            tracker = TargetTracker(f_opt, int(cfg.budget_multiplier * dim), cfg.target)
-            try:
-                runner(entry, cfg, problem, observer, tracker, _run_seed(cfg.seed, entry.tag, f_id, dim, inst))
-            except (ImportError, KeyError, TypeError):
-                raise  # configuration errors: unknown algorithm or hyper-parameter
-            except Exception as exc:  # an optimizer failure ends this run only; its first hits are kept
-                print(f"pszoo bbob: {entry.tag} on {problem.id} failed after {tracker.evals} evaluations: {exc!r}",
-                      file=sys.stderr)  # fmt: skip
-            finally:
-                problem.free()
-            rows.extend((entry.tag, f_id, dim, inst, float(t), e) for t, e in zip(TARGETS, tracker.hit))
-            if progress:
-                print(
-                    f"  {entry.tag:<14} f{f_id:<2} {dim:>2}-D i{inst:<2} evals {tracker.evals:>8} "
-                    f"best {tracker.best:9.2e}  ({time.perf_counter() - t0:6.1f} s)",
-                    flush=True,
-                )
-    return rows
+        _OBSERVERS[key] = cocoex.Observer("bbob", f"result_folder:{tag} algorithm_name:{tag}")
+    return _OBSERVERS[key]
 
 
-def postprocess(out: Path, tags: Sequence[str]) -> Path:
-    """``cocopp`` on the local ``exdata/<tag>`` folders (no downloads); figures under ``out/ppdata``."""
+def _close_observers() -> None:
+    """Let the observers go (cocoex finalises an observer's files when it is garbage-collected)."""
+    _OBSERVERS.clear()
+
+
+def run_trial(spec: Mapping[str, Any], rows: list[dict[str, Any]]) -> str:
+    """Run one ``coco``-protocol trial (the runner calls this): the thesis protocol on one problem, with
+    the algorithm's observer writing ``exdata/<algo>/`` beside the store. One row: evaluations used,
+    the best precision (``-(f - f_opt)`` as the returns), ``extra["target_hits"]`` (evaluations to each
+    of the 51 targets, ``None`` = never) and the number of restarts. An optimizer that fails ends its
+    run only (stop reason ``error: ...``; its first hits are kept)."""
+    function, dim, instance = parse_id(spec["task_id"])
+    settings = spec["hyper"]
+    entry = AlgoEntry(spec["algo_name"], dict(settings["algorithm"]), spec["algo"])
+    cfg = BBOBConfig(
+        algorithms=(entry,), restarts=settings["restarts"], sigma0=float(spec["sigma0"]),
+        x0_range=float(settings["x0_range"]), target=float(settings["target"]), seed=int(spec["seed"]),
+    )  # fmt: skip
+    out = Path(spec["exdata_dir"]).resolve().parent
+    t0 = time.perf_counter()
+    reason = ""
+    tracker = TargetTracker(optimal_value(function, dim, instance), int(spec["budget"]), cfg.target)
+    with working_directory(out), open_problem(function, dim, instance) as problem:
+        observer = _observer(out, entry.tag)
+        problem.observe_with(observer)
+        runner = _run_pycma if entry.name in REFERENCES else _run_zoo
+        try:
+            seed = _run_seed(cfg.seed, entry.tag, function, dim, instance)
+            restarts = runner(entry, cfg, problem, observer, tracker, seed)
+        except (ImportError, KeyError, TypeError):
+            raise  # configuration errors: unknown algorithm or hyper-parameter
+        except Exception as exc:  # an optimizer failure ends this run only; its first hits are kept
+            print(f"pszoo bbob: {entry.tag} on {spec['task_id']} failed after {tracker.evals} evaluations: {exc!r}",
+                  file=sys.stderr)  # fmt: skip
+            reason, restarts = f"error: {exc!r}", None
+    best = tracker.best if np.isfinite(tracker.best) else None
+    wall = time.perf_counter() - t0
+    rows.append({
+        "iteration": 0, "evaluations": tracker.evals, "wall_time": wall, "opt_time": wall,
+        "sample_return": None if best is None else -max(best, 0.0), "sample_return_max": None,
+        "success_rate": None if best is None else float(best <= cfg.target), "collision_rate": None,
+        "mean_return": None if best is None else -max(best, 0.0), "mean_success": None, "mean_collision": None,
+        "extra": {"target_hits": [None if math.isinf(h) else int(h) for h in tracker.hit], "restarts": restarts},
+    })  # fmt: skip
+    return reason or ("target" if best is not None and best <= cfg.target else "budget")
+
+
+def postprocess(out: Path, tags: Sequence[str], exdata: Path | None = None) -> Path:
+    """``cocopp`` on the local ``exdata/<tag>`` folders (no downloads; default ``out/exdata``);
+    figures under ``out/ppdata``."""
     out = Path(out).resolve()
-    folders = [str(out / "exdata" / t) for t in tags if (out / "exdata" / t).is_dir()]
+    exdata = out / EXDATA_DIR if exdata is None else Path(exdata)
+    folders = [str(exdata / t) for t in tags if (exdata / t).is_dir()]
     if not folders:
-        raise FileNotFoundError(f"no exdata folders for {list(tags)} under {out / 'exdata'}")
+        raise FileNotFoundError(f"no exdata folders for {list(tags)} under {exdata}")
     os.environ.setdefault("MPLBACKEND", "Agg")
     if (out / "ppdata").is_dir():  # cocopp names its sub-folder after the algorithms and the time: keep one
         shutil.rmtree(out / "ppdata")
@@ -310,32 +375,67 @@ def postprocess(out: Path, tags: Sequence[str]) -> Path:
     return out / "ppdata"
 
 
-def run(cfg: BBOBConfig, out: str | os.PathLike[str], progress: bool = False) -> Path:
-    """Run every algorithm of ``cfg``; writes ``summary.csv`` (and ``ppdata/`` if ``cfg.postprocess``)."""
+def run(
+    cfg: BBOBConfig, out: str | os.PathLike[str], progress: bool = False, db: str | os.PathLike[str] | None = None,
+    experiment: str = EXPERIMENT,
+) -> Path:
+    """Run every algorithm of ``cfg`` through the runner into the store ``db`` (default
+    ``out/bbob.sqlite``), then write ``out/summary.csv`` from the store (and ``out/ppdata/`` if
+    ``cfg.postprocess``). An algorithm run again replaces its runs (and its ``exdata/<algo>``); the
+    other algorithms' runs stay."""
+    from benchmarks.runner.executors import LocalExecutor
+    from benchmarks.runner.runner import run_grid
+    from benchmarks.runner.store import Store
+
     out = Path(out).resolve()
-    rows: list[tuple] = []
+    db_path = Path(db).resolve() if db is not None else out / DEFAULT_DB_NAME
+    exdata = db_path.parent / EXDATA_DIR
+    out.mkdir(parents=True, exist_ok=True)
     ran: list[str] = []
-    for entry in cfg.algorithms:
-        try:
+    with Store(db_path) as store:
+        for entry in cfg.algorithms:
+            try:
+                _check_algorithm(entry)
+                specs = trial_specs(entry, cfg, experiment)
+            except (ImportError, KeyError) as exc:
+                if not cfg.skip_unavailable:
+                    raise
+                print(f"pszoo bbob: skipping {entry.tag!r}: {exc!r}", file=sys.stderr)
+                continue
             if progress:
                 print(f"{entry.tag}:", flush=True)
-            rows.extend(run_algorithm(entry, cfg, out, progress=progress))
+            if (exdata / entry.tag).exists():
+                shutil.rmtree(exdata / entry.tag)
+            store.delete_runs(experiment, entry.tag, keep=[s.run_id for s in specs])
+            try:
+                report = run_grid(specs, store, LocalExecutor(1), progress=progress, rerun=True)
+            finally:
+                _close_observers()
+            for label, err in report.failed:
+                print(f"pszoo bbob: {label} failed: {err}", file=sys.stderr)
             ran.append(entry.tag)
-        except (ImportError, KeyError) as exc:
-            if not cfg.skip_unavailable:
-                raise
-            print(f"pszoo bbob: skipping {entry.tag!r}: {exc!r}", file=sys.stderr)
-        write_summary(out / "summary.csv", rows, ran)
+            write_summary(out / "summary.csv", store_frame(store, experiment))
     if cfg.postprocess and ran:
-        postprocess(out, ran)
+        postprocess(out, ran, exdata)
     return out / "summary.csv"
 
 
+def store_frame(store: Any, experiment: str = EXPERIMENT) -> Any:
+    """The summary table of the experiment's finished runs in ``store``, in a stable order."""
+    runs = store.runs(experiment)
+    its = store.iterations([r["run_id"] for r in runs])
+    df = frame_from_runs((r["algo"], r["task_id"], its[r["run_id"]][-1]["extra"]) for r in runs if its[r["run_id"]])
+    order = {t: k for k, t in enumerate(TARGETS)}
+    df["_k"] = [order.get(t, k) for k, t in enumerate(df["target"])]
+    return df.sort_values(["algo", "function", "dim", "instance", "_k"], kind="stable").drop(columns="_k")
+
+
 def bbob_main(argv: Sequence[str]) -> int:
-    """``pszoo bbob CONFIG [--out DIR] [--algos a,b] [--budget-multiplier M] [--[no-]postprocess]``."""
+    """``pszoo bbob CONFIG [--out DIR] [--db PATH] [--algos a,b] [--budget-multiplier M] [--[no-]postprocess]``."""
     p = argparse.ArgumentParser(prog="pszoo bbob", description="run optimizers on the COCO bbob suite")
     p.add_argument("config", help="YAML file or shipped name (smoke, full)")
     p.add_argument("--out", default="results/bbob", help="output folder (exdata/, summary.csv, ppdata/)")
+    p.add_argument("--db", default=None, help=f"results store (default OUT/{DEFAULT_DB_NAME}; exdata/ beside it)")
     p.add_argument("--algos", default=None, help="comma-separated subset/override of the config's algorithms")
     p.add_argument("--functions", default=None, help="comma-separated function ids, e.g. 1,2,8")
     p.add_argument("--dimensions", default=None, help="comma-separated dimensions")
@@ -360,7 +460,7 @@ def bbob_main(argv: Sequence[str]) -> int:
         over["postprocess"] = args.postprocess
     if over:
         cfg = BBOBConfig(**{**{f.name: getattr(cfg, f.name) for f in fields(cfg)}, **over})
-    path = run(cfg, args.out, progress=not args.quiet)
+    path = run(cfg, args.out, progress=not args.quiet, db=args.db)
     print(f"wrote {path}")
     return 0
 

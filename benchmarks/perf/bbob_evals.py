@@ -25,7 +25,7 @@ if __package__ in (None, ""):  # run as a plain script: make the repository impo
 import numpy as np
 
 import registry
-from benchmarks.bbob.suite import FUNCTIONS, optimal_value, problem
+from benchmarks.bbob.suite import FUNCTIONS, optimal_value, problem_suite
 
 
 def run_one(algo: str, function: int, dim: int, seed: int, budget: int, target: float = 1e-8) -> tuple[float, float]:
@@ -34,7 +34,7 @@ def run_one(algo: str, function: int, dim: int, seed: int, budget: int, target: 
 
     cocoex.log_level("warning")
     f_opt = optimal_value(function, dim, 1)
-    prob = problem(function, dim, 1)
+    _suite, prob = problem_suite(function, dim, 1)  # the suite owns the problem: keep it referenced
     x0 = np.random.default_rng(seed).uniform(-4, 4, dim)
     evals, best = 0, np.inf
     try:

@@ -42,6 +42,9 @@ class TrialSpec:
     imports: tuple[str, ...] = field(default_factory=tuple)
     origin: Mapping[str, Any] = field(default_factory=dict)
     allow_override: tuple[str, ...] = field(default_factory=tuple)
+    #: the trial protocol: ``""`` = the kind's own (black-box / step-based), ``"coco"`` = the BBOB
+    #: track's (restarts, pycma references, COCO observer output; :mod:`benchmarks.bbob.track`)
+    protocol: str = ""
 
     @property
     def budget_unit(self) -> str:
@@ -55,6 +58,8 @@ class TrialSpec:
             d.pop(k)
         if self.origin.get("replaces_builtin"):
             d["origin"] = dict(self.origin)
+        if not self.protocol:  # the default protocol leaves the hashes of all earlier runs unchanged
+            d.pop("protocol")
         return d
 
     @property

@@ -471,6 +471,20 @@ class Store:
             for r in rows
         }
 
+    def delete_runs(self, experiment: str, algo: str, keep: Iterable[str] = ()) -> int:
+        """Delete the runs of the algorithm label ``algo`` in ``experiment`` (with their iterations and
+        claims), except the run ids in ``keep``; returns how many were deleted."""
+        kept = set(keep)
+        with self.transaction() as conn:
+            ids = [
+                r[0]
+                for r in conn.execute("SELECT run_id FROM runs WHERE experiment=? AND algo=?", (experiment, algo))
+                if r[0] not in kept
+            ]
+            for table in ("iterations", "claims", "runs"):
+                conn.executemany(f"DELETE FROM {table} WHERE run_id=?", [(i,) for i in ids])
+        return len(ids)
+
     def runs(self, experiment: str | None = None, status: str | None = "done") -> list[dict[str, Any]]:
         """Run rows as dicts, optionally filtered by experiment and status."""
         q, args = "SELECT * FROM runs WHERE 1=1", []

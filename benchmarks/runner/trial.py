@@ -24,6 +24,8 @@ from typing import Any
 
 #: folder of the trained-policy checkpoints, beside the results database
 CHECKPOINT_DIR = "checkpoints"
+#: folder of the COCO observer data of ``coco``-protocol trials (``exdata/<algo>/``), beside the database
+EXDATA_DIR = "exdata"
 
 
 def checkpoint_dir(store_path: str | Path) -> Path:
@@ -38,6 +40,8 @@ def trial_payload(spec: Any, store_path: str | Path | None = None) -> dict[str, 
     payload["run_id"] = spec.run_id
     if store_path is not None:
         payload["checkpoint_dir"] = str(checkpoint_dir(store_path))
+        if spec.protocol == "coco":
+            payload["exdata_dir"] = str(Path(store_path).resolve().parent / EXDATA_DIR)
     return payload
 
 
@@ -93,6 +97,10 @@ def _run(spec: dict[str, Any], rows: list[dict[str, Any]]) -> tuple[str, bool]:
     from benchmarks.runner.tasks import initial_distribution, make_task
 
     import_plugins(spec.get("imports", ()), allow_override=spec.get("allow_override", ()))
+    if spec.get("protocol") == "coco":
+        from benchmarks.bbob.track import run_trial
+
+        return run_trial(spec, rows), False
     seed = int(spec["seed"])
     common = dict(seed=seed, budget=int(spec["budget"]), eval_every=int(spec["eval_every"]))
     common["eval_episodes"] = int(spec["eval_episodes"])
