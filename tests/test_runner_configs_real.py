@@ -35,7 +35,7 @@ ALL_EPISODIC = {"cma_es", "xnes", "more", "more_ls", "cas_more", "bbrl_ppo", "bb
     [
         ("hole_reacher", {"cas_more", "more", "more_ls", "cma_es"}),  # the optimizers Fig. 5.7 shows
         ("hole_reacher_bbrl", {"bbrl_ppo", "bbrl_trpl"}),  # BBRL on the same tasks, its own (costly) grid
-        ("table_tennis", ALL_EPISODIC),
+        ("table_tennis", ALL_EPISODIC | {"cas_more_eps_bbo"}),  # + CAS-MORE with Table B.1 trust regions
         ("beerpong", ALL_EPISODIC),
         ("hopper_jump", ALL_EPISODIC),
     ],
