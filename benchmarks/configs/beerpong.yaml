@@ -3,11 +3,14 @@
 # Algorithms and hyper-parameters as in hole_reacher.yaml (thesis 5.5.2, Tables B.1/B.2): 64
 # samples per iteration, MORE family with the episodic preset, BBRL with Table B.2, initial std 1.0,
 # initial mean 0.
-# REDUCED for 2 cores: 3 seeds (thesis: 20) and 100 iterations = 6 400 episodes per run; the mean is
-# evaluated on 16 episodes every 5th iteration (and at the end).
+# REDUCED for the shared 2-core machine (5 engineers, load 7-9, 2026-12-17): 2 seeds (thesis: 20),
+# 100 iterations = 6,400 episodes per run, and of the optimizers only CAS-MORE, MORE-LS and
+# CMA-ES were run (`--algos cas_more more_ls cma_es`): MORE (least-squares surrogate here) coincides
+# with MORE-LS up to round-off (README deviations), xNES and BBRL did not fit the slot. The mean is
+# evaluated on 16 episodes every 5th iteration (and at the end). RESULTS: running (2026-12-17 16:00 UTC), see the leaderboard.
 name: beerpong
 description: thesis Fig. 5.11 — WAM throw, one bounce then cup, release velocity noisy, 12 parameters (App. B.5.3)
-seeds: 3
+seeds: 2
 budget: 6400                       # episodes per run = 100 iterations x 64
 eval: {every: 5, episodes: 16}
 tasks:
