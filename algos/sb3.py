@@ -15,12 +15,20 @@ Requires ``stable-baselines3`` and ``sb3-contrib`` (extra ``[sb3]``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import torch
 from gymnasium import spaces
+from sb3_contrib import TRPO
+from stable_baselines3 import PPO
+from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.policies import MultiInputActorCriticPolicy
+from stable_baselines3.common.preprocessing import preprocess_obs
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
+from torch.distributions import Normal
 
 from algos.policies.pooling import SetEmbedding, normc_
 
@@ -59,13 +67,131 @@ class SetEmbeddingExtractor(BaseFeaturesExtractor):
         self.embed_evaders = SetEmbedding(int(sp["evaders"].shape[-1]), features, pooling, alpha, g) if has_ev else None
         self.has_local = local > 0
 
-    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        parts = [self.embed(observations["neighbors"], observations["mask"])]
+    def sets(self) -> list[tuple[str, str, SetEmbedding]]:
+        """``(rows key, mask key, embedding)`` of every set this extractor pools."""
+        out = [("neighbors", "mask", self.embed)]
         if self.embed_evaders is not None:
-            parts.append(self.embed_evaders(observations["evaders"], observations["evader_mask"]))
+            out.append(("evaders", "evader_mask", self.embed_evaders))
+        return out
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        parts = [emb(observations[rows], observations[mask]) for rows, mask, emb in self.sets()]
         if self.has_local:
             parts.append(observations["local"])
         return torch.cat(parts, dim=-1)
+
+
+def _mean_weights(mask: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+    """``(B, K)`` mask -> ``(B, 1, K)`` weights ``m / max(sum m, 1)`` of the masked mean."""
+    m = (mask > 0.5).to(dtype)
+    return (m / m.sum(dim=-1, keepdim=True).clamp_min(1.0)).unsqueeze(1)
+
+
+def _relu_features(flat: torch.Tensor, emb: SetEmbedding) -> torch.Tensor:
+    """``relu(flat W + b)`` ``(M, H)``: oneDNN's fused linear + ReLU where torch has it (one pass over
+    the ``(M, H)`` activations instead of two), else ``addmm`` and an in-place clamp; equal results."""
+    if _ONEDNN_LINEAR_RELU and flat.dtype == torch.float32 and flat.device.type == "cpu":
+        try:
+            return torch.ops.mkldnn._linear_pointwise(flat, emb.weight.t(), emb.bias, "relu", [], "")
+        except (RuntimeError, AttributeError):
+            pass
+    return torch.addmm(emb.bias, flat, emb.weight).clamp_min_(0.0)
+
+
+_ONEDNN_LINEAR_RELU = bool(torch.backends.mkldnn.is_available()) and hasattr(torch.ops.mkldnn, "_linear_pointwise")
+
+
+def fused_set_features(extractors: Sequence[SetEmbeddingExtractor], obs: dict[str, torch.Tensor]) -> list[torch.Tensor]:
+    """The features of several :class:`SetEmbeddingExtractor` of the same observation (e.g. the actor's
+    and the critic's) without autograd: the masked-mean weights of each set once for all of them, then
+    per embedding ``relu(rows W + b)`` (:func:`_relu_features`) and one ``bmm`` with the weights. Equal to
+    ``[ex(obs) for ex in extractors]`` (the embeddings' own inference path). Mean pooling only; other
+    poolings, or with gradients, call the extractors one by one. (One product with the embeddings'
+    weights side by side was measured slower on CPU: its (B K, 2 H) activations leave the cache.)"""
+    if torch.is_grad_enabled() or any(e.pooling != "mean" for ex in extractors for _, _, e in ex.sets()):
+        return [ex(obs) for ex in extractors]
+    parts: list[list[torch.Tensor]] = [[] for _ in extractors]
+    for i, (rows_key, mask_key, first) in enumerate(extractors[0].sets()):
+        rows = obs[rows_key]
+        if rows.ndim != 3 or rows.shape[-1] != first.in_features:
+            expected = f"(B, K, {first.in_features})"
+            raise ValueError(f"set rows {rows_key!r} must have shape {expected}, got {tuple(rows.shape)}")
+        B, K, F = rows.shape
+        flat = rows.reshape(B * K, F)
+        w = _mean_weights(obs[mask_key], rows.dtype)
+        for out, ex in zip(parts, extractors, strict=True):
+            emb = ex.sets()[i][2]
+            out.append(torch.bmm(w, _relu_features(flat, emb).view(B, K, -1)).squeeze(1))
+    if extractors[0].has_local:
+        for out in parts:
+            out.append(obs["local"])
+    return [torch.cat(p, dim=-1) for p in parts]
+
+
+class SwarmActorCriticPolicy(MultiInputActorCriticPolicy):
+    """SB3's ``MultiInputActorCriticPolicy`` with a lean rollout pass for the ``set`` observation: with
+    separate actor and critic :class:`SetEmbeddingExtractor` (the thesis's separate value net), the
+    observation is preprocessed once and both embeddings share their masked-mean weights
+    (:func:`fused_set_features`) when no gradient is taken (rollouts, ``predict``). Training passes
+    (``evaluate_actions`` under autograd) are SB3's, unchanged. Same parameters, same outputs up to
+    float summation order (bitwise in practice); loads and saves like the parent."""
+
+    def _fusable(self) -> bool:
+        return (
+            not self.share_features_extractor
+            and isinstance(self.pi_features_extractor, SetEmbeddingExtractor)
+            and isinstance(self.vf_features_extractor, SetEmbeddingExtractor)
+            and not torch.is_grad_enabled()
+        )
+
+    def extract_features(self, obs: Any, features_extractor: BaseFeaturesExtractor | None = None) -> Any:
+        if features_extractor is None and self._fusable():
+            pre = preprocess_obs(obs, self.observation_space, normalize_images=self.normalize_images)
+            pi, vf = fused_set_features((self.pi_features_extractor, self.vf_features_extractor), pre)
+            return pi, vf
+        return super().extract_features(obs, features_extractor)
+
+    def _get_action_dist_from_latent(self, latent_pi: torch.Tensor) -> Any:
+        """SB3's diagonal Gaussian; without autograd built with ``validate_args=False`` (the mean comes
+        from the network, the std from ``log_std``: the argument checks cost more than the sampling)."""
+        if torch.is_grad_enabled() or type(self.action_dist) is not DiagGaussianDistribution:
+            return super()._get_action_dist_from_latent(latent_pi)
+        mean = self.action_net(latent_pi)
+        self.action_dist.distribution = Normal(mean, torch.ones_like(mean) * self.log_std.exp(), validate_args=False)
+        return self.action_dist
+
+
+class LeanRolloutsMixin:
+    """For SB3 algorithms on :class:`swarm_envs.sb3.SB3AgentVecEnv` (``E * N`` sub-envs): rollouts
+    under ``torch.inference_mode`` (SB3 uses ``no_grad``; nothing collected is differentiated), and the
+    per-step episode-info scan visits only the done sub-envs — the façade's infos are empty on the
+    other steps, so SB3's scan of all ``E * N`` infos finds the same episodes. On any other env the
+    scan is SB3's."""
+
+    def collect_rollouts(self, *args: Any, **kwargs: Any) -> Any:
+        with torch.inference_mode():
+            return super().collect_rollouts(*args, **kwargs)  # type: ignore[misc]
+
+    def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
+        from swarm_envs.sb3 import SB3AgentVecEnv
+
+        env = getattr(self, "env", None)
+        if dones is None or not isinstance(getattr(env, "unwrapped", env), SB3AgentVecEnv):
+            return super()._update_info_buffer(infos, dones)  # type: ignore[misc]
+        for idx in np.flatnonzero(dones):
+            info = infos[idx]
+            if info.get("episode") is not None:
+                self.ep_info_buffer.extend([info["episode"]])  # type: ignore[attr-defined]
+            if info.get("is_success") is not None:
+                self.ep_success_buffer.append(info["is_success"])  # type: ignore[attr-defined]
+
+
+class SwarmPPO(LeanRolloutsMixin, PPO):
+    """SB3 ``PPO`` with :class:`LeanRolloutsMixin` (same algorithm; ``SwarmPPO.load`` / ``PPO.load`` read its zips)."""
+
+
+class SwarmTRPO(LeanRolloutsMixin, TRPO):
+    """sb3-contrib ``TRPO`` with :class:`LeanRolloutsMixin`."""
 
 
 def normc_init_(policy: nn.Module, seed: int = 0) -> None:
@@ -137,8 +263,9 @@ def make_sb3_trpo(
 ):
     """sb3-contrib ``TRPO`` with the thesis's network and settings on an SB3 swarm façade ``venv``.
 
-    Network (``MultiInputPolicy``): :class:`SetEmbeddingExtractor` (+ local features), one ``hidden``
-    ReLU layer, the output — for the actor and, with its *own* extractor
+    A :class:`SwarmTRPO` (TRPO with lean rollouts) with a :class:`SwarmActorCriticPolicy`
+    (``MultiInputPolicy`` with the fused rollout pass). Network: :class:`SetEmbeddingExtractor`
+    (+ local features), one ``hidden`` ReLU layer, the output — for the actor and, with its *own* extractor
     (``share_features_extractor=False``), for the critic, like the thesis's separate value net; a
     state-independent log-std starting at 0; normc initialisation (``thesis_init``; else SB3's
     orthogonal one). Settings: ``n_steps = horizon`` (one rollout = ``E * horizon`` env steps =
@@ -172,8 +299,6 @@ def make_sb3_trpo(
     * **action clipping** — SB3 clips sampled actions to the action box before stepping (the
       env clips them too, so the dynamics are the same); it stores the unclipped ones.
     """
-    from sb3_contrib import TRPO
-
     n_copies = int(venv.task.num_envs) if hasattr(venv, "task") else 1
     policy_kwargs = dict(
         features_extractor_class=SetEmbeddingExtractor,
@@ -205,10 +330,20 @@ def make_sb3_trpo(
     )
     policy_kwargs.update(overrides.pop("policy_kwargs", {}) or {})
     settings.update(overrides)
-    model = TRPO("MultiInputPolicy", venv, policy_kwargs=policy_kwargs, **settings)
+    model = SwarmTRPO(SwarmActorCriticPolicy, venv, policy_kwargs=policy_kwargs, **settings)
     if thesis_init:
         normc_init_(model.policy, seed)
     return model
 
 
-__all__ = ["SetEmbeddingExtractor", "load_swarm_policy_", "make_sb3_trpo", "normc_init_"]
+__all__ = [
+    "LeanRolloutsMixin",
+    "SetEmbeddingExtractor",
+    "SwarmActorCriticPolicy",
+    "SwarmPPO",
+    "SwarmTRPO",
+    "fused_set_features",
+    "load_swarm_policy_",
+    "make_sb3_trpo",
+    "normc_init_",
+]

@@ -18,7 +18,11 @@ Two kinds of env:
   shared policy. ``set`` observations go through :class:`~algos.sb3.SetEmbeddingExtractor` (the
   zoo's mean embedding; masked mean over the padded neighbour set), the others through an MLP.
   SB3 counts sub-env (agent) steps; the runner's ``steps`` are env-copy steps (agent steps / N).
-  ``VecNormalize`` never touches the mask columns / keys.
+  ``VecNormalize`` never touches the mask columns / keys. The swarm path is lean (same algorithms,
+  same statistics): :class:`SwarmVecNormalize`, PPO / TRPO as :class:`~algos.sb3.SwarmPPO` /
+  :class:`~algos.sb3.SwarmTRPO` (rollouts under ``inference_mode``, episode infos of the done
+  sub-envs only) with :class:`~algos.sb3.SwarmActorCriticPolicy` (actor and critic embeddings in
+  one product during rollouts), large buffers kept in the heap (:mod:`algos.allocator`).
 
 The ``thesis`` preset is Table B.2 (PPO: 16000 samples per iteration, minibatch 512, 10 epochs,
 lr 3e-4, GAE 0.95, clip 0.2 for the ratio and the critic, [256, 256] tanh, normalised observations
@@ -57,7 +61,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from torch import nn
 
-from algos.sb3 import SetEmbeddingExtractor, make_sb3_trpo
+from algos.allocator import keep_buffers_in_heap
+from algos.sb3 import SetEmbeddingExtractor, SwarmActorCriticPolicy, SwarmPPO, SwarmTRPO, make_sb3_trpo
 from swarm_envs.core import SwarmTask
 from swarm_envs.sb3 import SB3AgentVecEnv
 
@@ -79,6 +84,68 @@ class MaskedVecNormalize(VecNormalize):
             out = np.array(out, copy=True)
             out[..., self.keep_columns] = obs[..., self.keep_columns]
         return out
+
+
+def _update_moments(rms: Any, batch: np.ndarray) -> None:
+    """``rms.update(batch)`` with the batch mean and variance from one float64 pass of sums and sums
+    of squares (two matrix-vector products) instead of ``np.mean`` + ``np.var``'s passes."""
+    x = np.asarray(batch, dtype=np.float64).reshape(batch.shape[0], -1)
+    n = x.shape[0]
+    ones = np.ones(n)
+    mean = (ones @ x) / n
+    var = np.maximum((ones @ (x * x)) / n - mean * mean, 0.0)
+    rms.update_from_moments(mean.reshape(rms.mean.shape), var.reshape(rms.var.shape), n)
+
+
+class SwarmVecNormalize(MaskedVecNormalize):
+    """The same normalisation as ``VecNormalize`` (running mean / variance of the observations, of the
+    discounted return for the rewards; SB3's statistics objects, so ``save`` / ``load`` are SB3's), lean
+    for the swarm façade's ``E * N`` sub-envs: float32 observations are normalised in float32 (the
+    statistics stay float64; within a few float32 ulps of SB3's float64 arithmetic), keys outside
+    ``norm_obs_keys`` (the masks) are passed through without a copy (SB3 deep-copies the whole
+    dict), the mask columns of a flat observation are copied back, batch moments come from one
+    pass (:func:`_update_moments`), and only the done sub-envs' terminal observations are visited."""
+
+    def normalize_obs(self, obs: np.ndarray | dict[str, np.ndarray]) -> np.ndarray | dict[str, np.ndarray]:
+        if not self.norm_obs:
+            return dict(obs) if isinstance(obs, dict) else obs
+        if isinstance(obs, dict):
+            out = dict(obs)
+            for key in self.norm_obs_keys or ():
+                out[key] = self._normalize_obs(obs[key], self.obs_rms[key])
+            return out
+        return self._normalize_obs(obs, self.obs_rms)
+
+    def _normalize_obs(self, obs: np.ndarray, obs_rms: Any) -> np.ndarray:
+        if obs.dtype != np.float32:
+            return super()._normalize_obs(obs, obs_rms).astype(np.float32)
+        mean = obs_rms.mean.astype(np.float32)
+        inv_std = (1.0 / np.sqrt(obs_rms.var + self.epsilon)).astype(np.float32)
+        out = np.subtract(obs, mean)
+        np.multiply(out, inv_std, out=out)
+        np.clip(out, -self.clip_obs, self.clip_obs, out=out)
+        if self.keep_columns.size:
+            out[..., self.keep_columns] = obs[..., self.keep_columns]
+        return out
+
+    def step_wait(self) -> Any:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self.old_obs, self.old_reward = obs, rewards
+        if self.training and self.norm_obs:
+            if isinstance(obs, dict):
+                for key, rms in self.obs_rms.items():
+                    _update_moments(rms, obs[key])
+            else:
+                _update_moments(self.obs_rms, obs)
+        obs = self.normalize_obs(obs)
+        if self.training:
+            self._update_reward(rewards)
+        rewards = self.normalize_reward(rewards)
+        for idx in np.flatnonzero(dones):
+            if "terminal_observation" in infos[idx]:
+                infos[idx]["terminal_observation"] = self.normalize_obs(infos[idx]["terminal_observation"])
+        self.returns[dones] = 0
+        return obs, rewards, dones, infos
 
 
 def _is_swarm(env: Any) -> bool:
@@ -312,21 +379,30 @@ class SB3Learner:
         _check_action_space(self.name, venv.action_space, bounded=not self.on_policy)
         kw, own = self._settings(self._swarm, venv.num_envs, n_agents)
         self.report_steps = int(self._report_every or (1 if self.on_policy else 1000))
+        if self._swarm:
+            keep_buffers_in_heap()  # E*N-row activations: no page faults per op (algos.allocator)
         if own["normalize"]:
+            gamma = kw.get("gamma", 0.99)
+            norm_cls = SwarmVecNormalize if self._swarm else MaskedVecNormalize
             if isinstance(venv.observation_space, spaces.Dict):
                 masks = getattr(venv, "mask_keys", ())
                 keys = [k for k in venv.observation_space.spaces if k not in masks]
-                venv = VecNormalize(venv, norm_obs_keys=keys, gamma=kw.get("gamma", 0.99))
+                venv = norm_cls(venv, norm_obs_keys=keys, gamma=gamma)
             else:
-                venv = MaskedVecNormalize(venv, getattr(venv, "mask_columns", None), gamma=kw.get("gamma", 0.99))
+                venv = norm_cls(venv, getattr(venv, "mask_columns", None), gamma=gamma)
             self.vec_norm = venv
         obs_space = venv.observation_space
-        policy = "MultiInputPolicy" if isinstance(obs_space, spaces.Dict) else "MlpPolicy"
+        policy: Any = "MultiInputPolicy" if isinstance(obs_space, spaces.Dict) else "MlpPolicy"
+        algo = self.algo_class()
+        if self._swarm and self.on_policy:  # lean rollouts over the E*N sub-envs (same algorithm)
+            algo = {"sb3_ppo": SwarmPPO, "sb3c_trpo": SwarmTRPO}.get(self.name, algo)
+            if isinstance(obs_space, spaces.Dict) and "mask" in obs_space.spaces:
+                policy = SwarmActorCriticPolicy
         if self.name == "sb3c_trpo" and self._swarm and self.preset == "thesis":
             self.model = make_sb3_trpo(venv, horizon=self.horizon, seed=self.seed, device=self.device, **kw)
         else:
             pk = self._policy_kwargs(obs_space, own, kw)
-            self.model = self.algo_class()(policy, venv, policy_kwargs=pk, seed=self.seed, device=self.device, **kw)
+            self.model = algo(policy, venv, policy_kwargs=pk, seed=self.seed, device=self.device, **kw)
         self._after_build(own)
 
     def _after_build(self, own: Mapping[str, Any]) -> None:
@@ -504,4 +580,13 @@ class SB3TD3(SB3Learner):
         super()._build(venv, n_agents)
 
 
-__all__ = ["PRESETS", "SB3PPO", "SB3SAC", "SB3TD3", "SB3TRPO", "MaskedVecNormalize", "SB3Learner"]
+__all__ = [
+    "PRESETS",
+    "SB3PPO",
+    "SB3SAC",
+    "SB3TD3",
+    "SB3TRPO",
+    "MaskedVecNormalize",
+    "SB3Learner",
+    "SwarmVecNormalize",
+]

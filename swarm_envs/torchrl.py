@@ -66,6 +66,7 @@ class SwarmTorchRLEnv(EnvBase):
         self.task = task
         self.num_envs, self.n_agents = task.num_envs, task.n_agents
         self._pending_seed = seed
+        self._agent_batch = torch.Size([task.num_envs, task.n_agents])
         self._make_specs()
 
     # ------------------------------------------------------------------ specs
@@ -106,14 +107,22 @@ class SwarmTorchRLEnv(EnvBase):
     def _tensor(self, x: np.ndarray, dtype: torch.dtype = torch.float32) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x), dtype=dtype, device=self.device)
 
-    def _agents_td(self, obs: Any, alive: np.ndarray) -> TensorDict:
-        E, N = self.num_envs, self.n_agents
+    def _agents_entries(self, obs: Any, alive: np.ndarray) -> dict[str, Any]:
+        """``observation`` (a tensor, or a TensorDict for the ``set`` model) and ``alive`` of the agents."""
         if isinstance(obs, dict):
-            ob: Any = TensorDict({k: self._tensor(v) for k, v in obs.items()}, batch_size=(E, N), device=self.device)
+            ob: Any = TensorDict._new_unsafe(
+                {k: self._tensor(v) for k, v in obs.items()}, batch_size=self._agent_batch, device=self.device
+            )
         else:
             ob = self._tensor(obs)
-        alive_t = self._tensor(alive, torch.bool).unsqueeze(-1)
-        return TensorDict({"observation": ob, "alive": alive_t}, batch_size=(E, N), device=self.device)
+        return {"observation": ob, "alive": self._tensor(alive, torch.bool).unsqueeze(-1)}
+
+    def _agents_td(self, obs: Any, alive: np.ndarray, **extra: torch.Tensor) -> TensorDict:
+        """The ``agents`` TensorDict ``(E, N)``. Built without per-entry validation (``_new_unsafe``):
+        every entry is made here with the spec's shape, dtype and device (the spec tests check it)."""
+        entries = self._agents_entries(obs, alive)
+        entries.update(extra)
+        return TensorDict._new_unsafe(entries, batch_size=self._agent_batch, device=self.device)
 
     # --------------------------------------------------------------- EnvBase
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
@@ -125,33 +134,29 @@ class SwarmTorchRLEnv(EnvBase):
             obs, info = self.task.reset(seed=seed)
         else:
             obs, info = self.task.reset(options={"reset_mask": mask})
-        out = TensorDict(
-            {"agents": self._agents_td(obs, info["alive"])}, batch_size=self.batch_size, device=self.device
-        )
         falses = torch.zeros((self.num_envs, 1), dtype=torch.bool, device=self.device)
-        for key in _DONE_KEYS:
-            out.set(key, falses.clone())
-        return out
+        out = {"agents": self._agents_td(obs, info["alive"])}
+        out.update({key: falses.clone() for key in _DONE_KEYS})
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get(("agents", "action"))
         a = action.detach().cpu().numpy().astype(np.float64, copy=False)
         obs, rew, term, trunc, info = self.task.step(a)
         t, tr = term[:, :1], trunc[:, :1]
-        return TensorDict(
-            {
-                "agents": TensorDict(
-                    {**self._agents_td(obs, info["alive"]), "reward": self._tensor(rew).unsqueeze(-1)},
-                    batch_size=(self.num_envs, self.n_agents),
-                    device=self.device,
-                ),
-                "done": self._tensor(t | tr, torch.bool),
-                "terminated": self._tensor(t, torch.bool),
-                "truncated": self._tensor(tr & ~t, torch.bool),
-            },
-            batch_size=self.batch_size,
-            device=self.device,
-        )
+        flags = np.concatenate([t | tr, t, tr & ~t], axis=1)  # one conversion for the three flags
+        done, terminated, truncated = self._tensor(flags, torch.bool).split(1, dim=1)
+        agents = self._agents_td(obs, info["alive"], reward=self._tensor(rew).unsqueeze(-1))
+        out = {"agents": agents, "done": done, "terminated": terminated, "truncated": truncated}
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
+
+    def _step_proc_data(self, next_tensordict_out: TensorDictBase) -> TensorDictBase:
+        """torchrl's post-step completion (reshaping rewards, filling missing done keys) is a no-op on
+        :meth:`_step`'s output, which has every reward / done entry of the specs with their shapes;
+        skipped unless ``run_type_checks`` is on."""
+        if self.run_type_checks:
+            return super()._step_proc_data(next_tensordict_out)
+        return next_tensordict_out
 
     def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
         """Uniform random actions in the action box (the spec's own distribution, drawn in one call)."""

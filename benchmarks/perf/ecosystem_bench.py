@@ -30,6 +30,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 if __name__ == "__main__":
     for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -39,6 +40,7 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import numpy as np
+from gymnasium import spaces
 
 import registry
 
@@ -53,8 +55,8 @@ def _timed(fn: Callable[[], object]) -> tuple[float, float]:
     return time.perf_counter() - w, time.process_time() - c
 
 
-def _raw_stepper(num_envs: int, steps: int, seed: int = 0) -> Callable[[], None]:
-    env = registry.make_vec(TASK, num_envs=num_envs, seed=seed)
+def _raw_stepper(num_envs: int, steps: int, seed: int = 0, **task_kw: Any) -> Callable[[], None]:
+    env = registry.make_vec(TASK, num_envs=num_envs, seed=seed, **task_kw)
     env.reset()
     rng = np.random.default_rng(seed)
     shape = env.action_space.shape
@@ -78,30 +80,61 @@ def _interleaved(base: Callable[[], None], cand: Callable[[], None], blocks: int
     return {"cpu": float(np.median(cpu)), "wall": float(np.median(wall)), "base_cpu_s": bc, "cand_cpu_s": cc}
 
 
-def bench_sb3(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str, float]]:
-    """(a): PPO's rollout collection and the bare façade vs the raw env (agent steps per call: E * N * steps)."""
-    import torch
+def _rollout_of(model: object, steps: int) -> Callable[[], None]:
+    """``steps`` steps of ``model.collect_rollouts`` (an SB3 on-policy model), with a no-op callback."""
     from stable_baselines3.common.callbacks import BaseCallback
-
-    torch.set_num_threads(1)
-    learner = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps)
-    env = registry.make_vec(TASK, num_envs=num_envs, seed=0)
-    venv, n = learner._wrap(env)
-    learner._build(venv, n)
-    model = learner.model
-    model._setup_learn(total_timesteps=10**9, callback=None)
 
     class Nop(BaseCallback):
         def _on_step(self) -> bool:
             return True
 
+    model._setup_learn(total_timesteps=10**9, callback=None)
     cb = Nop()
     cb.init_callback(model)
 
     def rollout() -> None:
         model.collect_rollouts(model.env, cb, model.rollout_buffer, n_rollout_steps=steps)
 
-    facade = registry.make_sb3_vec(TASK, num_envs=num_envs, seed=0)
+    return rollout
+
+
+def _stock_ppo(learner: Any, num_envs: int, **task_kw: Any) -> Any:
+    """The same PPO (settings, network, initialisation) on SB3's stock classes: ``PPO``,
+    ``MultiInputPolicy``, ``VecNormalize`` (the masks outside ``norm_obs_keys``) — the "before"."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from algos.sb3_learners import MaskedVecNormalize
+
+    env = registry.make_vec(TASK, num_envs=num_envs, seed=0, **task_kw)
+    venv, n = learner._wrap(env)
+    kw, own = learner._settings(True, venv.num_envs, n)
+    if venv.mask_keys or isinstance(venv.observation_space, spaces.Dict):
+        keys = [k for k in venv.observation_space.spaces if k not in venv.mask_keys]
+        venv = VecNormalize(venv, norm_obs_keys=keys, gamma=kw.get("gamma", 0.99))
+        policy = "MultiInputPolicy"
+    else:
+        venv = MaskedVecNormalize(venv, venv.mask_columns, gamma=kw.get("gamma", 0.99))
+        policy = "MlpPolicy"
+    pk = learner._policy_kwargs(venv.observation_space, own, kw)
+    return PPO(policy, venv, policy_kwargs=pk, seed=learner.seed, device="cpu", **kw)
+
+
+def bench_sb3(num_envs: int, steps: int, blocks: int, **task_kw: Any) -> dict[str, dict[str, float]]:
+    """(a): PPO's rollout collection (the learner's, and the same PPO on SB3's stock classes) and the
+    bare façade vs the raw env (agent steps per call: E * N * steps)."""
+    import torch
+
+    torch.set_num_threads(1)
+    learner = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps)
+    env = registry.make_vec(TASK, num_envs=num_envs, seed=0, **task_kw)
+    venv, n = learner._wrap(env)
+    learner._build(venv, n)  # the learner's lean swarm path (keeps large buffers in the heap: process wide)
+    rollout = _rollout_of(learner.model, steps)
+    twin = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps)
+    stock = _rollout_of(_stock_ppo(twin, num_envs, **task_kw), steps)
+
+    facade = registry.make_sb3_vec(TASK, num_envs=num_envs, seed=0, **task_kw)
     facade.reset()
     rng = np.random.default_rng(0)
 
@@ -109,8 +142,12 @@ def bench_sb3(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str, flo
         for _ in range(steps):
             facade.step(rng.uniform(-1.0, 1.0, (facade.num_envs, 2)))
 
-    raw = _raw_stepper(num_envs, steps)
-    return {"ppo_rollout": _interleaved(raw, rollout, blocks), "facade": _interleaved(raw, facade_steps, blocks)}
+    raw = _raw_stepper(num_envs, steps, **task_kw)
+    return {
+        "ppo_rollout": _interleaved(raw, rollout, blocks),
+        "ppo_stock": _interleaved(raw, stock, blocks),
+        "facade": _interleaved(raw, facade_steps, blocks),
+    }
 
 
 def bench_torchrl(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str, float]]:
@@ -135,15 +172,23 @@ def bench_torchrl(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str,
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="SB3 / torchrl façade speed vs the raw batched env")
-    p.add_argument("--sb3-envs", type=int, default=8)
+    p.add_argument("--sb3-envs", type=int, default=32)
     p.add_argument("--torchrl-envs", type=int, default=32)
+    p.add_argument("--obs-model", default="set", help="the swarm observation model for (a), e.g. set or concat")
     p.add_argument("--steps", type=int, default=64)
     p.add_argument("--blocks", type=int, default=5)
     p.add_argument("--only", choices=("a", "b"))
+    p.add_argument("--no-heap", action="store_true", help="(b) without algos.allocator.keep_buffers_in_heap")
     a = p.parse_args(argv)
-    print(f"{TASK}, N = 20, set observations; ratios = median over {a.blocks} interleaved blocks (CPU; wall)")
+    if not a.no_heap or a.only != "b":  # (a): the SB3 swarm learners set it themselves
+        from algos.allocator import keep_buffers_in_heap
+
+        keep_buffers_in_heap()  # process wide: for the baseline and the candidates alike
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"{TASK}, N = 20; ratios = median over {a.blocks} interleaved blocks (CPU; wall); load {load:.1f}")
     if a.only in (None, "a"):
-        r = bench_sb3(a.sb3_envs, a.steps, a.blocks)
+        print(f"(a) observation model {a.obs_model!r}")
+        r = bench_sb3(a.sb3_envs, a.steps, a.blocks, obs_model=a.obs_model)
         for name, v in r.items():
             print(f"(a) SB3 {name:12s} E={a.sb3_envs:3d}: {v['cpu']:.2f} of the raw env's agent-steps/s "
                   f"(wall {v['wall']:.2f}); target {TARGETS['a']} for ppo_rollout")  # fmt: skip

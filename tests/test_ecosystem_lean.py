@@ -1,0 +1,166 @@
+"""The lean SB3 / torchrl swarm paths (issue 11's speed work) compute what the stock ones do:
+the fused extractor pass and :class:`SwarmActorCriticPolicy` vs SB3's ``MultiInputPolicy`` with the
+same weights, :class:`SwarmVecNormalize` vs ``VecNormalize``, the lean rollouts' episode infos, and
+``SwarmTorchRLEnv`` stepping with torchrl's post-step completion skipped vs with it run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from system_deps import require_module
+
+require_module("sb3_contrib", "sb3")
+torch = require_module("torch", "torch")
+
+import registry  # noqa: E402
+from algos.sb3 import SetEmbeddingExtractor, SwarmActorCriticPolicy, SwarmPPO, fused_set_features  # noqa: E402
+from algos.sb3_learners import SwarmVecNormalize  # noqa: E402
+
+SWARM = "pszoo/RendezvousGlobal-v0"
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+def _obs(num_envs: int = 3, seed: int = 0, **kw) -> tuple[object, dict[str, torch.Tensor]]:
+    venv = registry.make_sb3_vec(SWARM, num_envs=num_envs, seed=seed, n_agents=5, **kw)
+    obs = venv.reset()
+    for _ in range(3):
+        obs, *_ = venv.step(np.random.default_rng(seed).uniform(-1, 1, (venv.num_envs, 2)))
+    return venv, {k: torch.as_tensor(v) for k, v in obs.items()}
+
+
+@pytest.mark.parametrize("kw", [{}, {"n_agents": 6, "max_steps": 20}])
+def test_fused_set_features_equal_the_extractors(kw):
+    venv, obs = _obs()
+    obs["mask"][0, :2] = 0.0  # some invalid rows: they must not count
+    exs = [SetEmbeddingExtractor(venv.observation_space, features=16, seed=s) for s in (0, 1)]
+    with torch.no_grad():
+        got = fused_set_features(exs, obs)
+        want = [ex(obs) for ex in exs]
+    for g, w in zip(got, want, strict=True):
+        torch.testing.assert_close(g, w, rtol=1e-6, atol=1e-6)
+    with torch.enable_grad():  # with autograd: the extractors' own path, differentiable
+        out = fused_set_features(exs, obs)
+        assert all(o.requires_grad for o in out)
+
+
+def test_fused_set_features_reject_bad_rows():
+    venv, obs = _obs()
+    exs = [SetEmbeddingExtractor(venv.observation_space, features=8, seed=0)]
+    obs["neighbors"] = obs["neighbors"][..., :2]
+    with torch.no_grad(), pytest.raises(ValueError, match="neighbors"):
+        fused_set_features(exs, obs)
+
+
+def test_swarm_policy_matches_sb3_policy():
+    from stable_baselines3.common.policies import MultiInputActorCriticPolicy
+
+    venv, obs = _obs()
+    kw = dict(
+        features_extractor_class=SetEmbeddingExtractor,
+        features_extractor_kwargs=dict(features=16, seed=0),
+        share_features_extractor=False,
+        net_arch=dict(pi=[16], vf=[16]),
+    )
+    lr = lambda _: 1e-3  # noqa: E731
+    ours = SwarmActorCriticPolicy(venv.observation_space, venv.action_space, lr, **kw)
+    stock = MultiInputActorCriticPolicy(venv.observation_space, venv.action_space, lr, **kw)
+    stock.load_state_dict(ours.state_dict())
+    with torch.no_grad():
+        torch.manual_seed(3)
+        a1, v1, lp1 = ours(obs)
+        torch.manual_seed(3)
+        a2, v2, lp2 = stock(obs)
+        torch.testing.assert_close(ours.predict_values(obs), stock.predict_values(obs))
+    for x, y in ((a1, a2), (v1, v2), (lp1, lp2)):
+        torch.testing.assert_close(x, y, rtol=1e-6, atol=1e-6)
+    actions = torch.as_tensor(np.random.default_rng(0).uniform(-1, 1, (obs["mask"].shape[0], 2)), dtype=torch.float32)
+    v1, lp1, e1 = ours.evaluate_actions(obs, actions)  # training pass: SB3's, with gradients
+    v2, lp2, e2 = stock.evaluate_actions(obs, actions)
+    assert v1.requires_grad and lp1.requires_grad
+    for x, y in ((v1, v2), (lp1, lp2), (e1, e2)):
+        torch.testing.assert_close(x, y)
+
+
+@pytest.mark.parametrize("obs_model", ["set", "concat"])
+def test_swarm_vec_normalize_matches_vec_normalize(obs_model):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from algos.sb3_learners import MaskedVecNormalize
+
+    def make():
+        return registry.make_sb3_vec(SWARM, num_envs=2, seed=4, n_agents=4, max_steps=5, obs_model=obs_model)
+
+    a, b = make(), make()
+    if obs_model == "set":
+        keys = [k for k in a.observation_space.spaces if k not in a.mask_keys]
+        lean, stock = SwarmVecNormalize(a, norm_obs_keys=keys), VecNormalize(b, norm_obs_keys=keys)
+    else:
+        lean, stock = SwarmVecNormalize(a, a.mask_columns), MaskedVecNormalize(b, b.mask_columns)
+    o1, o2 = lean.reset(), stock.reset()
+    rng = np.random.default_rng(0)
+    for t in range(12):  # past two episode ends (max_steps 5): terminal observations normalised too
+        act = rng.uniform(-1, 1, (a.num_envs, 2))
+        o1, r1, d1, i1 = lean.step(act)
+        o2, r2, d2, i2 = stock.step(act)
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_allclose(r1, r2, rtol=1e-6, atol=1e-7)
+        pairs = [(o1, o2)] + [(x["terminal_observation"], y["terminal_observation"]) for x, y in zip(i1, i2) if x]
+        for x, y in pairs:
+            for k in x if isinstance(x, dict) else [None]:
+                xa, ya = (x[k], y[k]) if k else (x, y)
+                assert xa.dtype == np.float32
+                np.testing.assert_allclose(xa, ya, rtol=1e-5, atol=1e-5, err_msg=f"step {t} key {k}")
+    rms1 = lean.obs_rms if obs_model == "concat" else lean.obs_rms["neighbors"]
+    rms2 = stock.obs_rms if obs_model == "concat" else stock.obs_rms["neighbors"]
+    np.testing.assert_allclose(rms1.mean, rms2.mean, rtol=1e-6, atol=1e-8)  # SB3 sums float32 in float32
+    np.testing.assert_allclose(rms1.var, rms2.var, rtol=1e-6, atol=1e-9)
+    if obs_model == "set":  # masks untouched and not copied
+        raw = lean.get_original_obs()
+        assert lean.normalize_obs(raw)["mask"] is raw["mask"]
+    else:
+        np.testing.assert_array_equal(o1[:, a.mask_columns], lean.get_original_obs()[:, a.mask_columns])
+
+
+def test_lean_rollouts_find_the_same_episodes():
+    from stable_baselines3 import PPO
+
+    def model(cls):
+        venv = registry.make_sb3_vec(SWARM, num_envs=2, seed=0, n_agents=3, max_steps=4)
+        return cls("MultiInputPolicy", venv, n_steps=10, batch_size=30, n_epochs=1, seed=0, device="cpu")
+
+    lean = model(SwarmPPO).learn(60)  # SB3 seeds the global generators at construction: build, then learn
+    stock = model(PPO).learn(60)
+    assert len(lean.ep_info_buffer) == len(stock.ep_info_buffer) > 0
+    assert list(lean.ep_info_buffer) == list(stock.ep_info_buffer)
+    for p, q in zip(lean.policy.parameters(), stock.policy.parameters(), strict=True):
+        torch.testing.assert_close(p, q)  # the same algorithm: identical updates
+
+
+def test_the_learner_uses_the_lean_classes():
+    learner = registry.make_learner("sb3_ppo", seed=0, num_envs=2, horizon=8, batch_size=16, n_epochs=1)
+    env = registry.make_vec(SWARM, num_envs=2, seed=0, n_agents=3)
+    venv, n = learner._wrap(env)
+    learner._build(venv, n)
+    assert isinstance(learner.model, SwarmPPO)
+    assert isinstance(learner.model.policy, SwarmActorCriticPolicy)
+    assert isinstance(learner.model.get_env(), SwarmVecNormalize)
+
+
+def test_torchrl_step_without_the_completion_pass_equals_it():
+    require_module("torchrl", "torchrl")
+    fast = registry.make_torchrl(SWARM, num_envs=3, seed=1, n_agents=4, max_steps=6)
+    full = registry.make_torchrl(SWARM, num_envs=3, seed=1, n_agents=4, max_steps=6)
+    full.run_type_checks = True  # torchrl's completion and type checks run
+    td_f, td_s = fast.reset(), full.reset()
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(8):  # past a time limit: partial resets
+        action = torch.rand((3, 4, 2), generator=gen) * 2 - 1
+        td_f.set(("agents", "action"), action)
+        td_s.set(("agents", "action"), action.clone())
+        out_f, td_f = fast.step_and_maybe_reset(td_f)
+        out_s, td_s = full.step_and_maybe_reset(td_s)
+        assert set(out_f.keys(True, True)) == set(out_s.keys(True, True))
+        for key in out_s.keys(True, True):
+            a, b = out_f.get(key), out_s.get(key)
+            assert a.shape == b.shape and a.dtype == b.dtype, key
+            torch.testing.assert_close(a, b, rtol=0, atol=0)
