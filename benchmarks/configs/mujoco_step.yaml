@@ -1,0 +1,34 @@
+# Thesis Figs. 5.9 / 5.11 / 5.13, step-based rows: SB3 PPO (and TD3) on the MuJoCo step twins
+# (pszoo/TableTennis-v0, BeerPong-v0, HopperJump-v0: one control step per env step, obs = q, q_dot,
+# t/T of the MP-driven joints, action = normalised torques), noisy as in table_tennis.yaml /
+# beerpong.yaml / hopper_jump.yaml (the thesis setting), the same physics, noise and reward as the
+# ProMP tasks the optimizers solve. Metrics as the optimizers': return of the deterministic policy
+# (8 episodes after every iteration), success rate of the episodes (the tasks report no collision
+# metric: a forbidden contact ends the episode, invalid and unsuccessful).
+# Hyper-parameters: the learners' `thesis` preset = Table B.2 (PPO 16 000 samples per iteration,
+# minibatch 512, 10 epochs, lr 3e-4, GAE 0.95, clip 0.2 / critic clip 0.2, [256, 256] tanh,
+# VecNormalize obs + reward, initial std 0.6; TD3 batch 256, buffer 1e6, polyak 5e-3, lr 3e-4,
+# [256, 256] ReLU, warm-up 25 000, exploration std 0.1).
+# REDUCED for 2 shared cores: 2 seeds (thesis: 20) and 32 000 env steps per run = 2 PPO iterations
+# (thesis: millions of steps); TD3 makes 7 000 updates after its 25 000-step warm-up and reports
+# every 4 000 steps. At this budget the rows show where the step-based learners start, not where
+# they end.
+name: mujoco_step
+description: thesis Figs. 5.9 / 5.11 / 5.13 step-based baselines — SB3 PPO / TD3 on the MuJoCo step twins (noisy), REDUCED budgets
+seeds: 2
+budget: 32000                       # env steps per run
+eval: {every: 1, episodes: 8}       # deterministic policy after every iteration, 8 noisy episodes
+db: results/mujoco_step.sqlite
+tasks:
+  table_tennis:
+    id: pszoo/TableTennis-v0
+    kwargs: {noisy: true}
+  beerpong:
+    id: pszoo/BeerPong-v0
+    kwargs: {noisy: true}
+  hopper_jump:
+    id: pszoo/HopperJump-v0
+    kwargs: {noisy: true}
+algorithms:
+  sb3_ppo: {hyper: {preset: thesis}}
+  sb3_td3: {hyper: {preset: thesis, report_every: 4000}}
