@@ -19,7 +19,7 @@ import yaml
 import registry
 from benchmarks.bbob.suite import is_bbob_id, parse_id
 from benchmarks.runner import tasks as task_adapters
-from benchmarks.runner.experiment import AlgoEntry, EvalSchedule, Experiment, TaskEntry
+from benchmarks.runner.experiment import ConfigAlgo, ConfigTask, EvalSchedule, Experiment
 from benchmarks.runner.grid import trial_settings
 from benchmarks.runner.plugins import import_plugins, resolve_imports
 
@@ -115,7 +115,7 @@ def _x0(source: str, key: str, v: Any) -> float | list[float] | None:
 
 
 # ------------------------------------------------------------------------------- loading
-def _task(source: str, label: str, v: Any) -> TaskEntry:
+def _task(source: str, label: str, v: Any) -> ConfigTask:
     key = f"tasks.{label}"
     if isinstance(v, str):
         v = {"id": v}
@@ -130,7 +130,7 @@ def _task(source: str, label: str, v: Any) -> TaskEntry:
         registry.task_spec(tid)
     except (KeyError, ValueError) as exc:
         raise _err(source, f"{key}.id", str(exc.args[0] if exc.args else exc)) from None
-    return TaskEntry(
+    return ConfigTask(
         label=label,
         id=tid,
         kwargs=_mapping(source, f"{key}.kwargs", d.get("kwargs")),
@@ -142,7 +142,7 @@ def _task(source: str, label: str, v: Any) -> TaskEntry:
     )
 
 
-def _algo(source: str, label: str, v: Any, task_labels: Sequence[str]) -> AlgoEntry:
+def _algo(source: str, label: str, v: Any, task_labels: Sequence[str]) -> ConfigAlgo:
     key = f"algorithms.{label}"
     d = _mapping(source, key, v)
     _check_keys(source, key, d, ALGO_KEYS)
@@ -170,7 +170,7 @@ def _algo(source: str, label: str, v: Any, task_labels: Sequence[str]) -> AlgoEn
         if bad:
             raise _err(source, f"{key}.tasks", f"unknown task label(s) {bad}; allowed: {list(task_labels)}")
         only = tuple(only)
-    return AlgoEntry(
+    return ConfigAlgo(
         label=label,
         algo=name,
         kind=kind,
@@ -332,7 +332,7 @@ def check_buildable(exp: Experiment) -> None:
             env.close()
 
 
-def _check_swarm_pair(exp: Experiment, t: TaskEntry, a: AlgoEntry, s: Mapping[str, Any], env: Any) -> None:
+def _check_swarm_pair(exp: Experiment, t: ConfigTask, a: ConfigAlgo, s: Mapping[str, Any], env: Any) -> None:
     where = f"algorithms.{a.label}"
     what = f"task {t.label!r} ({t.id}, kwargs {dict(t.kwargs)})"
     if a.kind != "learner":

@@ -17,7 +17,7 @@ class EvalSchedule:
 
 
 @dataclass(frozen=True)
-class TaskEntry:
+class ConfigTask:
     """One task of an experiment: a label, a task id and its settings."""
 
     label: str
@@ -31,7 +31,7 @@ class TaskEntry:
 
 
 @dataclass(frozen=True)
-class AlgoEntry:
+class ConfigAlgo:
     """One algorithm of an experiment: a label, a registered name and its settings."""
 
     label: str
@@ -51,8 +51,8 @@ class Experiment:
     source: str
     seeds: tuple[int, ...]
     budget: int
-    tasks: tuple[TaskEntry, ...]
-    algorithms: tuple[AlgoEntry, ...]
+    tasks: tuple[ConfigTask, ...]
+    algorithms: tuple[ConfigAlgo, ...]
     eval: EvalSchedule = EvalSchedule()
     description: str = ""
     db: str | None = None
@@ -61,4 +61,4 @@ class Experiment:
     allow_override: tuple[str, ...] = ()
 
 
-__all__ = ["AlgoEntry", "EvalSchedule", "Experiment", "TaskEntry"]
+__all__ = ["ConfigAlgo", "EvalSchedule", "Experiment", "ConfigTask"]

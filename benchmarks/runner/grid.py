@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import registry
-from benchmarks.runner.experiment import AlgoEntry, Experiment, TaskEntry
+from benchmarks.runner.experiment import ConfigAlgo, ConfigTask, Experiment
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ def stable_hash(obj: Any) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def trial_settings(exp: Experiment, task: TaskEntry, algo: AlgoEntry) -> dict[str, Any]:
+def trial_settings(exp: Experiment, task: ConfigTask, algo: ConfigAlgo) -> dict[str, Any]:
     """Resolved (seed-independent) settings of ``algo`` on ``task``."""
     per = algo.per_task.get(task.label, {})
     hyper = {**task.hyper, **algo.hyper, **per.get("hyper", {})}
