@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import ast
+import json
 import subprocess
 import sys
+from pathlib import Path
 
 import gymnasium as gym
 import pytest
@@ -65,3 +68,33 @@ def test_cli_list() -> None:
     assert "pszoo/PursuitGlobal-v0" in out.stdout and "cas_more" in out.stdout
     bad = subprocess.run([sys.executable, "-m", "benchmarks.cli", "nope"], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown command" in bad.stderr
+
+
+def test_registry_reads_only_the_bbob_table_from_the_benchmarks() -> None:
+    """The registry derives the bbob/... ids from the suite table; that is all it loads of the
+    benchmark layer, and the table module imports nothing of the project (no cycle, no weight)."""
+    code = (
+        "import json, sys; import registry; "
+        "print(json.dumps(sorted(k for k in sys.modules if k.split('.')[0] == 'benchmarks')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == ["benchmarks", "benchmarks.bbob", "benchmarks.bbob.suite"]
+    import benchmarks.bbob.suite as suite
+
+    tree = ast.parse(Path(suite.__file__).read_text())
+    imported = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+    imported += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+    project = ("registry", "benchmarks", "swarm_envs", "episodic_envs", "algos")
+    assert not [m for m in imported if m.split(".")[0] in project]
+    assert len(registry.list_tasks("bbob")) == 24 * 6 * 15
+    message = _unknown_message()  # the 2160 ids appear as one pattern
+    assert registry.task_spec("bbob/f8-d5-i1").kind == "bbob" and "bbob/f<function 1-24>" in message
+    assert "bbob/f1-d2-i1" not in message
+
+
+def _unknown_message() -> str:
+    try:
+        registry.task_spec("pszoo/NoSuchTask-v0")
+    except KeyError as exc:
+        return str(exc)
+    raise AssertionError("no KeyError")
