@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import functools
 import hashlib
 import json
 import math
@@ -65,12 +66,17 @@ import numpy as np
 import yaml
 
 import registry
-from benchmarks.swarm_controllers import OBS_KWARGS, Controller, make_controller
+from benchmarks.swarm_controllers import OBS_KWARGS, CheckpointController, Controller, make_controller
 
 PROTOCOLS = ("distance", "capture", "pooling", "multi")
+#: how observations reach a trained policy: ``core`` (the env's float64 path, padded set rows),
+#: ``dense`` (the float32 dense path, :class:`DensePolicy`), ``auto`` (dense where it applies)
+OBS_PATHS = ("auto", "core", "dense")
+#: env copies per dense kernel call (the (E, N, N, F) rows of a chunk stay in cache)
+DENSE_CHUNK = 8
 DEFAULT_OUT_DIR = "results/swarm_eval"
 TOP_KEYS = ("name", "protocol", "description", "seed", "episodes", "batch", "steps", "policies", "settings",
-            "groups", "catch_threshold")  # fmt: skip
+            "groups", "catch_threshold", "obs_path")  # fmt: skip
 SETTING_KEYS = ("task", "kwargs", "policies", "label")
 
 
@@ -102,6 +108,7 @@ class EvalConfig:
     description: str = ""
     groups: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     catch_threshold: float = 0.5
+    obs_path: str = "auto"
     source: str = "<config>"
 
 
@@ -186,10 +193,13 @@ def parse_config(raw: Any, source: str = "<config>") -> EvalConfig:
             raise _err(source, "catch_threshold", f"expected a number in (0, 1], got {raw.get('catch_threshold')!r}")
     elif "groups" in raw or "catch_threshold" in raw:
         raise _err(source, "groups", "groups / catch_threshold only apply to the pooling protocol")
+    obs_path = raw.get("obs_path", "auto")
+    if obs_path not in OBS_PATHS:
+        raise _err(source, "obs_path", f"unknown observation path {obs_path!r}; expected one of {list(OBS_PATHS)}")
     return EvalConfig(
         name=str(raw["name"]), protocol=protocol, seed=seed, episodes=episodes, batch=batch, policies=policies,
         settings=tuple(settings), steps=steps, description=str(raw.get("description", "")), groups=groups,
-        catch_threshold=threshold, source=source,
+        catch_threshold=threshold, obs_path=obs_path, source=source,
     )  # fmt: skip
 
 
@@ -265,30 +275,111 @@ def _make_env(setting: Setting, controller: Controller, num_envs: int) -> Any:
     return env
 
 
-def run_policy(
-    cfg: EvalConfig, setting: Setting, controller: Controller, reference: Controller | None = None
-) -> RunResult:
-    """Run ``cfg.episodes`` episodes of one policy in one setting (see the module docstring)."""
-    metric = "capture" if cfg.protocol == "pooling" else cfg.protocol
-    envs: dict[int, Any] = {}
-    refs: dict[int, Any] = {}
-    digest = hashlib.sha256()
-    T: int | None = cfg.steps
-    out_dist: list[np.ndarray] = []
-    out_capture: list[np.ndarray] = []
-    out_caught: list[np.ndarray] = []
-    out_cum: list[np.ndarray] = []
-    env_steps = 0
-    t0 = time.perf_counter()
-    for start in range(0, cfg.episodes, cfg.batch):
+#: inductor settings of the fused embedding kernel: inline the layer's broadcast products into the pooling
+#: loop instead of materialising the (E, N, N, H) activations first (inductor's defaults realise a large
+#: pointwise expression before a reduction)
+FUSE_OPTIONS = {"realize_opcount_threshold": 10_000, "realize_reads_threshold": 10_000,
+                "realize_acc_reads_threshold": 10_000}  # fmt: skip
+
+
+class DensePolicy:
+    """A trained mean / max pooling policy on the float32 dense observation path (evaluation only).
+
+    Per step and per chunk of ``chunk`` env copies: :func:`swarm_envs.dense.pair_features` builds
+    every pair's features from the state (one compiled loop over the pairs), then
+    :meth:`~algos.policies.networks.SwarmPolicy.dense_mean` runs the embedding layer, ReLU and the
+    masked mean as one fused loop and the two small layers on top. The same pass gives the
+    mean-distance metric (float64). ``compile=False`` runs the same expressions eagerly (slow:
+    the activations are materialised); a failed compilation (no C++ compiler) falls back to
+    that with a warning.
+    """
+
+    def __init__(self, policy: Any, task: Any, chunk: int = DENSE_CHUNK, compile: bool = True) -> None:
+        import torch
+
+        from swarm_envs import dense
+
+        self._torch, self._dense = torch, dense
+        self.spec = dense.spec_of(task)
+        self.policy, self.chunk, self.compiled = policy, int(chunk), bool(compile)
+        self._eager = (functools.partial(dense.pair_features, self.spec), policy.dense_mean)
+        if compile:
+            self._features = torch.compile(self._eager[0], dynamic=False)
+            self._act = torch.compile(policy.dense_mean, dynamic=False, options=FUSE_OPTIONS)
+        else:
+            self._features, self._act = self._eager
+
+    def _chunk(self, state: tuple[Any, ...], rows: slice, local: Any) -> tuple[np.ndarray, np.ndarray]:
+        pair, mask, dist_sum = self._features(*(x[rows] for x in state))
+        return self._act(pair, mask, local[rows]).numpy(), dist_sum.sum(-1).numpy()
+
+    def __call__(self, task: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Actions ``(E, N, A)`` (float64) and the mean pairwise distance ``(E,)`` of the current state."""
+        E = task.num_envs
+        acts = np.empty((E, task.n_agents, self.policy.action_dim))
+        dist_sum = np.empty(E)
+        with self._torch.no_grad():  # (compiled graphs refuse inference tensors)
+            state, local = self._dense.state_tensors(task), self._dense.local_features(task)
+            for lo in range(0, E, self.chunk):
+                rows = slice(lo, min(lo + self.chunk, E))
+                try:
+                    acts[rows], dist_sum[rows] = self._chunk(state, rows, local)
+                except Exception as exc:  # inductor needs a C++ compiler; the eager expressions do not
+                    if not self.compiled:
+                        raise
+                    import warnings
+
+                    warnings.warn(f"torch.compile failed ({type(exc).__name__}: {exc}); running the dense "
+                                  "observation path eagerly (slow)", RuntimeWarning, stacklevel=2)  # fmt: skip
+                    self._features, self._act = self._eager
+                    self.compiled = False
+                    acts[rows], dist_sum[rows] = self._chunk(state, rows, local)
+        n = task.alive.sum(axis=1)
+        return acts, dist_sum / np.maximum(n * (n - 1), 1)
+
+
+def dense_unsupported(metric: str, controller: Controller, task: Any) -> str | None:
+    """Why the dense observation path cannot run this protocol / policy / task (None: it can)."""
+    if metric != "distance":
+        return f"the {metric} protocol reads rewards or terminations (only distance runs densely)"
+    if not isinstance(controller, CheckpointController):
+        return f"{controller.name!r} is not a trained policy"
+    pol = controller.policy.policy
+    if getattr(pol, "layout", None) is None or pol.layout.kind != "set" or pol.layout.evader_features:
+        return f"policy {controller.name!r} ({pol.kind}) does not read a single neighbour set"
+    if pol.pooling not in ("mean", "max"):
+        return f"policy {controller.name!r} uses {pol.pooling} pooling (dense: mean or max)"
+    if not task.can_advance:
+        return f"{type(task).__name__} ends episodes early or changes state after the reward"
+    from swarm_envs import dense
+
+    return dense.unsupported(task)
+
+
+class _BatchRunner:
+    """Runs the batches of one (setting, policy); keeps its envs and dense kernels per batch size."""
+
+    def __init__(self, cfg: EvalConfig, setting: Setting, controller: Controller) -> None:
+        self.cfg, self.setting, self.controller = cfg, setting, controller
+        self.metric = "capture" if cfg.protocol == "pooling" else cfg.protocol
+        self.envs: dict[int, Any] = {}
+        self.refs: dict[int, Any] = {}
+        self.fast: dict[int, DensePolicy | None] = {}
+
+    def close(self) -> None:
+        for e in (*self.envs.values(), *self.refs.values()):
+            e.close()
+
+    def __call__(self, start: int) -> dict[str, Any]:
+        """Episodes ``start .. start + E - 1``: their initial-state bytes, curves and counts."""
+        cfg, setting, controller, metric = self.cfg, self.setting, self.controller, self.metric
         E = min(cfg.batch, cfg.episodes - start)
-        if E not in envs:
-            envs[E] = _make_env(setting, controller, E)
-            refs[E] = registry.make_vec(setting.task, num_envs=E, **setting.kwargs)
-        env, ref = envs[E], refs[E]
+        if E not in self.envs:
+            self.envs[E] = _make_env(setting, controller, E)
+            self.refs[E] = registry.make_vec(setting.task, num_envs=E, **setting.kwargs)
+        env, ref = self.envs[E], self.refs[E]
         task = env.task
-        if T is None:
-            T = task.max_steps
+        T = cfg.steps if cfg.steps is not None else task.max_steps
         if metric == "capture" and not task.can_terminate:
             raise ValueError(f"setting {setting.key!r}: {setting.task} never ends episodes early; nothing to capture")
         if metric == "multi" and not hasattr(task, "caught"):
@@ -296,18 +387,34 @@ def run_policy(
         seed = cfg.seed + start
         obs, _ = env.reset(seed=seed)
         ref.reset(seed=seed)
-        init = _initial_state(task)
-        for a, b in zip(init, _initial_state(ref.task)):
+        init = []
+        for a, b in zip(_initial_state(task), _initial_state(ref.task)):
             if not np.array_equal(a, b):
                 who = f"setting {setting.key!r}, policy {controller.name!r}"
                 raise RuntimeError(f"{who}: initial states differ from the reference")
-            digest.update(np.ascontiguousarray(a).tobytes())
+            init.append(np.ascontiguousarray(a).tobytes())
         controller.reset(seed)
         done = np.zeros(E, dtype=bool)
+        capture = np.full(E, -1, dtype=np.int64)
+        env_steps = 0
+        out: dict[str, Any] = {"init": init, "T": T, "capture": capture}
+        if E not in self.fast:
+            self.fast[E] = _dense_policy(cfg, setting, metric, controller, task)
+        fast = self.fast[E]
+        out["dense"] = fast is not None
+        if fast is not None:  # the float32 dense path: advance() the state, observe it densely
+            dist = np.zeros((E, T + 1))
+            actions, dist[:, 0] = fast(task)
+            for t in range(1, T + 1):
+                trunc = task.advance(actions, env_mask=~done)
+                env_steps += int((~done).sum())
+                actions, dist[:, t] = fast(task)
+                dist[done, t] = dist[done, t - 1]  # a finished copy keeps its last distance
+                done |= trunc
+            return out | {"dist": dist, "env_steps": env_steps}
         dist = np.zeros((E, T + 1)) if metric == "distance" else None
         if dist is not None:
             dist[:, 0] = mean_pairwise_distance(task)
-        capture = np.full(E, -1, dtype=np.int64)
         cum = np.zeros((E, T + 1)) if metric == "multi" else None
         for t in range(1, T + 1):
             actions = controller.act(task, obs)
@@ -326,17 +433,59 @@ def run_policy(
                 if cum is not None:
                     cum[:, t + 1 :] = cum[:, t : t + 1]
                 break
-        if dist is not None:
-            out_dist.append(dist)
-        out_capture.append(capture)
-        if cum is not None:
-            out_caught.append(cum[:, -1])
-            out_cum.append(cum)
-    for e in (*envs.values(), *refs.values()):
-        e.close()
+        return out | {"dist": dist, "cum": cum, "env_steps": env_steps}
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _worker_init(cfg: EvalConfig, setting: Setting, controller: Controller) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    _WORKER["runner"] = _BatchRunner(cfg, setting, controller)
+
+
+def _worker_batch(start: int) -> dict[str, Any]:
+    return _WORKER["runner"](start)
+
+
+def run_policy(
+    cfg: EvalConfig, setting: Setting, controller: Controller, reference: Controller | None = None, workers: int = 1
+) -> RunResult:
+    """Run ``cfg.episodes`` episodes of one policy in one setting (see the module docstring).
+
+    ``workers > 1`` runs the batches in that many processes (one thread each); every batch depends
+    only on its episodes' seeds, so the result is the same as with one worker."""
+    metric = "capture" if cfg.protocol == "pooling" else cfg.protocol
+    starts = list(range(0, cfg.episodes, cfg.batch))
+    t0 = time.perf_counter()
+    if workers > 1 and len(starts) > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(workers, len(starts)), mp_context=mp.get_context("spawn"),
+                                 initializer=_worker_init, initargs=(cfg, setting, controller)) as pool:  # fmt: skip
+            batches = list(pool.map(_worker_batch, starts))
+    else:
+        runner = _BatchRunner(cfg, setting, controller)
+        try:
+            batches = [runner(s) for s in starts]
+        finally:
+            runner.close()
+    digest = hashlib.sha256()
+    for b in batches:
+        for part in b["init"]:
+            digest.update(part)
+    T = batches[0]["T"]
+    env_steps = sum(b["env_steps"] for b in batches)
+    out_dist = [b["dist"] for b in batches if b.get("dist") is not None]
+    out_capture = [b["capture"] for b in batches]
+    out_cum = [b["cum"] for b in batches if b.get("cum") is not None]
+    out_caught = [c[:, -1] for c in out_cum]
     wall = time.perf_counter() - t0
-    assert T is not None
-    values: dict[str, Any] = {"steps": T, "episodes": cfg.episodes}
+    dense_used = any(b["dense"] for b in batches)
+    values: dict[str, Any] = {"steps": T, "episodes": cfg.episodes, "obs_path": "dense" if dense_used else "core"}
     if metric == "distance":
         d = np.concatenate(out_dist)
         mean = d.mean(axis=0)
@@ -352,6 +501,18 @@ def run_policy(
         values.update(caught=caught.tolist(), mean_caught=float(caught.mean()),
                       ci_caught=_mean_ci(caught), cumulative=_round(cum))  # fmt: skip
     return RunResult(controller.name, setting.key, values, digest.hexdigest(), wall, env_steps)
+
+
+def _dense_policy(cfg: EvalConfig, setting: Setting, metric: str, controller: Controller, task: Any) -> Any:
+    """The :class:`DensePolicy` for this run (None: the core path); ``obs_path: dense`` where it cannot run raises."""
+    if cfg.obs_path == "core":
+        return None
+    why = dense_unsupported(metric, controller, task)
+    if why is None:
+        return DensePolicy(controller.policy.policy, task)
+    if cfg.obs_path == "dense":
+        raise ValueError(f"setting {setting.key!r}, policy {controller.name!r}: obs_path 'dense' cannot run: {why}")
+    return None
 
 
 def capture_summary(capture_step: np.ndarray, T: int) -> dict[str, Any]:
@@ -377,8 +538,9 @@ def _round(x: np.ndarray, digits: int = 4) -> list[float]:
     return [round(float(v), digits) for v in x]
 
 
-def run_config(cfg: EvalConfig, log: Any = None) -> dict[str, Any]:
-    """Run every (setting, policy) of a config; returns the results document."""
+def run_config(cfg: EvalConfig, log: Any = None, workers: int = 1) -> dict[str, Any]:
+    """Run every (setting, policy) of a config; returns the results document (``workers``: processes
+    over the batches of each run; the results do not depend on it)."""
     controllers: dict[str, Controller] = {}
     for label, spec in cfg.policies.items():
         try:
@@ -388,7 +550,7 @@ def run_config(cfg: EvalConfig, log: Any = None) -> dict[str, Any]:
     runs = []
     for setting in cfg.settings:
         for label in setting.policies:
-            r = run_policy(cfg, setting, controllers[label])
+            r = run_policy(cfg, setting, controllers[label], workers=workers)
             if log is not None:
                 print(f"  {setting.key} / {label}: {r.env_steps} env steps in {r.wall_time:.1f} s "
                       f"({r.env_steps / max(r.wall_time, 1e-9):.0f} env-steps/s)", file=log, flush=True)  # fmt: skip
@@ -407,6 +569,8 @@ def run_config(cfg: EvalConfig, log: Any = None) -> dict[str, Any]:
         "seed": cfg.seed,
         "episodes": cfg.episodes,
         "batch": cfg.batch,
+        "obs_path": cfg.obs_path,
+        "workers": workers,
         "settings": [{"key": s.key, "task": s.task, "kwargs": dict(s.kwargs), "policies": list(s.policies)}
                      for s in cfg.settings],  # fmt: skip
         "policies": {k: controllers[k].describe() | {"spec": cfg.policies[k]} for k in cfg.policies},
@@ -447,18 +611,24 @@ def swarm_eval_main(argv: Sequence[str]) -> int:
     p.add_argument("--out-dir", default=DEFAULT_OUT_DIR, help=f"where <name>.json goes (default {DEFAULT_OUT_DIR})")
     p.add_argument("--episodes", type=int, default=None, help="override the number of episodes")
     p.add_argument("--batch", type=int, default=None, help="override the env copies per batch")
+    p.add_argument("--workers", type=int, default=1, help="processes over the batches (results unchanged)")
+    p.add_argument("--obs-path", choices=OBS_PATHS, default=None,
+                   help="override the config's obs_path: dense (float32, fast), core (the env's float64 rows), auto")
     args = p.parse_args(argv)
     try:
         cfg = load_config(args.config)
-        if args.episodes is not None or args.batch is not None:
-            from dataclasses import replace
+        from dataclasses import replace
 
+        if args.episodes is not None or args.batch is not None:
             eps = args.episodes or cfg.episodes
             cfg = replace(cfg, episodes=_pos_int("--episodes", "value", eps),
                           batch=_pos_int("--batch", "value", min(args.batch or cfg.batch, eps)))  # fmt: skip
+        if args.obs_path is not None:
+            cfg = replace(cfg, obs_path=args.obs_path)
+        workers = _pos_int("--workers", "value", args.workers)
         t0 = time.perf_counter()
         print(f"swarm-eval {cfg.name} ({cfg.protocol}): {cfg.episodes} episodes per policy and setting", flush=True)
-        doc = run_config(cfg, log=sys.stdout)
+        doc = run_config(cfg, log=sys.stdout, workers=workers)
     except ValueError as exc:
         print(f"pszoo swarm-eval: {exc}", file=sys.stderr)
         return 2

@@ -487,16 +487,7 @@ class SwarmTask:
         and an info dict. Copies outside ``env_mask`` keep their state and get zero reward and
         False flags. Actions are clipped to [-1, 1]; non-finite actions raise before any change.
         """
-        raw = self.validate_actions(actions)
-        a = np.clip(raw, -1.0, 1.0)
-        m = np.ones(self.num_envs, dtype=bool) if env_mask is None else np.asarray(env_mask)
-        if m.shape != (self.num_envs,) or m.dtype != bool:
-            raise ValueError(f"env_mask must be a bool array of shape ({self.num_envs},), got {m.dtype} {m.shape}")
-        self._pre_move(m)
-        self.pos, self.theta, self.vel = self.motion.step(self.pos, self.theta, self.vel, a, self.alive & m[:, None])
-        self.last_raw_action = raw
-        self.t = self.t + m
-        self._invalidate()
+        a, m = self._move(actions, env_mask)
         nb = self.compute_neighborhood()
         reward = np.where(m, self._reward(nb, a), 0.0)
         term = self._terminated(nb) & m
@@ -509,6 +500,55 @@ class SwarmTask:
         terminated = np.broadcast_to(term[:, None], self.alive.shape).copy()
         truncated = np.broadcast_to(trunc[:, None], self.alive.shape).copy()
         return obs, rewards, terminated, truncated, {"alive": self.alive.copy()}
+
+    def _move(self, actions: Any, env_mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """The motion part of a step: validated and clipped actions and the env mask ``(a, m)``."""
+        raw = self.validate_actions(actions)
+        a = np.clip(raw, -1.0, 1.0)
+        m = np.ones(self.num_envs, dtype=bool) if env_mask is None else np.asarray(env_mask)
+        if m.shape != (self.num_envs,) or m.dtype != bool:
+            raise ValueError(f"env_mask must be a bool array of shape ({self.num_envs},), got {m.dtype} {m.shape}")
+        self._pre_move(m)
+        self.pos, self.theta, self.vel = self.motion.step(self.pos, self.theta, self.vel, a, self.alive & m[:, None])
+        self.last_raw_action = raw
+        self.t = self.t + m
+        self._invalidate()
+        return a, m
+
+    @property
+    def can_advance(self) -> bool:
+        """Whether :meth:`advance` may stand in for :meth:`step`: no early ends, nothing done after the reward
+        (respawns) and no recorded history (which may read the neighbourhood)."""
+        cls = type(self)
+        return (
+            not self.can_terminate
+            and cls._post_step is SwarmTask._post_step
+            and cls._record_step is SwarmTask._record_step
+        )
+
+    def advance(self, actions: Any, env_mask: np.ndarray | None = None) -> np.ndarray:
+        """Move the copies in ``env_mask`` one step *without* neighbourhood, reward or observation.
+
+        For evaluation code that computes what it reads from the state itself (the float32 dense
+        observations of :mod:`swarm_envs.dense`): validation, clipping, the motion, the step counter
+        and the task's pre-move hook run as in :meth:`step`, so the state afterwards is
+        bitwise the state :meth:`step` leaves. ``nb`` becomes None and ``last_reward`` is not
+        updated; :meth:`refresh` recomputes the neighbourhood. Tasks for which this would not be
+        the state :meth:`step` leaves raise ``NotImplementedError`` (:attr:`can_advance`).
+        Returns the truncation flags ``(E,)``.
+        """
+        if not self.can_advance:
+            raise NotImplementedError(
+                f"{type(self).__name__} ends episodes early, changes state after the reward or records a "
+                "history; use step()"
+            )
+        _, m = self._move(actions, env_mask)
+        self.nb = None
+        return (self.t >= self.max_steps) & m
+
+    def refresh(self) -> None:
+        """Recompute the neighbourhood of the current state (after :meth:`advance`)."""
+        self.nb = self.compute_neighborhood()
 
     # ----------------------------------------------------------------- state
     def state_block(self) -> int:

@@ -135,6 +135,16 @@ class EmbeddingTrunk(nn.Module):
             parts.append(obs["local"])
         return self.out(torch.relu(self.fc(torch.cat(parts, dim=-1))))
 
+    def fused_forward(self, rows: torch.Tensor, mask: torch.Tensor, local: torch.Tensor | None) -> torch.Tensor:
+        """Inference on a dense neighbour set ``rows (..., K, F)``, ``mask (..., K)`` and ``local (..., L)``
+        (no evader set) through :meth:`SetEmbedding.fused_pool`; the value of :meth:`forward`."""
+        if self.embed_evaders is not None:
+            raise ValueError("fused_forward does not take an evader set")
+        parts = [self.embed.fused_pool(rows, mask)]
+        if local is not None and local.shape[-1]:
+            parts.append(local)
+        return self.out(torch.relu(self.fc(torch.cat(parts, dim=-1))))
+
 
 class FlatTrunk(nn.Module):
     """Linear layer over the non-local part, concat local features -> ReLU layer -> output (A.6.4)."""
@@ -206,6 +216,17 @@ class SwarmPolicy(nn.Module):
             noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype)
             mu = mu + self.log_std.exp() * noise
         return mu.numpy().astype(np.float64).reshape(*lead, self.action_dim)
+
+    def dense_mean(self, rows: torch.Tensor, mask: torch.Tensor, local: torch.Tensor | None = None) -> torch.Tensor:
+        """Deterministic actions ``(..., A)`` from a *dense* neighbour set (evaluation; e.g.
+        :func:`swarm_envs.dense.pair_features`): ``rows (..., K, F)``, ``mask (..., K)`` of 0/1
+        and ``local (..., L)``, any leading shape (``(E, N)``). Mean / max pooling ``set`` policies
+        without an evader set; compile it with ``torch.compile`` for the fused loop. It computes
+        :meth:`mean` of the same set in another float summation order and never changes training."""
+        if self.layout.kind != "set" or self.layout.evader_features:
+            raise ValueError(f"dense_mean needs a set policy without an evader set, this is {self.kind!r}")
+        with torch.no_grad():
+            return self.actor.fused_forward(rows, mask, local)
 
     # -------------------------------------------------------------- checkpoints
     def config(self) -> dict[str, Any]:

@@ -94,6 +94,27 @@ class SetEmbedding(nn.Module):
         B, K, F = rows.shape
         return torch.relu(torch.addmm(self.bias, rows.reshape(B * K, F), self.weight)).view(B, K, self.features)
 
+    def fused_pool(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Inference form of :meth:`forward` for mean and max pooling: ``rows (..., K, F)``, ``mask
+        (..., K)`` of 0/1 -> ``(..., features)``, any leading shape.
+
+        The layer is written as ``F`` broadcast products instead of a matrix product, so that
+        ``torch.compile`` fuses layer, ReLU and pooling into one loop over the rows without
+        materialising the ``(..., K, H)`` activations (eager, it does materialise them). Same value
+        as :meth:`forward` up to float summation order; no autograd use intended.
+        """
+        if self.pooling not in ("mean", "max"):
+            raise ValueError(f"fused_pool supports mean and max pooling, not {self.pooling!r}")
+        if rows.shape[-1] != self.in_features:
+            raise ValueError(f"set rows must have {self.in_features} features, got {tuple(rows.shape)}")
+        z = self.bias
+        for k in range(self.in_features):
+            z = z + rows[..., k, None] * self.weight[k]
+        h = torch.relu(z) * mask[..., None]
+        if self.pooling == "max":  # h >= 0: masked rows are neutral
+            return h.amax(dim=-2)
+        return h.sum(dim=-2) / mask.sum(dim=-1, keepdim=True).clamp_min(1.0)
+
     def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """``rows (B, K, F)``, ``mask (B, K)`` (1 = valid) -> ``(B, features)``."""
         if rows.ndim != 3 or rows.shape[-1] != self.in_features:
