@@ -1,4 +1,4 @@
-"""``pszoo leaderboard [--db PATH ...] [--out DIR] [--data DIR] [--export] [--bbob-summary CSV] [--experiments ...]``.
+"""``pszoo leaderboard [--db PATH ...] [--out DIR] [--data DIR] [--export] [--bbob-summary CSV] [--bbob-runs] ...``.
 
 The page is rendered from the committed exports of its folder (``<out>/data/*.json.gz``) plus the
 local results stores: a local run adds to the committed results (or replaces a committed run of

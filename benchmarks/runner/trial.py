@@ -9,7 +9,8 @@ The one file a worker writes is the checkpoint of a trained swarm policy: :func:
 adds the run id and the store's checkpoint folder (:func:`checkpoint_dir`, ``checkpoints/`` beside
 the database) to the spec, and the trial saves ``<checkpoint_dir>/<run_id>.pt`` at its end (an
 atomic replace, so a rerun overwrites it only with a complete file); the path is noted in the last
-iteration's ``extra["checkpoint"]``.
+iteration's ``extra["checkpoint"]``. A trial of the ``coco`` protocol (``pszoo bbob``) runs in the
+calling process and its algorithm's COCO observer writes ``exdata/<algo>/`` beside the database.
 """
 
 from __future__ import annotations
