@@ -17,7 +17,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from swarm_envs.core import SwarmTask, make_task
-from swarm_envs.rendering import HumanWindow, draw_frame
+from swarm_envs.rendering import FrameOutput, draw_frame
 
 
 class BatchedSwarmEnv:
@@ -55,7 +55,7 @@ class BatchedSwarmEnv:
         self._pending_seed = seed
         self._needs_reset = np.zeros(self.num_envs, dtype=bool)
         self._started = False
-        self._window: HumanWindow | None = None
+        self._output = FrameOutput()
 
     def reset(self, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         if seed is None and self._pending_seed is not None:
@@ -87,15 +87,7 @@ class BatchedSwarmEnv:
     def render(self, env_index: int = 0) -> np.ndarray | None:
         if self.render_mode is None:
             return None
-        frame = draw_frame(self.task, env_index)
-        if self.render_mode == "rgb_array":
-            return frame
-        if self._window is None:
-            self._window = HumanWindow()
-        self._window.show(frame)
-        return None
+        return self._output.emit(draw_frame(self.task, env_index), self.render_mode)
 
     def close(self) -> None:
-        if self._window is not None:
-            self._window.close()
-            self._window = None
+        self._output.close()

@@ -9,7 +9,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from swarm_envs.core import SwarmTask, make_task
-from swarm_envs.rendering import HumanWindow, draw_frame
+from swarm_envs.rendering import FrameOutput, draw_frame
 
 RENDER_FPS = 10  # one env step is 0.1 s
 
@@ -50,7 +50,7 @@ class SwarmParallelEnv(ParallelEnv):
         self.state_space = self.task.state_space
         self.agents: list[str] = []
         self._pending_seed = seed
-        self._window: HumanWindow | None = None
+        self._output = FrameOutput(self.metadata["render_fps"])
 
     # ------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Space:
@@ -146,18 +146,10 @@ class SwarmParallelEnv(ParallelEnv):
 
             warnings.warn("render() called without a render_mode; pass render_mode='rgb_array'", stacklevel=2)
             return None
-        frame = draw_frame(self.task, 0)
-        if self.render_mode == "rgb_array":
-            return frame
-        if self._window is None:
-            self._window = HumanWindow(self.metadata["render_fps"])
-        self._window.show(frame)
-        return None
+        return self._output.emit(draw_frame(self.task, 0), self.render_mode)
 
     def close(self) -> None:
-        if self._window is not None:
-            self._window.close()
-            self._window = None
+        self._output.close()
 
 
 def _copy_space(space: spaces.Space) -> spaces.Space:

@@ -99,6 +99,28 @@ class HumanWindow:
             self._screen = None
 
 
+class FrameOutput:
+    """What a façade's ``render`` does with a frame: return it (``"rgb_array"``) or show it in a
+    :class:`HumanWindow` opened on first use (``"human"``, returns ``None``)."""
+
+    def __init__(self, fps: int = 10) -> None:
+        self.fps = fps
+        self._window: HumanWindow | None = None
+
+    def emit(self, frame: np.ndarray, render_mode: str | None) -> np.ndarray | None:
+        if render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            self._window = HumanWindow(self.fps)
+        self._window.show(frame)
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+
+
 def episode_frames(
     env: Any,
     act: Callable[[Any], np.ndarray],
