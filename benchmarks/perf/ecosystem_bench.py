@@ -1,25 +1,40 @@
 """SB3 and torchrl façade speed (issue 11): same-run ratios against the raw batched swarm env.
 
-Not a timed test. RendezvousGlobal (N = 20, ``set`` observations), the raw baseline being
-``registry.make_vec`` stepped with uniform random actions. Blocks alternate (baseline, candidate,
-baseline, ...); each ratio is the median of the per-block ratios of process-CPU rates, so it
-compares timings taken under the same machine load (wall rates are printed too).
+Not a timed test. RendezvousGlobal (N = 20; ``set`` observations unless ``--obs-model``), the raw
+baseline being ``registry.make_vec`` stepped with uniform random actions. Blocks alternate
+(baseline, candidate, baseline, ...); each ratio is the median of the per-block ratios of
+process-CPU rates, so it compares timings taken under the same machine load (wall rates are printed
+too). glibc keeps large buffers in the heap for the whole process (``algos.allocator``, as the SB3
+swarm learners set it themselves), baseline and candidates alike; ``--no-heap`` for (b) without it.
 
 * **(a) SB3 PPO rollout** — agent-steps/s of SB3 PPO's rollout collection (``collect_rollouts`` of
-  ``registry.make_learner("sb3_ppo")``'s swarm model: the set-embedding policy's forward pass,
-  Gaussian sampling, VecNormalize, the rollout buffer, SB3's per-step Python over dones/infos) on
-  the SB3 façade with ``E`` copies (``E * N`` sub-envs), vs the raw env's agent-steps/s.
-  Target: >= 0.5. Also reported: the façade alone (random actions through ``VecEnv.step``).
+  ``registry.make_learner("sb3_ppo")``'s swarm model: ``SwarmPPO`` + ``SwarmActorCriticPolicy`` +
+  ``SwarmVecNormalize``; the policy's forward pass, Gaussian sampling, VecNormalize, the rollout
+  buffer, SB3's per-step Python over dones/infos) on the SB3 façade with ``E`` copies (``E * N``
+  sub-envs), vs the raw env's agent-steps/s. Target: >= 0.5. Also reported: ``ppo_stock``, the same
+  PPO on SB3's stock classes (``PPO``, ``MultiInputPolicy`` / ``MlpPolicy``, ``VecNormalize``: the
+  "before"), and the façade alone (random actions through ``VecEnv.step``).
 * **(b) torchrl env** — env-steps/s of ``SwarmTorchRLEnv.rollout(T, break_when_any_done=False)``
-  (random actions from the action spec, TensorDict building, torchrl's step/reset bookkeeping) vs
-  the raw env's env-steps/s. Target: >= 0.8. Also reported: the step loop alone
-  (``step_and_maybe_reset`` on random actions, as a collector runs it, without stacking the
-  trajectory into one TensorDict at the end).
+  (random actions, TensorDict building, torchrl's step/reset bookkeeping, the trajectory stack) vs
+  the raw env's env-steps/s. Target: >= 0.8. Also reported: ``rollout_v0``, the env as first
+  written (validating TensorDict constructors, torchrl's post-step completion: the "before"), and
+  the step loop alone (``step_and_maybe_reset``, as a collector runs it, without the stack).
+
+Measured 2026-12-17 16:07-16:15 UTC on the 2 shared cores at load 13-15 (CPU time; T = 64 steps):
+
+* (a) ``set`` model, E = 32: PPO rollout **0.28** (stock SB3 0.26; the façade alone 0.97);
+  ``concat`` model, E = 32: **0.62** (stock 0.48). Not met with the thesis's set network: its
+  forward pass (two 64-feature mean embeddings over 19 neighbours per agent, the actor's and the
+  separate critic's) is ~45 % of the rollout and costs more than the env step itself (~31 %);
+  with a zero-cost embedding the rest of SB3's step would still cap the ratio near 0.42 (estimated
+  from the same breakdown: VecNormalize 9 %, the MLP heads and sampling 18 %, SB3's loop 11 %).
+* (b) E = 32: rollout **0.63** (as first written 0.55; step loop 0.72); E = 128: see README.
 
 Run::
 
-    python -m benchmarks.perf.ecosystem_bench                 # E=8 (a), E=32 (b), 5 blocks
-    python -m benchmarks.perf.ecosystem_bench --blocks 3 --steps 32
+    python -m benchmarks.perf.ecosystem_bench                          # (a) and (b) at E=32, 5 blocks
+    python -m benchmarks.perf.ecosystem_bench --only a --obs-model concat
+    python -m benchmarks.perf.ecosystem_bench --only b --torchrl-envs 128 --no-heap
 """
 
 from __future__ import annotations
@@ -150,16 +165,46 @@ def bench_sb3(num_envs: int, steps: int, blocks: int, **task_kw: Any) -> dict[st
     }
 
 
+def _validated_torchrl(num_envs: int) -> Any:
+    """The torchrl env as first written (the "before"): every TensorDict built through the validating
+    constructor and torchrl's post-step completion pass run (``EnvBase._step_proc_data``)."""
+    from tensordict import TensorDict
+    from torchrl.envs import EnvBase
+
+    from swarm_envs.torchrl import SwarmTorchRLEnv
+
+    class Validated(SwarmTorchRLEnv):
+        def _agents_td(self, obs: Any, alive: np.ndarray, **extra: Any) -> TensorDict:
+            entries = self._agents_entries(obs, alive)
+            if isinstance(obs, dict):
+                entries["observation"] = TensorDict(entries["observation"].to_dict(), batch_size=self._agent_batch)
+            return TensorDict({**entries, **extra}, batch_size=self._agent_batch, device=self.device)
+
+        def _step(self, tensordict: Any) -> Any:
+            out = super()._step(tensordict)
+            return TensorDict({k: out.get(k) for k in out.keys()}, batch_size=self.batch_size, device=self.device)
+
+        def _step_proc_data(self, next_tensordict_out: Any) -> Any:
+            return EnvBase._step_proc_data(self, next_tensordict_out)
+
+    task_cls, kwargs = registry._swarm_task_class(registry.task_spec(TASK), {})
+    return Validated(task_cls, num_envs=num_envs, seed=0, **kwargs)
+
+
 def bench_torchrl(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str, float]]:
-    """(b): torchrl random-action rollout (and the bare step loop) vs the raw env (env steps per call: E * steps)."""
+    """(b): torchrl random-action rollout (and the bare step loop; and the rollout of the env as first
+    written) vs the raw env (env steps per call: E * steps)."""
     import torch
 
     torch.set_num_threads(1)
-    env = registry.make_torchrl(TASK, num_envs=num_envs, seed=0)
-    env.reset()
 
-    def rollout() -> None:
-        env.rollout(steps, break_when_any_done=False, auto_reset=False, tensordict=env.reset())
+    def rollout_of(env: Any) -> Callable[[], None]:
+        env.reset()
+        return lambda: env.rollout(steps, break_when_any_done=False, auto_reset=False, tensordict=env.reset())
+
+    env = registry.make_torchrl(TASK, num_envs=num_envs, seed=0)
+    rollout = rollout_of(env)
+    before = rollout_of(_validated_torchrl(num_envs))
 
     def step_loop() -> None:  # what a collector does per step, without stacking the trajectory
         td = env.reset()
@@ -167,7 +212,11 @@ def bench_torchrl(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str,
             td = env.step_and_maybe_reset(env.rand_action(td))[1]
 
     raw = _raw_stepper(num_envs, steps)
-    return {"rollout": _interleaved(raw, rollout, blocks), "step_loop": _interleaved(raw, step_loop, blocks)}
+    return {
+        "rollout": _interleaved(raw, rollout, blocks),
+        "rollout_v0": _interleaved(raw, before, blocks),
+        "step_loop": _interleaved(raw, step_loop, blocks),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
