@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
-import functools
 import hashlib
 import json
 import math
@@ -74,6 +73,8 @@ PROTOCOLS = ("distance", "capture", "pooling", "multi")
 OBS_PATHS = ("auto", "core", "dense")
 #: env copies per dense kernel call (the (E, N, N, F) rows of a chunk stay in cache)
 DENSE_CHUNK = 8
+#: compile the dense path with torch.compile (False: the same expressions eagerly; tests use that at small N)
+DENSE_COMPILE = True
 DEFAULT_OUT_DIR = "results/swarm_eval"
 TOP_KEYS = ("name", "protocol", "description", "seed", "episodes", "batch", "steps", "policies", "settings",
             "groups", "catch_threshold", "obs_path")  # fmt: skip
@@ -287,31 +288,31 @@ class DensePolicy:
 
     Per step and per chunk of ``chunk`` env copies: :func:`swarm_envs.dense.pair_features` builds
     every pair's features from the state (one compiled loop over the pairs), then
-    :meth:`~algos.policies.networks.SwarmPolicy.dense_mean` runs the embedding layer, ReLU and the
-    masked mean as one fused loop and the two small layers on top. The same pass gives the
-    mean-distance metric (float64). ``compile=False`` runs the same expressions eagerly (slow:
-    the activations are materialised); a failed compilation (no C++ compiler) falls back to
-    that with a warning.
+    :func:`~algos.policies.networks.dense_actions` runs the embedding layer, ReLU and the masked
+    mean as one fused loop and the two small layers on top. The same pass gives the mean-distance
+    metric (float64). The compiled kernels are shared by the process (:func:`_dense_kernels`).
+    ``compile=False`` runs the same expressions eagerly (slow: the activations are materialised);
+    a failed compilation (no C++ compiler) falls back to that with a warning.
     """
 
     def __init__(self, policy: Any, task: Any, chunk: int = DENSE_CHUNK, compile: bool = True) -> None:
         import torch
 
+        from algos.policies.networks import dense_actions
         from swarm_envs import dense
 
         self._torch, self._dense = torch, dense
-        self.spec = dense.spec_of(task)
+        self.spec = _DENSE_SPECS.setdefault(dense.spec_of(task), dense.spec_of(task))  # one object per value
         self.policy, self.chunk, self.compiled = policy, int(chunk), bool(compile)
-        self._eager = (functools.partial(dense.pair_features, self.spec), policy.dense_mean)
-        if compile:
-            self._features = torch.compile(self._eager[0], dynamic=False)
-            self._act = torch.compile(policy.dense_mean, dynamic=False, options=FUSE_OPTIONS)
-        else:
-            self._features, self._act = self._eager
+        self._args = policy.dense_args()  # pooling and weights: arguments of one shared kernel
+        self._eager = (dense.pair_features, dense_actions)
+        self._features, self._act = _dense_kernels() if compile else self._eager
 
     def _chunk(self, state: tuple[Any, ...], rows: slice, local: Any) -> tuple[np.ndarray, np.ndarray]:
-        pair, mask, dist_sum = self._features(*(x[rows] for x in state))
-        return self._act(pair, mask, local[rows]).numpy(), dist_sum.sum(-1).numpy()
+        with self._torch._dynamo.config.patch(recompile_limit=256, fail_on_recompile_limit_hit=True):
+            pair, mask, dist_sum = self._features(self.spec, *(x[rows] for x in state))
+            acts = self._act(*self._args, pair, mask, local[rows])
+        return acts.numpy(), dist_sum.sum(-1).numpy()
 
     def __call__(self, task: Any) -> tuple[np.ndarray, np.ndarray]:
         """Actions ``(E, N, A)`` (float64) and the mean pairwise distance ``(E,)`` of the current state."""
@@ -336,6 +337,24 @@ class DensePolicy:
                     acts[rows], dist_sum[rows] = self._chunk(state, rows, local)
         n = task.alive.sum(axis=1)
         return acts, dist_sum / np.maximum(n * (n - 1), 1)
+
+
+_DENSE_SPECS: dict[Any, Any] = {}
+_DENSE_KERNELS: list[Any] = []
+
+
+def _dense_kernels() -> tuple[Any, Any]:
+    """The compiled dense kernels, made once per process (pure functions: they recompile only for new
+    shapes or specs, never per policy, and never fall back to eager silently)."""
+    if not _DENSE_KERNELS:
+        import torch
+
+        from algos.policies.networks import dense_actions
+        from swarm_envs import dense
+
+        _DENSE_KERNELS.extend([torch.compile(dense.pair_features, dynamic=False),
+                               torch.compile(dense_actions, dynamic=False, options=FUSE_OPTIONS)])  # fmt: skip
+    return _DENSE_KERNELS[0], _DENSE_KERNELS[1]
 
 
 def dense_unsupported(metric: str, controller: Controller, task: Any) -> str | None:
@@ -509,7 +528,7 @@ def _dense_policy(cfg: EvalConfig, setting: Setting, metric: str, controller: Co
         return None
     why = dense_unsupported(metric, controller, task)
     if why is None:
-        return DensePolicy(controller.policy.policy, task)
+        return DensePolicy(controller.policy.policy, task, compile=DENSE_COMPILE)
     if cfg.obs_path == "dense":
         raise ValueError(f"setting {setting.key!r}, policy {controller.name!r}: obs_path 'dense' cannot run: {why}")
     return None
@@ -612,6 +631,8 @@ def swarm_eval_main(argv: Sequence[str]) -> int:
     p.add_argument("--episodes", type=int, default=None, help="override the number of episodes")
     p.add_argument("--batch", type=int, default=None, help="override the env copies per batch")
     p.add_argument("--workers", type=int, default=1, help="processes over the batches (results unchanged)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch intra-op threads of this process (default 1; --workers 2 uses both cores better)")
     p.add_argument("--obs-path", choices=OBS_PATHS, default=None,
                    help="override the config's obs_path: dense (float32, fast), core (the env's float64 rows), auto")
     args = p.parse_args(argv)
@@ -626,6 +647,9 @@ def swarm_eval_main(argv: Sequence[str]) -> int:
         if args.obs_path is not None:
             cfg = replace(cfg, obs_path=args.obs_path)
         workers = _pos_int("--workers", "value", args.workers)
+        import torch
+
+        torch.set_num_threads(_pos_int("--threads", "value", args.threads))
         t0 = time.perf_counter()
         print(f"swarm-eval {cfg.name} ({cfg.protocol}): {cfg.episodes} episodes per policy and setting", flush=True)
         doc = run_config(cfg, log=sys.stdout, workers=workers)

@@ -203,3 +203,67 @@ def test_committed_protocol_configs_parse(path):
 
     cfg = load_config(path)
     assert cfg.name == path.stem and cfg.episodes >= cfg.batch >= 1
+
+
+# ------------------------------------------------------------------ the float32 dense observation path
+NN_PLUS = "checkpoint:leaderboard/swarm/checkpoints/rendezvous_global_nn_plus.pt"
+
+
+def _distance_cfg(obs_path, episodes=8, batch=8, steps=1024, n_agents=10, policies=None):
+    return parse_config({"name": "d", "protocol": "distance", "episodes": episodes, "batch": batch, "steps": steps,
+                         "obs_path": obs_path, "policies": policies or {"nn": NN_PLUS},
+                         "settings": {"s": {"task": "pszoo/RendezvousGlobal-v0",
+                                            "kwargs": {"n_agents": n_agents}}}})  # fmt: skip
+
+
+def test_dense_path_agrees_with_the_core_path_over_a_full_episode(monkeypatch, one_torch_thread):
+    """The dense path's curve is the core path's up to float32 rounding: equal (to the stored 4 digits,
+    1e-3 allowed) through the gathering transient; once the agents jitter around the meeting point
+    single episodes decorrelate (any rounding difference grows), so there the mean curves of these 8
+    episodes must agree within 0.15 (the steady-state level is ~0.5; measured: 0.06) and their
+    last-100-step means within 0.05."""
+    import benchmarks.swarm_eval as se
+
+    monkeypatch.setattr(se, "DENSE_COMPILE", False)  # same expressions, eager (the compiled kernel: below)
+    core = run_config(_distance_cfg("core"))["runs"][0]
+    fast = run_config(_distance_cfg("auto"))["runs"][0]
+    assert (core["obs_path"], fast["obs_path"]) == ("core", "dense")
+    assert core["start_digest"] == fast["start_digest"] and core["env_steps"] == fast["env_steps"] == 8 * 1024
+    c, f = np.array(core["mean"]), np.array(fast["mean"])
+    assert c[0] == f[0] and c[100] < 0.1 * c[0]  # the transient is over by step 100
+    np.testing.assert_allclose(f[:101], c[:101], rtol=0, atol=1e-3)
+    assert np.abs(f - c).max() <= 0.15
+    assert abs(f[-100:].mean() - c[-100:].mean()) <= 0.05
+
+
+@pytest.mark.slow
+def test_compiled_dense_path_is_deterministic_and_independent_of_the_batch(monkeypatch, one_torch_thread):
+    import benchmarks.swarm_eval as se
+
+    one = run_config(_distance_cfg("dense", episodes=6, batch=6, steps=40))["runs"][0]
+    split = run_config(_distance_cfg("dense", episodes=6, batch=3, steps=40))["runs"][0]
+    again = run_config(_distance_cfg("dense", episodes=6, batch=6, steps=40))["runs"][0]
+    assert one["mean"] == split["mean"] == again["mean"] and one["start_digest"] == again["start_digest"]
+    monkeypatch.setattr(se, "DENSE_COMPILE", False)
+    eager = run_config(_distance_cfg("dense", episodes=6, batch=6, steps=40))["runs"][0]
+    np.testing.assert_allclose(one["mean"], eager["mean"], rtol=0, atol=2e-4)  # another float summation order
+
+
+def test_obs_path_choices_and_errors(one_torch_thread):
+    with pytest.raises(EvalConfigError, match="unknown observation path 'fast'"):
+        _distance_cfg("fast")
+    with pytest.raises(ValueError, match="obs_path 'dense' cannot run: 'consensus' is not a trained policy"):
+        run_config(_distance_cfg("dense", episodes=2, batch=2, steps=3, policies={"consensus": "consensus"}))
+    cap = _cfg(obs_path="dense", steps=3, policies={"nn": "checkpoint:leaderboard/swarm/checkpoints/"
+                                                           "pursuit_global_nn_plus.pt"})  # fmt: skip
+    with pytest.raises(ValueError, match="the capture protocol reads rewards or terminations"):
+        run_config(cap)
+    auto = run_config(_distance_cfg("auto", episodes=2, batch=2, steps=3, policies={"consensus": "consensus"}))
+    assert auto["runs"][0]["obs_path"] == "core" and auto["obs_path"] == "auto"
+
+
+def test_worker_processes_give_the_same_results():
+    cfg = _distance_cfg("core", episodes=4, batch=2, steps=20, policies={"consensus": "consensus"})
+    one, two = run_config(cfg)["runs"][0], run_config(cfg, workers=2)["runs"][0]
+    assert one["mean"] == two["mean"] and one["start_digest"] == two["start_digest"]
+    assert one["env_steps"] == two["env_steps"] == 80

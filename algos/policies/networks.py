@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from algos.policies.pooling import SetEmbedding, linear
+from algos.policies.pooling import SetEmbedding, fused_pool, linear
 
 
 @dataclass(frozen=True)
@@ -135,15 +135,27 @@ class EmbeddingTrunk(nn.Module):
             parts.append(obs["local"])
         return self.out(torch.relu(self.fc(torch.cat(parts, dim=-1))))
 
-    def fused_forward(self, rows: torch.Tensor, mask: torch.Tensor, local: torch.Tensor | None) -> torch.Tensor:
-        """Inference on a dense neighbour set ``rows (..., K, F)``, ``mask (..., K)`` and ``local (..., L)``
-        (no evader set) through :meth:`SetEmbedding.fused_pool`; the value of :meth:`forward`."""
-        if self.embed_evaders is not None:
-            raise ValueError("fused_forward does not take an evader set")
-        parts = [self.embed.fused_pool(rows, mask)]
-        if local is not None and local.shape[-1]:
-            parts.append(local)
-        return self.out(torch.relu(self.fc(torch.cat(parts, dim=-1))))
+def dense_actions(
+    pooling: str,
+    emb_w: torch.Tensor,
+    emb_b: torch.Tensor,
+    fc_w: torch.Tensor,
+    fc_b: torch.Tensor,
+    out_w: torch.Tensor,
+    out_b: torch.Tensor,
+    rows: torch.Tensor,
+    mask: torch.Tensor,
+    local: torch.Tensor | None,
+) -> torch.Tensor:
+    """The :class:`EmbeddingTrunk` actor (no evader set) as a pure function of its weights, on a
+    dense neighbour set: :func:`~algos.policies.pooling.fused_pool`, the local features, the ReLU
+    layer and the output layer. Compile it once (``torch.compile``): the weights are arguments, so
+    the kernel is shared by every policy of the same sizes."""
+    parts = [fused_pool(pooling, emb_w, emb_b, rows, mask)]
+    if local is not None and local.shape[-1]:
+        parts.append(local)
+    h = torch.relu(torch.nn.functional.linear(torch.cat(parts, dim=-1), fc_w, fc_b))
+    return torch.nn.functional.linear(h, out_w, out_b)
 
 
 class FlatTrunk(nn.Module):
@@ -217,16 +229,25 @@ class SwarmPolicy(nn.Module):
             mu = mu + self.log_std.exp() * noise
         return mu.numpy().astype(np.float64).reshape(*lead, self.action_dim)
 
+    def dense_args(self) -> tuple[Any, ...]:
+        """The leading arguments of :func:`dense_actions` for this policy (pooling and detached actor weights);
+        ``ValueError`` unless it is a mean / max pooling set policy without an evader set."""
+        if self.layout.kind != "set" or self.layout.evader_features:
+            raise ValueError(f"dense actions need a set policy without an evader set, this is {self.kind!r}")
+        if self.pooling not in ("mean", "max"):
+            raise ValueError(f"fused_pool supports mean and max pooling, not {self.pooling!r}")
+        a = self.actor
+        tensors = (a.embed.weight, a.embed.bias, a.fc.weight, a.fc.bias, a.out.weight, a.out.bias)
+        return (self.pooling, *(t.detach() for t in tensors))
+
     def dense_mean(self, rows: torch.Tensor, mask: torch.Tensor, local: torch.Tensor | None = None) -> torch.Tensor:
         """Deterministic actions ``(..., A)`` from a *dense* neighbour set (evaluation; e.g.
-        :func:`swarm_envs.dense.pair_features`): ``rows (..., K, F)``, ``mask (..., K)`` of 0/1
-        and ``local (..., L)``, any leading shape (``(E, N)``). Mean / max pooling ``set`` policies
-        without an evader set; compile it with ``torch.compile`` for the fused loop. It computes
-        :meth:`mean` of the same set in another float summation order and never changes training."""
-        if self.layout.kind != "set" or self.layout.evader_features:
-            raise ValueError(f"dense_mean needs a set policy without an evader set, this is {self.kind!r}")
+        :func:`swarm_envs.dense.pair_features`): ``rows (..., K, F)``, ``mask (..., K)`` of 0/1 and
+        ``local (..., L)``, any leading shape (``(E, N)``); :func:`dense_actions` with this policy's
+        weights. It computes :meth:`mean` of the same set in another float summation order and
+        never changes training."""
         with torch.no_grad():
-            return self.actor.fused_forward(rows, mask, local)
+            return dense_actions(*self.dense_args(), rows, mask, local)
 
     # -------------------------------------------------------------- checkpoints
     def config(self) -> dict[str, Any]:

@@ -42,6 +42,27 @@ def linear(n_in: int, n_out: int, gain: float, generator: torch.Generator | None
     return layer
 
 
+def fused_pool(
+    pooling: str, weight: torch.Tensor, bias: torch.Tensor, rows: torch.Tensor, mask: torch.Tensor
+) -> torch.Tensor:
+    """:meth:`SetEmbedding.forward` for inference with mean or max pooling, as a pure function:
+    ``rows (..., K, F)``, ``mask (..., K)`` of 0/1, ``weight (F, H)``, ``bias (H,)`` -> ``(..., H)``.
+
+    The layer is written as ``F`` broadcast products instead of a matrix product, so that
+    ``torch.compile`` fuses layer, ReLU and pooling into one loop over the rows without
+    materialising the ``(..., K, H)`` activations (eager, it does materialise them); the weights
+    are arguments, so one compiled kernel serves every policy of that shape. Same value as
+    ``forward`` up to float summation order.
+    """
+    z = bias
+    for k in range(weight.shape[0]):
+        z = z + rows[..., k, None] * weight[k]
+    h = torch.relu(z) * mask[..., None]
+    if pooling == "max":  # h >= 0: masked rows are neutral
+        return h.amax(dim=-2)
+    return h.sum(dim=-2) / mask.sum(dim=-1, keepdim=True).clamp_min(1.0)
+
+
 class _MeanEmbeddingFirstOrder(torch.autograd.Function):
     """``sum_k w_bk relu(x_bk W + b)`` with a hand-written backward (in-place ReLU, one batched product
     forward; relu's backward kernel and one GEMM backward) — less memory traffic than autograd's.
@@ -95,25 +116,12 @@ class SetEmbedding(nn.Module):
         return torch.relu(torch.addmm(self.bias, rows.reshape(B * K, F), self.weight)).view(B, K, self.features)
 
     def fused_pool(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """Inference form of :meth:`forward` for mean and max pooling: ``rows (..., K, F)``, ``mask
-        (..., K)`` of 0/1 -> ``(..., features)``, any leading shape.
-
-        The layer is written as ``F`` broadcast products instead of a matrix product, so that
-        ``torch.compile`` fuses layer, ReLU and pooling into one loop over the rows without
-        materialising the ``(..., K, H)`` activations (eager, it does materialise them). Same value
-        as :meth:`forward` up to float summation order; no autograd use intended.
-        """
+        """Inference form of :meth:`forward` for mean and max pooling (see :func:`fused_pool`)."""
         if self.pooling not in ("mean", "max"):
             raise ValueError(f"fused_pool supports mean and max pooling, not {self.pooling!r}")
         if rows.shape[-1] != self.in_features:
             raise ValueError(f"set rows must have {self.in_features} features, got {tuple(rows.shape)}")
-        z = self.bias
-        for k in range(self.in_features):
-            z = z + rows[..., k, None] * self.weight[k]
-        h = torch.relu(z) * mask[..., None]
-        if self.pooling == "max":  # h >= 0: masked rows are neutral
-            return h.amax(dim=-2)
-        return h.sum(dim=-2) / mask.sum(dim=-1, keepdim=True).clamp_min(1.0)
+        return fused_pool(self.pooling, self.weight, self.bias, rows, mask)
 
     def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """``rows (B, K, F)``, ``mask (B, K)`` (1 = valid) -> ``(B, features)``."""
