@@ -72,7 +72,7 @@ PROTOCOLS = ("distance", "capture", "pooling", "multi")
 #: ``dense`` (the float32 dense path, :class:`DensePolicy`), ``auto`` (dense where it applies)
 OBS_PATHS = ("auto", "core", "dense")
 #: env copies per dense kernel call (the (E, N, N, F) rows of a chunk stay in cache)
-DENSE_CHUNK = 8
+DENSE_CHUNK = 16
 #: compile the dense path with torch.compile (False: the same expressions eagerly; tests use that at small N)
 DENSE_COMPILE = True
 DEFAULT_OUT_DIR = "results/swarm_eval"
@@ -309,17 +309,18 @@ class DensePolicy:
         self._features, self._act = _dense_kernels() if compile else self._eager
 
     def _chunk(self, state: tuple[Any, ...], rows: slice, local: Any) -> tuple[np.ndarray, np.ndarray]:
-        with self._torch._dynamo.config.patch(recompile_limit=256, fail_on_recompile_limit_hit=True):
-            pair, mask, dist_sum = self._features(self.spec, *(x[rows] for x in state))
-            acts = self._act(*self._args, pair, mask, local[rows])
-        return acts.numpy(), dist_sum.sum(-1).numpy()
+        pair, mask, dist_sum = self._features(self.spec, *(x[rows] for x in state))
+        return self._act(*self._args, pair, mask, local[rows]).numpy(), dist_sum.sum(-1).numpy()
 
     def __call__(self, task: Any) -> tuple[np.ndarray, np.ndarray]:
         """Actions ``(E, N, A)`` (float64) and the mean pairwise distance ``(E,)`` of the current state."""
         E = task.num_envs
         acts = np.empty((E, task.n_agents, self.policy.action_dim))
         dist_sum = np.empty(E)
-        with self._torch.no_grad():  # (compiled graphs refuse inference tensors)
+        # (compiled graphs refuse inference tensors: no_grad); new shapes recompile, and a recompile
+        # limit hit raises (-> the eager fallback below, with a warning) instead of running eagerly unnoticed
+        limits = self._torch._dynamo.config.patch(recompile_limit=256, fail_on_recompile_limit_hit=True)
+        with self._torch.no_grad(), limits:
             state, local = self._dense.state_tensors(task), self._dense.local_features(task)
             for lo in range(0, E, self.chunk):
                 rows = slice(lo, min(lo + self.chunk, E))
