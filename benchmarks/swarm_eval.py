@@ -21,6 +21,24 @@ by every policy of a setting are compared with those of a reference env, and a S
 them is stored per run. Episodes run batched in ``E = batch`` copies through the task core (no
 autoreset); a copy that terminates (capture) is frozen. Trained policies act deterministically.
 
+Observation paths (``obs_path:`` in the config, ``--obs-path`` on the command line): ``core`` runs
+every policy through the env's own step and observations (float64 neighbourhood, padded float32
+``set`` rows) — the training path. ``dense`` runs a trained mean / max pooling ``set`` policy on
+the *float32 dense path* (:class:`DensePolicy`): the env moves with
+:meth:`~swarm_envs.core.SwarmTask.advance` (the same state as ``step``, without neighbourhood,
+reward and observation) and the policy reads every pair's features straight from the state
+(:mod:`swarm_envs.dense`) through two compiled loops; the distance metric comes from the same pass
+(float64). It applies to the distance protocol on tasks that never end early (rendezvous), global
+or Delta-disk graphs without ``max_neighbors``; ``auto`` (default) uses it wherever it applies and
+``core`` elsewhere (each run records which: ``obs_path`` in its result). Its features differ from
+the core's by float32 rounding (<= 1e-6); its curves equal the core path's to the stored 4 digits
+through the gathering transient, after which single episodes decorrelate (agents jittering at the
+meeting point amplify any rounding difference) while the mean curves stay within their statistical
+spread (``tests/test_swarm_eval.py`` states the tolerances). Starts and digests are the same on
+both paths, and both are deterministic per seed and independent of the batch size.
+``--workers W`` runs the batches in ``W`` processes (same results); ``--threads`` sets torch's
+intra-op threads (default 1: on the shared 2-core machine two processes use both cores better).
+
 Config (YAML)::
 
     name: fig4_5_rendezvous
@@ -30,6 +48,7 @@ Config (YAML)::
     episodes: 1000
     batch: 250                    # env copies stepped together
     steps: 1024                   # optional; default: the task's max_steps
+    obs_path: auto                # optional; auto | core | dense (see above)
     policies:                     # label -> policy spec (benchmarks.swarm_controllers)
       nn_plus: checkpoint:leaderboard/swarm/checkpoints/rendezvous_global_nn_plus.pt
       consensus: consensus
