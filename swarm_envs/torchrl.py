@@ -17,6 +17,11 @@ Partial resets: torchrl passes ``"_reset"`` ``(E, 1)`` and only those copies are
 ``reset_mask``); the others keep their state and observation. Seeding: ``set_seed(s)`` seeds the
 next full reset (copy ``i`` gets ``s + i``, bitwise the single env reset with that seed); a
 ``seed`` given to the constructor does the same. Requires ``torchrl`` (extra ``[torchrl]``).
+
+Speed: the step's TensorDicts are built without tensordict's per-entry validation (every entry is
+made here with its spec's shape, dtype and device; ``check_env_specs`` is tested for every preset)
+and torchrl's post-step completion pass, a no-op on this output, is skipped unless
+``run_type_checks`` is set (then torchrl's completion and type checks run).
 """
 
 from __future__ import annotations
