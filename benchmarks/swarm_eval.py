@@ -305,7 +305,7 @@ FUSE_OPTIONS = {"realize_opcount_threshold": 10_000, "realize_reads_threshold": 
 class DensePolicy:
     """A trained mean / max pooling policy on the float32 dense observation path (evaluation only).
 
-    Per step and per chunk of ``chunk`` env copies: :func:`swarm_envs.dense.pair_features` builds
+    Per step and per chunk of at most ``chunk`` env copies (equal chunks): :func:`swarm_envs.dense.pair_features` builds
     every pair's features from the state (one compiled loop over the pairs), then
     :func:`~algos.policies.networks.dense_actions` runs the embedding layer, ReLU and the masked
     mean as one fused loop and the two small layers on top. The same pass gives the mean-distance
@@ -322,7 +322,8 @@ class DensePolicy:
 
         self._torch, self._dense = torch, dense
         self.spec = _DENSE_SPECS.setdefault(dense.spec_of(task), dense.spec_of(task))  # one object per value
-        self.policy, self.chunk, self.compiled = policy, int(chunk), bool(compile)
+        n_chunks = -(-task.num_envs // int(chunk))  # equal chunks: no tiny remainder (its own kernel shape)
+        self.policy, self.chunk, self.compiled = policy, -(-task.num_envs // n_chunks), bool(compile)
         self._args = policy.dense_args()  # pooling and weights: arguments of one shared kernel
         self._eager = (dense.pair_features, dense_actions)
         self._features, self._act = _dense_kernels() if compile else self._eager

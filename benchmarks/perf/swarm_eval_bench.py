@@ -26,7 +26,7 @@ Two parts, both printed:
 
 Run::
 
-    python -m benchmarks.perf.swarm_eval_bench [--roofline] [--copies 64] [--steps 20] [--rounds 3]
+    python -m benchmarks.perf.swarm_eval_bench [--roofline] [--copies 32] [--steps 60] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -167,8 +167,8 @@ def _threads(n: int, f: Callable[[], int]) -> Callable[[], int]:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--copies", type=int, default=64)
-    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--copies", type=int, default=32)
+    p.add_argument("--steps", type=int, default=60, help="steps per measurement (each also builds and resets its envs)")
     p.add_argument("--n-agents", type=int, default=100)
     p.add_argument("--checkpoint", default=CHECKPOINT)
     p.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the median rate is reported")
