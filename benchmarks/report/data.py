@@ -42,9 +42,7 @@ EXTRA_CURVES: dict[str, tuple[tuple[str, str], ...]] = {
     # thesis Fig. 5.7, right column: how deep the end-effector ends up (the hole's bottom is at -1 m)
     "pszoo/HoleReacherProMP-v0": (("extra.mean_final_ee_y", "final end-effector height of the mean [m]"),),
     # thesis Fig. 6.3, right column: the end-effectors' distance to the ground (y = 0; the goals lie 0.1 m below it)
-    "pszoo/MultiHoleReacherProMP-v0": (
-        ("extra.mean_mean_ee_height", "final end-effector height of the mean, averaged over the arms [m]"),
-    ),
+    "pszoo/MultiHoleReacherProMP-v0": (("extra.mean_mean_ee_height", "final end-effector height, arm mean [m]"),),
 }
 
 
