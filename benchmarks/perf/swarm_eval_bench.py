@@ -135,6 +135,33 @@ def roofline(n_agents: int, policy_cfg: dict) -> None:
           f"{flops / emb / 1e9:.0f} s")  # fmt: skip
 
 
+def kernel_rates(controller: Controller, n_agents: int, copies: int, reps: int = 5) -> None:
+    """CPU-ns per pair of the dense path's parts on one chunk of copies (compiled, one thread)."""
+    from benchmarks.swarm_eval import DENSE_CHUNK, DensePolicy
+    from swarm_envs import dense
+
+    env = registry.make_vec(TASK, num_envs=copies, n_agents=n_agents, **controller.obs_kwargs)
+    env.reset(seed=0)
+    task = env.task
+    fast = DensePolicy(controller.policy.policy, task, chunk=DENSE_CHUNK)
+    actions, _ = fast(task)
+    task.advance(actions)
+    pairs = copies * n_agents * (n_agents - 1)
+    with torch.no_grad():
+        state, local = dense.state_tensors(task), dense.local_features(task)
+        out = fast._features(fast.spec, *state)
+        parts = {
+            "state tensors + local features (numpy)": lambda: (dense.state_tensors(task), dense.local_features(task)),
+            "pair features kernel": lambda: fast._features(fast.spec, *state),
+            "policy kernel (fused layer + ReLU + mean, 2 small layers)": lambda: fast._act(*fast._args, out[0],
+                                                                                            out[1], local),
+            "advance (unicycle motion, float64 numpy)": lambda: task.advance(actions),
+        }  # fmt: skip
+        print(f"  dense path parts, {copies} copies x N = {n_agents} in one call, CPU-ns per pair:")
+        for name, f in parts.items():
+            print(f"    {name:<58} {_best(f, reps) / pairs * 1e9:6.1f}")
+
+
 # ------------------------------------------------------------------------------- protocol
 def raw_steps(n_agents: int, copies: int, steps: int) -> int:
     """The batched core stepped with zero actions (observations built, no metric)."""
@@ -173,6 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--checkpoint", default=CHECKPOINT)
     p.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the median rate is reported")
     p.add_argument("--roofline", action="store_true", help="also measure the machine and count the goal's work")
+    p.add_argument("--only-roofline", action="store_true", help="with --roofline: stop after it")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     n, E, T = args.n_agents, args.copies, args.steps
@@ -180,6 +208,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average {os.getloadavg()[0]:.1f} / {os.getloadavg()[1]:.1f} (1 / 5 min), {os.cpu_count()} CPUs")
     if args.roofline:
         roofline(n, nn.policy.policy.config())
+        kernel_rates(nn, n, 16)
+        if args.only_roofline:
+            return 0
     zeros = ZeroActions("zeros")
     zeros.obs_kwargs = dict(nn.obs_kwargs)
     # warm-up: the dense kernels compile once per process, thread count and batch shape (not timed)
