@@ -166,7 +166,9 @@ class LeanRolloutsMixin:
     under ``torch.inference_mode`` (SB3 uses ``no_grad``; nothing collected is differentiated), and the
     per-step episode-info scan visits only the done sub-envs — the façade's infos are empty on the
     other steps, so SB3's scan of all ``E * N`` infos finds the same episodes. On any other env the
-    scan is SB3's."""
+    scan is SB3's. Callbacks that SB3 calls from inside the rollout (``on_rollout_start``,
+    ``on_step``, ``on_rollout_end``) run under ``inference_mode`` too: they may evaluate the policy,
+    not train a network."""
 
     def collect_rollouts(self, *args: Any, **kwargs: Any) -> Any:
         with torch.inference_mode():
