@@ -2,17 +2,19 @@
 # The Debian packages the suite needs outside the virtualenv:
 #   libosmesa6 — OSMesa, MuJoCo's off-screen rendering (importing and simulating MuJoCo needs no GL)
 #   chromium   — the headless browser of the leaderboard page test
+#   g++        — the C++ compiler torch.compile (inductor) needs for the swarm evaluation's compiled
+#                kernels (without one they run eagerly, with a warning)
 # Run by `make venv` (so by `make bench` and `make test`) and by .ci/run. As root with apt-get, the
 # missing ones are installed; otherwise the exact install command is printed and set-up continues
 # (the tests needing them are then skipped with that reason) — except under CI=true, where a
 # package that could not be installed is an error.
 set -u
-PACKAGES="libosmesa6 chromium"
+PACKAGES="libosmesa6 chromium g++"
 ci=false
 [ "${CI:-}" = true ] && ci=true
 
 if ! command -v dpkg-query >/dev/null 2>&1 || ! command -v apt-get >/dev/null 2>&1; then
-  echo "sysdeps: no dpkg/apt-get here; install OSMesa (or EGL) and Chromium with your package manager" >&2
+  echo "sysdeps: no dpkg/apt-get here; install OSMesa (or EGL), Chromium and a C++ compiler with your package manager" >&2
   $ci && exit 1
   exit 0
 fi

@@ -20,7 +20,7 @@ from typing import NoReturn
 import pytest
 
 #: the command ``.ci/sysdeps.sh`` prints when it cannot install the packages itself
-APT_INSTALL = "sudo apt-get install -y libosmesa6 chromium"
+APT_INSTALL = "sudo apt-get install -y libosmesa6 chromium g++"
 #: executable names of a Chromium (Debian: ``chromium``)
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 
@@ -55,6 +55,15 @@ def require_gl() -> str:
         return ensure_backend()
     except RuntimeError as err:
         missing(str(err))
+
+
+def require_cxx() -> str:
+    """The path of the C++ compiler torch.compile's CPU backend calls (Debian package ``g++``)."""
+    for name in ("g++", "c++", "clang++"):
+        path = shutil.which(name)
+        if path:
+            return path
+    missing("no C++ compiler on PATH (torch.compile needs one): `sudo apt-get install -y g++`")
 
 
 def require_chromium() -> str:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 from scipy.spatial.distance import pdist
+from system_deps import require_cxx
 
 import registry
 from algos.baselines import ConsensusController
@@ -239,6 +240,8 @@ def test_dense_path_agrees_with_the_core_path_over_a_full_episode(monkeypatch, o
 @pytest.mark.slow
 def test_compiled_dense_path_is_deterministic_and_independent_of_the_batch(monkeypatch, one_torch_thread):
     import benchmarks.swarm_eval as se
+
+    require_cxx()
 
     one = run_config(_distance_cfg("dense", episodes=6, batch=6, steps=40))["runs"][0]
     split = run_config(_distance_cfg("dense", episodes=6, batch=3, steps=40))["runs"][0]
