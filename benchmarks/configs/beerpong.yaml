@@ -7,7 +7,14 @@
 # 100 iterations = 6,400 episodes per run, and of the optimizers only CAS-MORE, MORE-LS and
 # CMA-ES were run (`--algos cas_more more_ls cma_es`): MORE (least-squares surrogate here) coincides
 # with MORE-LS up to round-off (README deviations), xNES and BBRL did not fit the slot. The mean is
-# evaluated on 16 episodes every 5th iteration (and at the end). RESULTS: running (2026-12-17 16:00 UTC), see the leaderboard.
+# evaluated on 16 episodes every 5th iteration (and at the end). Only seed 0 finished in the slot
+# (and CAS-MORE's seed 1: return of the mean 1.03, 0 %).
+# RESULTS (seed 0, 100 iterations x 64, final iteration): no optimizer found a one-bounce cup entry
+# (0 % success for all): return of the mean CMA-ES 1.07, CAS-MORE 1.03, MORE-LS 1.03 (condition 2:
+# the ball misses the cup / bounces more than once); all three plateau after ~30 iterations. With
+# initial std 1.0, 27 % of the first samples violate the joint limits (measured on 64), none at 0.3.
+# The thesis's ordering (CAS-MORE best, MORE > MORE-LS) cannot be judged on a task nobody solves
+# here; MORE was not run (README deviations: it coincides with MORE-LS).
 name: beerpong
 description: thesis Fig. 5.11 — WAM throw, one bounce then cup, release velocity noisy, 12 parameters (App. B.5.3)
 seeds: 2

@@ -23,6 +23,13 @@
 # --tasks eight_arms --seeds 0:3). Not run: CAS-MORE with enough samples for the full model (4 arms:
 # buffer 2 837, ~2.4 s of least squares per iteration here; 8 arms: 11 072 for 7 381 coefficients).
 # Table 6.1's sizes beside measured ms/iter: python -m benchmarks.perf.multi_arm_models.
+# RESULTS (2026-12-17, load 12-14; final iteration): 4 arms, 5 seeds: return of the mean factorized
+# 0.49-0.88 (median 0.69; end-effectors 0.28-1.16 m above the ground, from 5 m) vs CAS-MORE (same 64 /
+# 812, diagonal model) 0.42-0.49 (1.04-1.38 m): both learn, factorized ahead. Optimizer time per
+# iteration in these runs: factorized 137-204 ms, CAS-MORE (diagonal) 24-34 ms. 8 arms (200
+# iterations): factorized collapses in all 3 seeds (final mean return 0.002-0.003, every sample
+# colliding), CAS-MORE 0.26 (seed 0): with the bbo trust regions the 8-arm block model steps into
+# collisions; the 8-arm claim does not hold at this setting (not tuned further: no CPU left).
 name: fig6_3_multi_arm
 description: thesis Fig. 6.3 — multi-arm hole reacher, factorized (block-diagonal) vs full-model CAS-MORE
 seeds: 5

@@ -3,11 +3,15 @@
 # iterations (64 000 episodes per run, the thesis's budget); the MORE family with the episodic
 # preset (eps_mu 0.05, eps_sigma 0.005, CAS-MORE alpha 0.1, standard target normalisation);
 # initial std 1.0, initial mean 0.
-# REDUCED for the shared 2-core machine (6 engineers, load ~12): 3 seeds (thesis: 20) and the four
-# optimizers the thesis's Fig. 5.7 shows (xNES is not in that figure). Seeds are independent runs,
-# so `pszoo bench benchmarks/configs/hole_reacher.yaml --seeds 0:20` adds the other 17 to the store.
-# Committed results (2026-12-17): CAS-MORE, CMA-ES and MORE-LS, seeds 0-2; MORE not run (with the
-# least-squares surrogate it coincides with MORE-LS up to round-off, README deviations).
+# The four optimizers the thesis's Fig. 5.7 shows (xNES is not in that figure), 20 seeds as the
+# thesis: `pszoo bench benchmarks/configs/hole_reacher.yaml --seeds 0:20` (seeds are independent
+# runs; `seeds: 3` below is the default of a plain run). The 20-seed grid (2026-12-17, from 15:31 UTC,
+# 2 workers at load 12-15) was still running when the committed export was taken (17:15 UTC); it
+# holds: dense noise-free 20 seeds of all four; dense noisy CAS-MORE 20, MORE / MORE-LS / CMA-ES 10;
+# sparse noise-free 10 of all four; sparse noisy CAS-MORE 8, CMA-ES and MORE-LS 3, MORE none.
+# Re-export when the grid has finished: pszoo leaderboard --db results/chapter5.sqlite --export.
+# (MORE fits the least-squares surrogate here and coincides with MORE-LS up to round-off, README
+# deviations.)
 # The mean is evaluated every 10 iterations (noisy depth: 16 episodes).
 # BBRL-PPO / BBRL-TRPL (Table B.2, 100 epochs per iteration) are not in this grid: at this budget
 # one run took 470 s of optimizer time here (BBRL-PPO, dense noisy, seed 0), 160 runs ~ 21 core-hours.

@@ -12,7 +12,33 @@
 # 100 iterations = 6 400 episodes per run, and of the optimizers only CAS-MORE, MORE-LS, CMA-ES and
 # cas_more_eps_bbo were run (`--algos cas_more cas_more_eps_bbo more_ls cma_es`): MORE (least-squares surrogate here) coincides with MORE-LS
 # up to round-off (README deviations), xNES and BBRL did not fit the slot. The mean is evaluated on
-# 16 episodes every 5th iteration (and at the end). RESULTS: running (2026-12-17 16:00 UTC), see the leaderboard.
+# 16 episodes every 5th iteration (and at the end).
+# WHY CAS-MORE (episodic preset) STAYS AT 0 % WHILE CMA-ES SUCCEEDS (issue 13, measured 2026-12-17):
+# - Not the reward's cliff and not the noise: along the straight line from the zero ProMP to a
+#   successful swing (16 noisy episodes per point) the expected return rises smoothly inside
+#   condition 3, 2.77 -> 4.58 (the landing point moves from the robot's own half, x = +1.2, over the
+#   net to x = -1.18), and jumps to ~14 (condition 4, 50 % success) only in the last 5 %; there is no
+#   valley. The slope along that path is shallow: +1.8 over a parameter distance of 2.96 (~10 initial stds).
+# - The trust regions: with the episodic preset (eps_mu 0.05, eps_sigma 0.005) the mean climbs that
+#   ramp by ~0.005 per iteration (2.76 -> 3.21 in 100 iterations, seed 0 here; the issue's 3.3 after
+#   400 at std 1.0) and never reaches condition 4. The same CAS-MORE with Table B.1's trust regions
+#   for n = 14 (eps_mu 0.5, eps_sigma 0.024; row cas_more_eps_bbo) crosses it (seed 1 probe, std 0.3:
+#   mean return 10.9 and 9 % sample success after 80 iterations, rising). CMA-ES (rank-based, its own
+#   step size) crosses it within ~40 iterations.
+# - Initial std: 1.0 makes 98 % of the first samples miss (above), which slows every optimizer; 0.3
+#   is used here for all of them.
+# - What success counts: landing in the last 10 cm of the far half (x <= -1.27) — as the thesis.
+#   A fixed (non-contextual) swing's success is bounded by the ball-speed noise: last session's
+#   estimate for the documented swing was ~67 % (landing x std 4.3 cm, 95 % of it set by the noise);
+#   CMA-ES's final mean below reaches 81 % on 16 episodes, so less speed-sensitive swings exist and
+#   the thesis's ~90 % is not ruled out by the task.
+# RESULTS (seed 0, 100 iterations x 64, final iteration; the leaderboard has the curves):
+#   CMA-ES: 61 % sample success, the mean 81 % (16 episodes), return of the mean 15.1 — the thesis's
+#   ~60 % for CMA-ES; CAS-MORE (episodic preset): 0 %, return of the mean 3.21; the thesis's ~90 % for
+#   CAS-MORE is not reproduced with its episodic trust regions at this budget. cas_more_eps_bbo (Table
+#   B.1 trust regions): 25 % sample success, the mean 38 % (return 11.2), first successes at ~70
+#   iterations and still rising at 100. MORE-LS (episodic preset): 4.7 % sample success, the mean 0 %
+#   (return 3.55). Only seed 0 finished in the slot (seed 1 of CAS-MORE/CMA-ES was stopped unfinished).
 name: table_tennis
 description: thesis Fig. 5.9 — 7-DoF WAM forehand smash, ball x-velocity noisy, 14 parameters (App. B.5.2)
 seeds: 2
