@@ -13,10 +13,9 @@
 # (thesis: millions of steps); TD3 makes 7 000 updates after its 25 000-step warm-up and reports
 # every 4 000 steps. At this budget the rows show where the step-based learners start, not where
 # they end.
-# Status 2026-12-17 16:57 UTC: PPO seeds 0-1 on all three tasks finished and exported
-# (leaderboard/data/mujoco_step.json.gz; ~1-1.5 CPU-minutes per run, 4-24 minutes wall on the loaded
-# machine); no success in any episode yet. TD3 not run (the 2 shared cores were saturated; ~4
-# CPU-minutes per run): `pszoo bench benchmarks/configs/mujoco_step.yaml --algos sb3_td3` adds it.
+# Status 2026-12-17 17:23 UTC: PPO seeds 0-1 and TD3 seed 0 on all three tasks finished and exported
+# (leaderboard/data/mujoco_step.json.gz; PPO ~1-1.5, TD3 ~2 CPU-minutes per run); no success in any
+# episode yet. TD3 seed 1 not run: the same command (`--algos sb3_td3`) adds it.
 name: mujoco_step
 description: thesis Figs. 5.9 / 5.11 / 5.13 step-based baselines — SB3 PPO / TD3 on the MuJoCo step twins (noisy), REDUCED budgets
 seeds: 2
