@@ -5,11 +5,8 @@
 # initial std 1.0, initial mean 0.
 # The four optimizers the thesis's Fig. 5.7 shows (xNES is not in that figure), 20 seeds as the
 # thesis: `pszoo bench benchmarks/configs/hole_reacher.yaml --seeds 0:20` (seeds are independent
-# runs; `seeds: 3` below is the default of a plain run). The 20-seed grid (2026-12-17, from 15:31 UTC,
-# 2 workers at load 12-15) was still running when the committed export was taken (17:15 UTC); it
-# holds: dense noise-free 20 seeds of all four; dense noisy CAS-MORE 20, MORE / MORE-LS / CMA-ES 10;
-# sparse noise-free 10 of all four; sparse noisy CAS-MORE 8, CMA-ES and MORE-LS 3, MORE none.
-# Re-export when the grid has finished: pszoo leaderboard --db results/chapter5.sqlite --export.
+# runs; `seeds: 3` below is the default of a plain run). Committed results (2026-12-17, 15:31-17:47
+# UTC, 2 workers): all 320 runs, 20 seeds x 4 optimizers x 4 tasks, at the thesis's budget.
 # (MORE fits the least-squares surrogate here and coincides with MORE-LS up to round-off, README
 # deviations.)
 # The mean is evaluated every 10 iterations (noisy depth: 16 episodes).

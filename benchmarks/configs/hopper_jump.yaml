@@ -7,14 +7,16 @@
 # 60 iterations = 3,840 episodes per run, and of the optimizers only CAS-MORE, MORE-LS and
 # CMA-ES were run (`--algos cas_more more_ls cma_es`): MORE (least-squares surrogate here) coincides
 # with MORE-LS up to round-off (README deviations), xNES and BBRL did not fit the slot. The mean is
-# evaluated on 16 episodes every 5th iteration (and at the end). Only seed 0 finished in the slot.
-# RESULTS (seed 0, 60 iterations x 64, final iteration): CMA-ES finds standing landings on the box:
-# 95 % sample success, the mean 100 % (16 noisy episodes; its recorded metrics: foot on the box top
-# 1.0, no other part on the box, healthy, torso 1.17 m); return of the mean 16.3. CAS-MORE (episodic
-# preset): 3 % sample success, the mean 0 % (return 3.69: jumps that reach the box with the leg on
-# it, other part on the box 0.75); MORE-LS: 0 % (return 3.33). The thesis's "CAS-MORE and MORE-LS solve it, CMA-ES fails under
-# noise" is reversed at this budget (one seed). Frames of CMA-ES's mean were not rendered (the
-# runner does not store the final mean's parameters).
+# evaluated on 16 episodes every 5th iteration (and at the end). Seed 1 ran at 17:36-17:48 UTC on a
+# quieter machine (200-225 s per run; seed 0 took 970-1450 s at load ~12).
+# RESULTS (60 iterations x 64, final iteration): CMA-ES finds standing landings on the box in seed 0
+# only: 95 % sample success, the mean 100 % (16 noisy episodes; its recorded metrics: foot on the box
+# top 1.0, no other part on the box, healthy, torso 1.17 m), return of the mean 16.3; in seed 1 it
+# stays at 0 % (return 3.22). CAS-MORE (episodic preset): 3 % sample success in both seeds, the mean
+# 0 % (returns 3.69 / 3.13: jumps that reach the box with the leg on it); MORE-LS: 0 % (3.33 / 3.59).
+# The thesis's "CAS-MORE and MORE-LS solve it, CMA-ES fails under noise" does not hold at this budget
+# (2 seeds). Frames of CMA-ES's mean were not rendered (the runner does not store the final mean's
+# parameters).
 name: hopper_jump
 description: thesis Fig. 5.13 — Hopper jumps onto a box, box distance and height noisy, 9 parameters (App. B.5.4)
 seeds: 2
