@@ -3,19 +3,19 @@
 # Algorithms and hyper-parameters as in hole_reacher.yaml (thesis 5.5.2, Tables B.1/B.2): 64
 # samples per iteration, MORE family with the episodic preset, BBRL with Table B.2, initial std 1.0,
 # initial mean 0.
-# REDUCED for the shared 2-core machine (5 engineers, load 7-9, 2026-12-17): 2 seeds (thesis: 20),
+# REDUCED for the shared 2-core machine (5 engineers, load 7-9, 2026-12-17): 3 seeds (0-2; thesis: 20),
 # 60 iterations = 3,840 episodes per run, and of the optimizers only CAS-MORE, MORE-LS and
 # CMA-ES were run (`--algos cas_more more_ls cma_es`): MORE (least-squares surrogate here) coincides
 # with MORE-LS up to round-off (README deviations), xNES and BBRL did not fit the slot. The mean is
-# evaluated on 16 episodes every 5th iteration (and at the end). Seed 1 ran at 17:36-17:48 UTC on a
-# quieter machine (200-225 s per run; seed 0 took 970-1450 s at load ~12).
+# evaluated on 16 episodes every 5th iteration (and at the end). Seeds 1-2 ran at 17:36-18:11 UTC on a
+# quieter machine (107-225 s per run; seed 0 took 970-1450 s at load ~12).
 # RESULTS (60 iterations x 64, final iteration): CMA-ES finds standing landings on the box in seed 0
-# only: 95 % sample success, the mean 100 % (16 noisy episodes; its recorded metrics: foot on the box
-# top 1.0, no other part on the box, healthy, torso 1.17 m), return of the mean 16.3; in seed 1 it
-# stays at 0 % (return 3.22). CAS-MORE (episodic preset): 3 % sample success in both seeds, the mean
-# 0 % (returns 3.69 / 3.13: jumps that reach the box with the leg on it); MORE-LS: 0 % (3.33 / 3.59).
+# only (of 3): 95 % sample success, the mean 100 % (16 noisy episodes; its recorded metrics: foot on the box
+# top 1.0, no other part on the box, healthy, torso 1.17 m), return of the mean 16.3; in seeds 1 and 2
+# it stays at 0 % (returns 3.22 / 4.30). CAS-MORE (episodic preset): 3 / 3 / 0 % sample success, the mean
+# 0 % (returns 3.69 / 3.13 / 2.07: jumps that reach the box with the leg on it); MORE-LS: 0 % (3.33 / 3.59 / 3.28).
 # The thesis's "CAS-MORE and MORE-LS solve it, CMA-ES fails under noise" does not hold at this budget
-# (2 seeds). Frames of CMA-ES's mean were not rendered (the runner does not store the final mean's
+# (3 seeds). Frames of CMA-ES's mean were not rendered (the runner does not store the final mean's
 # parameters).
 name: hopper_jump
 description: thesis Fig. 5.13 — Hopper jumps onto a box, box distance and height noisy, 9 parameters (App. B.5.4)

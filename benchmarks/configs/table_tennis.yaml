@@ -8,7 +8,7 @@
 # own half, x ~ +1.2, condition 3, return 2.77), while N(0, 1.0^2) samples miss 98 % of the balls
 # (condition 1, reward <= 0.2 minus the action cost: mean -1.2), so the first iterations see almost
 # no signal; with 0.3, 14 % hit. pycma's sanity test uses 0.4.
-# REDUCED for the shared 2-core machine (5 engineers, load 7-11, 2026-12-17): 2 seeds (thesis: 20),
+# REDUCED for the shared 2-core machine (5 engineers, load 7-11, 2026-12-17): 3 seeds (0-2; thesis: 20),
 # 100 iterations = 6 400 episodes per run, and of the optimizers only CAS-MORE, MORE-LS, CMA-ES and
 # cas_more_eps_bbo were run (`--algos cas_more cas_more_eps_bbo more_ls cma_es`): MORE (least-squares surrogate here) coincides with MORE-LS
 # up to round-off (README deviations), xNES and BBRL did not fit the slot. The mean is evaluated on
@@ -32,13 +32,15 @@
 #   estimate for the documented swing was ~67 % (landing x std 4.3 cm, 95 % of it set by the noise);
 #   CMA-ES's final mean below reaches 81 % on 16 episodes, so less speed-sensitive swings exist and
 #   the thesis's ~90 % is not ruled out by the task.
-# RESULTS (seed 0, 100 iterations x 64, final iteration; the leaderboard has the curves):
-#   CMA-ES: 61 % sample success, the mean 81 % (16 episodes), return of the mean 15.1 — the thesis's
-#   ~60 % for CMA-ES; CAS-MORE (episodic preset): 0 %, return of the mean 3.21; the thesis's ~90 % for
-#   CAS-MORE is not reproduced with its episodic trust regions at this budget. cas_more_eps_bbo (Table
-#   B.1 trust regions): 25 % sample success, the mean 38 % (return 11.2), first successes at ~70
-#   iterations and still rising at 100. MORE-LS (episodic preset): 4.7 % sample success, the mean 0 %
-#   (return 3.55). Only seed 0 finished in the slot (seed 1 of CAS-MORE/CMA-ES was stopped unfinished).
+# RESULTS (seeds 0 / 1 / 2, 100 iterations x 64, final iteration; the leaderboard has the curves;
+# seed 0 at load ~12, 560-1090 s per run; seeds 1-2 on the quiet machine at 18:00 UTC, 82-102 s):
+#   CMA-ES: 61 / 56 / 56 % sample success, the mean 81 / 31 / 38 % (16 episodes), return of the mean
+#   15.1 / 6.75 / 7.78 — the thesis's ~60 % for CMA-ES; CAS-MORE (episodic preset): 0 % in every seed,
+#   return of the mean 3.21 / 3.11 / 3.12 — the thesis's ~90 % for CAS-MORE is not reproduced with
+#   its episodic trust regions at this budget. cas_more_eps_bbo (Table B.1 trust regions): 25 / 14 /
+#   13 % sample success, the mean 38 / 44 / 19 % (return 11.2 / 9.73 / 5.64), first successes at ~70
+#   iterations and still rising at 100. MORE-LS (episodic preset): 4.7 / 0 / 1.6 % sample success,
+#   the mean 0 % (return 3.55 / 3.45 / 3.50).
 name: table_tennis
 description: thesis Fig. 5.9 — 7-DoF WAM forehand smash, ball x-velocity noisy, 14 parameters (App. B.5.2)
 seeds: 2
