@@ -1,4 +1,4 @@
-# Thesis Figs. 5.9 / 5.11 / 5.13, step-based rows: SB3 PPO (and TD3) on the MuJoCo step twins
+# Thesis Figs. 5.9 / 5.11 / 5.13, step-based rows: SB3 PPO, TD3 and SAC on the MuJoCo step twins
 # (pszoo/TableTennis-v0, BeerPong-v0, HopperJump-v0: one control step per env step, obs = q, q_dot,
 # t/T of the MP-driven joints, action = normalised torques), noisy as in table_tennis.yaml /
 # beerpong.yaml / hopper_jump.yaml (the thesis setting), the same physics, noise and reward as the
@@ -13,11 +13,15 @@
 # (thesis: millions of steps); TD3 makes 7 000 updates after its 25 000-step warm-up and reports
 # every 4 000 steps. At this budget the rows show where the step-based learners start, not where
 # they end.
+# SAC (Table B.2: batch 256, buffer 1e6, polyak 5e-3, lr 3e-4, [256, 256] ReLU, warm-up 10 000,
+# initial std 1.0, auto entropy) has the same 32 000 env steps (22 000 updates) but only ONE seed
+# (seed 0: `--algos sb3_sac --seeds 0`): ~30 CPU-minutes for the three tasks is what the 2 cores allow;
+# `pszoo bench` without `--seeds` adds SAC seed 1.
 # Status 2026-12-17 17:23 UTC: PPO seeds 0-1 and TD3 seed 0 on all three tasks finished and exported
 # (leaderboard/data/mujoco_step.json.gz; PPO ~1-1.5, TD3 ~2 CPU-minutes per run); no success in any
-# episode yet. TD3 seed 1 not run: the same command (`--algos sb3_td3`) adds it.
+# episode yet. 18:35 UTC: TD3 seed 1 and SAC seed 0 started (session 4).
 name: mujoco_step
-description: thesis Figs. 5.9 / 5.11 / 5.13 step-based baselines — SB3 PPO / TD3 on the MuJoCo step twins (noisy), REDUCED budgets
+description: thesis Figs. 5.9 / 5.11 / 5.13 step-based baselines — SB3 PPO / TD3 (2 seeds) and SAC (1 seed) on the MuJoCo step twins (noisy), 32 000 env steps per run, REDUCED budgets
 seeds: 2
 budget: 32000                       # env steps per run
 eval: {every: 1, episodes: 8}       # deterministic policy after every iteration, 8 noisy episodes
@@ -34,4 +38,5 @@ tasks:
     kwargs: {noisy: true}
 algorithms:
   sb3_ppo: {hyper: {preset: thesis}}
+  sb3_sac: {hyper: {preset: thesis, report_every: 4000}}
   sb3_td3: {hyper: {preset: thesis, report_every: 4000}}
