@@ -43,8 +43,8 @@
 #   the mean 0 % (return 3.55 / 3.45 / 3.50).
 name: table_tennis
 description: thesis Fig. 5.9 — 7-DoF WAM forehand smash, ball x-velocity noisy, 14 parameters (App. B.5.2)
-seeds: 2
-budget: 6400                       # episodes per run = 100 iterations x 64
+seeds: 3
+budget: 19200                      # episodes per run = 300 iterations x 64 (session 4; the 100-iteration runs stay at 6400)
 eval: {every: 5, episodes: 16}
 tasks:
   table_tennis:
