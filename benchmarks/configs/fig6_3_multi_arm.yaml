@@ -45,7 +45,7 @@ tasks:
     id: pszoo/MultiHoleReacherProMP-v0
     kwargs: {n_arms: 8}
     budget: 12800                  # 200 iterations x 64
-    sigma0: 0.1
+    sigma0: 0.05                   # not 0.1: 8 arms stand closer, 97 % of N(0, 0.1^2) samples collide (header)
     hyper: {popsize: 64}
 algorithms:
   factorized_more:
@@ -56,3 +56,12 @@ algorithms:
     per_task:
       four_arms: {hyper: {preset: bbo, buffer_size: 812}}
       eight_arms: {hyper: {preset: bbo, buffer_size: 1622}}
+  # the thesis's full-model curve: CAS-MORE with more samples in its buffer than the full model's
+  # coefficients (4 arms: 1 891; buffer 1.5 x = 2 837, the full model from iteration 33 on); 64
+  # samples per iteration like the others (same budget). 8 arms (7 381 coefficients, buffer 11 072)
+  # is not run: its least squares do not fit this machine.
+  cas_more_full:
+    algo: cas_more
+    tasks: [four_arms]
+    per_task:
+      four_arms: {hyper: {preset: bbo, buffer_size: 2837}}
