@@ -217,3 +217,24 @@ def test_fig6_3_claim_needs_learning_and_the_lead_over_cas_more() -> None:
     assert dict((c.source, v) for c, v in claims.evaluate(claims.CHAPTER_6, []))["Fig. 6.3 (8 arms)"].verdict == (
         claims.NOT_RUN
     )
+
+
+def test_fig6_3_full_model_parity_claim() -> None:
+    """Factorized vs the full model: holds while the CIs overlap (or factorized is ahead), fails below."""
+
+    def row(algo: str, seed: int, final: float) -> dict:
+        return {**_run_row(seed, "h", final), "run_id": f"{algo}{seed}", "algo": algo, "budget": 640,
+                "experiment": "fig6_3_multi_arm", "task": "four_arms"}  # fmt: skip
+
+    check = dict((c.source, c) for c in claims.THESIS_CLAIMS)["Fig. 6.3 (4 arms, full model)"].check
+
+    def verdict(fact: list[float], full: list[float]) -> claims.Verdict:
+        runs = [row("factorized_more", s, v) for s, v in enumerate(fact)]
+        runs += [row("cas_more_full", s, v) for s, v in enumerate(full)]
+        return check(build_groups([Source(runs, {r["run_id"]: [] for r in runs})]))
+
+    assert verdict([0.60, 0.62, 0.64], [0.58, 0.63, 0.66]).verdict == claims.HOLDS  # overlapping CIs
+    assert verdict([0.80, 0.81, 0.82], [0.50, 0.51, 0.52]).verdict == claims.HOLDS  # factorized ahead
+    below = verdict([0.30, 0.31, 0.32], [0.60, 0.61, 0.62])
+    assert below.verdict == claims.FAILS and "3 / 3 seeds" in below.measured
+    assert verdict([0.6], []).verdict == claims.NOT_RUN and "cas_more_full not run" in verdict([0.6], []).measured

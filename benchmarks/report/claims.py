@@ -304,7 +304,7 @@ def _factorized_claim(task: str, arms: int) -> Claim:
     return Claim(
         f"Fig. 6.3 ({arms} arms)",
         "factorized (block-diagonal) CAS-MORE learns with few samples and beats CAS-MORE with the same low "
-        "sample count (checked here; its parity with the full model on many more samples is not run)",
+        "sample count",
         F63,
         _all(
             _learns(F63, task, "factorized_more"),
@@ -313,7 +313,36 @@ def _factorized_claim(task: str, arms: int) -> Claim:
     )
 
 
-CHAPTER_6: tuple[Claim, ...] = (_factorized_claim("four_arms", 4), _factorized_claim("eight_arms", 8))
+def _parity(experiment: str, task: str, algo: str, reference: str) -> Callable[[Sequence[Group]], Verdict]:
+    """Check "``algo`` performs similarly to ``reference``": final return of the mean, IQM [95 % CI] over
+    seeds; holds unless ``algo``'s CI lies wholly below ``reference``'s (overlap or ahead = similar)."""
+
+    def check(groups: Sequence[Group]) -> Verdict:
+        g = _group(groups, experiment, task)
+        if g is None:
+            return Verdict(f"no finished runs of {experiment}/{task}", NOT_RUN)
+        ea, er = final(g, algo, "final_mean_return"), final(g, reference, "final_mean_return")
+        if ea is None or er is None:
+            missing = " and ".join(a for a, e in ((algo, ea), (reference, er)) if e is None)
+            return Verdict(f"{missing} not run", NOT_RUN, g.label())
+        verdict = FAILS if ea.high < er.low else HOLDS
+        seeds = f"{len(g.runs[algo])} / {len(g.runs[reference])} seeds"
+        return Verdict(f"return of the mean: {algo} {_est(ea)}; {reference} {_est(er)} ({seeds})", verdict, g.label())
+
+    return check
+
+
+CHAPTER_6: tuple[Claim, ...] = (
+    _factorized_claim("four_arms", 4),
+    Claim(
+        "Fig. 6.3 (4 arms, full model)",
+        "factorized CAS-MORE reaches a similar performance to CAS-MORE with the full quadratic model fitted on "
+        "more samples than its coefficients (`cas_more_full`; similar = the CIs overlap or factorized is ahead)",
+        F63,
+        _parity(F63, "four_arms", "factorized_more", "cas_more_full"),
+    ),
+    _factorized_claim("eight_arms", 8),
+)
 #: every checked claim, in the claims table's order
 THESIS_CLAIMS: tuple[Claim, ...] = CHAPTER_5 + CHAPTER_6
 

@@ -241,7 +241,8 @@ def model_size_note(group: Group) -> str:
         f"Surrogate sizes (thesis Table 6.1) for {n} arms, {dim} parameters: linear {sizes['linear']:,}, diagonal "
         f"{sizes['diag']:,}, block-diagonal {sizes['block']:,}, full {sizes['full']:,} coefficients. In the "
         "optimizer ms/iter column factorized MORE fits the block model; CAS-MORE, whose buffer holds fewer "
-        "samples than the full model's coefficients, fits the richest one it supports (thesis 5.4.2). The "
+        "samples than the full model's coefficients, fits the richest one it supports (thesis 5.4.2); "
+        "`cas_more_full`'s buffer holds more, so it fits the full model. The "
         "full model's time per iteration beside the block model's, in one run: "
         "`python -m benchmarks.perf.multi_arm_models`."
     )
