@@ -29,8 +29,12 @@ the *float32 dense path* (:class:`DensePolicy`): the env moves with
 reward and observation) and the policy reads every pair's features straight from the state
 (:mod:`swarm_envs.dense`) through two compiled loops; the distance metric comes from the same pass
 (float64). It applies to the distance protocol on tasks that never end early (rendezvous), global
-or Delta-disk graphs without ``max_neighbors``; ``auto`` (default) uses it wherever it applies and
-``core`` elsewhere (each run records which: ``obs_path`` in its result). Its features differ from
+or Delta-disk graphs without ``max_neighbors``. ``fused`` runs the same cases through one native
+kernel per step (:mod:`benchmarks.fused_eval`: pair features, embedding layer, ReLU, pooling, the
+actor's small layers and the metric in one pass, without the dense rows; built with the system C++
+compiler on first use). ``auto`` (default) uses ``fused`` wherever it applies (``dense`` with a
+warning when there is no compiler) and ``core`` elsewhere (each run records which: ``obs_path`` in its
+result). Both float32 paths agree with the core path within the tolerances below. Its features differ from
 the core's by float32 rounding (<= 1e-6); its curves equal the core path's to the stored 4 digits
 through the gathering transient, after which single episodes decorrelate (agents jittering at the
 meeting point amplify any rounding difference) while the mean curves stay within their statistical
@@ -88,8 +92,9 @@ from benchmarks.swarm_controllers import OBS_KWARGS, CheckpointController, Contr
 
 PROTOCOLS = ("distance", "capture", "pooling", "multi")
 #: how observations reach a trained policy: ``core`` (the env's float64 path, padded set rows),
-#: ``dense`` (the float32 dense path, :class:`DensePolicy`), ``auto`` (dense where it applies)
-OBS_PATHS = ("auto", "core", "dense")
+#: ``dense`` (the float32 dense path, :class:`DensePolicy`), ``fused`` (the native kernel,
+#: :class:`benchmarks.fused_eval.FusedPolicy`), ``auto`` (fused where it applies, else dense / core)
+OBS_PATHS = ("auto", "core", "dense", "fused")
 #: env copies per dense kernel call (the (E, N, N, F) rows of a chunk stay in cache)
 DENSE_CHUNK = 16
 #: compile the dense path with torch.compile (False: the same expressions eagerly; tests use that at small N)
@@ -314,6 +319,8 @@ class DensePolicy:
     a failed compilation (no C++ compiler) falls back to that with a warning.
     """
 
+    kind = "dense"
+
     def __init__(self, policy: Any, task: Any, chunk: int = DENSE_CHUNK, compile: bool = True) -> None:
         import torch
 
@@ -441,8 +448,8 @@ class _BatchRunner:
         if E not in self.fast:
             self.fast[E] = _dense_policy(cfg, setting, metric, controller, task)
         fast = self.fast[E]
-        out["dense"] = fast is not None
-        if fast is not None:  # the float32 dense path: advance() the state, observe it densely
+        out["obs_path"] = "core" if fast is None else fast.kind
+        if fast is not None:  # a float32 path (dense / fused): advance() the state, observe it from the state
             dist = np.zeros((E, T + 1))
             actions, dist[:, 0] = fast(task)
             for t in range(1, T + 1):
@@ -524,8 +531,8 @@ def run_policy(
     out_cum = [b["cum"] for b in batches if b.get("cum") is not None]
     out_caught = [c[:, -1] for c in out_cum]
     wall = time.perf_counter() - t0
-    dense_used = any(b["dense"] for b in batches)
-    values: dict[str, Any] = {"steps": T, "episodes": cfg.episodes, "obs_path": "dense" if dense_used else "core"}
+    paths = sorted({b["obs_path"] for b in batches})
+    values: dict[str, Any] = {"steps": T, "episodes": cfg.episodes, "obs_path": "+".join(paths)}
     if metric == "distance":
         d = np.concatenate(out_dist)
         mean = d.mean(axis=0)
@@ -544,15 +551,31 @@ def run_policy(
 
 
 def _dense_policy(cfg: EvalConfig, setting: Setting, metric: str, controller: Controller, task: Any) -> Any:
-    """The :class:`DensePolicy` for this run (None: the core path); ``obs_path: dense`` where it cannot run raises."""
+    """The :class:`~benchmarks.fused_eval.FusedPolicy` or :class:`DensePolicy` for this run (None: the core
+    path). ``obs_path: dense / fused`` where it cannot run raises; ``auto`` falls back from fused (no C++
+    compiler: with a warning) to dense and from there to core."""
     if cfg.obs_path == "core":
         return None
+    who = f"setting {setting.key!r}, policy {controller.name!r}"
     why = dense_unsupported(metric, controller, task)
-    if why is None:
-        return DensePolicy(controller.policy.policy, task, compile=DENSE_COMPILE)
-    if cfg.obs_path == "dense":
-        raise ValueError(f"setting {setting.key!r}, policy {controller.name!r}: obs_path 'dense' cannot run: {why}")
-    return None
+    if why is not None:
+        if cfg.obs_path != "auto":
+            raise ValueError(f"{who}: obs_path {cfg.obs_path!r} cannot run: {why}")
+        return None
+    if cfg.obs_path in ("auto", "fused"):
+        from benchmarks.fused_eval import FusedPolicy
+        from benchmarks.native import NativeBuildError
+
+        try:
+            return FusedPolicy(controller.policy.policy, task)
+        except NativeBuildError as exc:
+            if cfg.obs_path == "fused":
+                raise ValueError(f"{who}: obs_path 'fused' cannot run: {exc}") from None
+            import warnings
+
+            warnings.warn(f"{who}: the fused kernel is not available ({exc}); using the dense path",
+                          RuntimeWarning, stacklevel=2)  # fmt: skip
+    return DensePolicy(controller.policy.policy, task, compile=DENSE_COMPILE)
 
 
 def capture_summary(capture_step: np.ndarray, T: int) -> dict[str, Any]:
@@ -655,7 +678,8 @@ def swarm_eval_main(argv: Sequence[str]) -> int:
     p.add_argument("--threads", type=int, default=1,
                    help="torch intra-op threads of this process (default 1; --workers 2 uses both cores better)")
     p.add_argument("--obs-path", choices=OBS_PATHS, default=None,
-                   help="override the config's obs_path: dense (float32, fast), core (the env's float64 rows), auto")
+                   help="override the config's obs_path: fused (native kernel, fastest), dense (float32, "
+                        "torch.compile), core (the env's float64 rows), auto (fused where it applies)")
     args = p.parse_args(argv)
     try:
         cfg = load_config(args.config)

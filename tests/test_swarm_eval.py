@@ -227,7 +227,7 @@ def test_dense_path_agrees_with_the_core_path_over_a_full_episode(monkeypatch, o
 
     monkeypatch.setattr(se, "DENSE_COMPILE", False)  # same expressions, eager (the compiled kernel: below)
     core = run_config(_distance_cfg("core"))["runs"][0]
-    fast = run_config(_distance_cfg("auto"))["runs"][0]
+    fast = run_config(_distance_cfg("dense"))["runs"][0]  # auto picks the fused kernel (tests/test_fused_eval.py)
     assert (core["obs_path"], fast["obs_path"]) == ("core", "dense")
     assert core["start_digest"] == fast["start_digest"] and core["env_steps"] == fast["env_steps"] == 8 * 1024
     c, f = np.array(core["mean"]), np.array(fast["mean"])
