@@ -167,6 +167,27 @@ def _flat(tensors: list[torch.Tensor]) -> torch.Tensor:
     return torch.cat([t.reshape(-1) for t in tensors])
 
 
+def _share_flat(params: list[torch.nn.Parameter]) -> torch.nn.Parameter:
+    """One flat parameter whose storage the ``params`` become views of (their values unchanged).
+
+    An optimizer over the flat parameter runs each of its element-wise update ops once instead
+    of once per tensor: the same arithmetic per element, so the same numbers, with a fraction
+    of the per-op overhead on the value fit's small tensors. Its ``.grad`` is set from the
+    ``params``' gradients (:func:`_gather_grad`)."""
+    flat = torch.nn.Parameter(torch.cat([p.detach().reshape(-1) for p in params]))
+    i = 0
+    for p in params:
+        n = p.numel()
+        p.data = flat.data[i : i + n].view_as(p)
+        i += n
+    return flat
+
+
+def _gather_grad(flat: torch.nn.Parameter, params: list[torch.nn.Parameter]) -> None:
+    """``flat.grad`` = the ``params``' gradients, flattened (zeros where a parameter got none)."""
+    flat.grad = _flat([p.grad if p.grad is not None else torch.zeros_like(p) for p in params])
+
+
 def _set_flat(params: list[torch.nn.Parameter], flat: torch.Tensor) -> None:
     with torch.no_grad():
         i = 0
@@ -275,6 +296,7 @@ class TRPO:
         self._env_seed = s_env % (2**31)
         self.policy: SwarmPolicy | None = None
         self._vf_opt: torch.optim.Optimizer | None = None
+        self._vf_flat: torch.nn.Parameter | None = None  # the critic's parameters as one tensor (Adam's)
         self._meta: dict[str, Any] = {}
         self.iteration = 0
         self.env_steps = 0
@@ -314,7 +336,8 @@ class TRPO:
                 alpha=self.config.alpha,
                 seed=self._init_seed,
             )
-            self._vf_opt = torch.optim.Adam(self.policy.critic_parameters(), lr=self.config.vf_lr, foreach=True)
+            self._vf_flat = _share_flat(self.policy.critic_parameters())
+            self._vf_opt = torch.optim.Adam([self._vf_flat], lr=self.config.vf_lr, foreach=True)
             N = task.n_agents
             S = N if self.config.sub_agents is None else min(self.config.sub_agents, N)
             if S == N:  # all agents, in order
@@ -587,6 +610,7 @@ class TRPO:
         var = float(ret.var())
         ev = float("nan") if var == 0 else 1.0 - float((ret - b.values).var()) / var
         mb = min(cfg.vf_minibatch * cfg.num_envs, n)  # the original's 64 per worker, averaged over workers
+        params = policy.critic_parameters()
         losses = []
         for _ in range(cfg.vf_epochs):
             perm = torch.randperm(n, generator=self._torch_gen)
@@ -594,8 +618,10 @@ class TRPO:
             for i in range(0, n - mb + 1, mb):
                 part = slice(i, i + mb)
                 loss = ((policy.value(select(obs, part)) - target[part]) ** 2).mean()
-                self._vf_opt.zero_grad(set_to_none=True)
+                for p in params:
+                    p.grad = None
                 loss.backward()
+                _gather_grad(self._vf_flat, params)
                 self._vf_opt.step()
                 losses.append(float(loss.detach()))
         return {"value_loss": float(np.mean(losses)) if losses else float("nan"), "explained_variance": ev}

@@ -217,7 +217,7 @@ class SwarmPolicy(nn.Module):
 
     def value(self, obs: dict[str, torch.Tensor] | torch.Tensor) -> torch.Tensor:
         """State values ``(B,)`` of a flat batch."""
-        return self.critic(obs)[:, 0]
+        return self.critic(obs).squeeze(-1)  # a view (its backward is free, unlike indexing's)
 
     @torch.no_grad()
     def act(self, obs: Any, deterministic: bool = True, generator: torch.Generator | None = None) -> np.ndarray:
