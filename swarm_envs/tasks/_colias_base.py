@@ -20,6 +20,7 @@ older pairs are zeros and ``a_{-1} = 0``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -114,6 +115,7 @@ class ColiasTask(SwarmTask):
         positive_float("comm_radius", self.comm_radius)
         self.history = positive_int("history", cfg.history)
         self.points = np.zeros((self.num_envs, self.n_points, 2))
+        self._memos: dict[str, tuple] = {}  # see _memo
 
     def _make_observation_model(self, cfg: SwarmConfig, k: int) -> ColiasObservation:
         if cfg.obs_model not in OBS_MODELS:
@@ -186,8 +188,27 @@ class ColiasTask(SwarmTask):
             self.points[e] = pts
 
     # ------------------------------------------------------- observations
+    def _memo(self, name: str, nb: Neighborhood | None, compute: Callable[[], Any]) -> Any:
+        """``compute()``, reused while ``nb`` is the same object and the state (positions, headings,
+        points, alive) is equal to the one it was computed for: a step's reward and observation
+        share the point geometry and the shortest paths instead of computing them twice. The
+        arrays returned are read-only (a caller writing into them would change the cache)."""
+        state = (self.pos, self.theta, self.points, self.alive)
+        hit = self._memos.get(name)
+        if hit is not None and hit[0] is nb and all(np.array_equal(a, b) for a, b in zip(hit[1], state)):
+            return hit[2]
+        value = compute()
+        for arr in value if isinstance(value, tuple) else (value,):
+            arr.setflags(write=False)
+        self._memos[name] = (nb, tuple(a.copy() for a in state), value)
+        return value
+
     def point_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Distance, cos and sin of the CCW bearing ``(E, N, P)`` from every robot to every point."""
+        """Distance, cos and sin of the CCW bearing ``(E, N, P)`` from every robot to every point
+        (read-only arrays)."""
+        return self._memo("point_geometry", None, self._point_geometry)
+
+    def _point_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         diff = self.points[:, None, :, :] - self.pos[:, :, None, :]
         d = np.hypot(diff[..., 0], diff[..., 1])
         phi = np.arctan2(diff[..., 1], diff[..., 0]) - self.theta[..., None]
@@ -196,7 +217,12 @@ class ColiasTask(SwarmTask):
 
     def path_lengths(self, nb: Neighborhood) -> np.ndarray:
         """Shortest comm-graph path length ``(E, N, P)`` from every robot to every point (``inf``:
-        none); a robot links to a point within ``d_c``, robots link within ``d_c`` (thesis 3.2)."""
+        none); a robot links to a point within ``d_c``, robots link within ``d_c`` (thesis 3.2).
+        Read-only; computed once per neighbourhood and state (the link reward and the 2DSP
+        observation of a step share it)."""
+        return self._memo("path_lengths", nb, lambda: self._path_lengths(nb))
+
+    def _path_lengths(self, nb: Neighborhood) -> np.ndarray:
         from swarm_envs import communication
 
         d, _, _ = self.point_geometry()
