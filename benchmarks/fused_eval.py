@@ -67,8 +67,8 @@ class FusedPolicy:
             raise ValueError(f"policy reads {F} pair features, the task has {len(self.spec.names)} {self.spec.names}")
         Hf, A = fc_w.shape[0], out_w.shape[0]
         self.L = fc_w.shape[1] - H
-        # zero-padded to the kernel's vector blocks (16 embedding units, 8 fc units): padded units are 0
-        Hp, Hfp = -(-H // 16) * 16, -(-Hf // 8) * 8
+        # zero-padded to the kernel's vector blocks (16 embedding units, 32 fc units): padded units are 0
+        Hp, Hfp = -(-H // 16) * 16, -(-Hf // 32) * 32
         if Hfp > 1024:
             raise ValueError(f"the fused kernel supports fc layers of up to 1024 units, the policy has {Hf}")
         feat = np.zeros((len(KERNEL_FEATURES), Hp), np.float32)

@@ -72,31 +72,39 @@ void geometry_row(const double* __restrict P, int64_t N, double xi, double yi, d
   }
 }
 
-// The actor's fc (ReLU) and output layers for one agent: x = [pooled (H), local (L)].
-void head_layers(const float* pooled, int64_t H, const float* loc, int64_t L, const float* fc_wt,
-                 const float* fc_b, int64_t Hf, const float* out_w, const float* out_b, int64_t A, double* act) {
-  constexpr int R = 4;  // output vectors per pass (32 units in registers)
-  alignas(32) float hid[1024];
+// The actor's fc (ReLU) and output layers for NA agents at once (they share the weight loads):
+// x = [pooled (H), local (L)] -> relu(fc) (Hf, a multiple of 32) -> out (A).
+template <int NA>
+void head_layers(const float* const* pooled, const float* const* loc, int64_t H, int64_t L, const float* fc_wt,
+                 const float* fc_b, int64_t Hf, const float* out_w, const float* out_b, int64_t A,
+                 double* const* act) {
+  constexpr int R = 4;  // output vectors per pass (32 units per agent in registers)
+  alignas(32) float hid[NA][1024];
   for (int64_t o0 = 0; o0 < Hf; o0 += R * LANES) {
-    const int nv = static_cast<int>(Hf - o0 < R * LANES ? (Hf - o0) / LANES : R);
-    v8 acc[R];
-    for (int v = 0; v < R; ++v) acc[v] = v < nv ? vload(fc_b + o0 + v * LANES) : vset(0.0f);
+    v8 acc[NA][R];
+    for (int a = 0; a < NA; ++a)
+      for (int v = 0; v < R; ++v) acc[a][v] = vload(fc_b + o0 + v * LANES);
     for (int64_t k = 0; k < H + L; ++k) {
-      const v8 x = vset(k < H ? pooled[k] : loc[k - H]);
+      v8 x[NA];
+      for (int a = 0; a < NA; ++a) x[a] = vset(k < H ? pooled[a][k] : loc[a][k - H]);
       const float* row = fc_wt + k * Hf + o0;
-      for (int v = 0; v < R; ++v)
-        if (v < nv) acc[v] += x * vload(row + v * LANES);
+      for (int v = 0; v < R; ++v) {
+        const v8 wv = vload(row + v * LANES);
+        for (int a = 0; a < NA; ++a) acc[a][v] += x[a] * wv;
+      }
     }
-    for (int v = 0; v < nv; ++v) vstore(hid + o0 + v * LANES, vmax(acc[v], vset(0.0f)));
+    for (int a = 0; a < NA; ++a)
+      for (int v = 0; v < R; ++v) vstore(&hid[a][o0 + v * LANES], vmax(acc[a][v], vset(0.0f)));
   }
-  for (int64_t c = 0; c < A; ++c) {
-    const float* row = out_w + c * Hf;
-    v8 s = vset(0.0f);
-    for (int64_t o = 0; o < Hf; o += LANES) s += vload(row + o) * vload(hid + o);
-    float t = out_b[c];
-    for (int l = 0; l < LANES; ++l) t += s[l];
-    act[c] = t;
-  }
+  for (int a = 0; a < NA; ++a)
+    for (int64_t c = 0; c < A; ++c) {
+      const float* row = out_w + c * Hf;
+      v8 s = vset(0.0f);
+      for (int64_t o = 0; o < Hf; o += LANES) s += vload(row + o) * vload(&hid[a][o]);
+      float t = out_b[c];
+      for (int l = 0; l < LANES; ++l) t += s[l];
+      act[a][c] = t;
+    }
 }
 
 }  // namespace
@@ -107,7 +115,7 @@ extern "C" {
 //   pos (E, N, 2), theta (E, N), vel (E, N, 2) float64; alive (E, N) uint8; local (E, N, L) float32
 //   feat_w (7, H): rows for d, cos/sin bearing, cos/sin relative orientation, relative velocity x/y (zero
 //   rows for features the policy does not read); emb_b (H); fc_wt (H + L, Hf) (transposed); fc_b (Hf);
-//   out_w (A, Hf); out_b (A); H a multiple of 16 and Hf of 8, at most 1024 (zero-padded by the caller).
+//   out_w (A, Hf); out_b (A); H a multiple of 16 and Hf of 32, at most 1024 (zero-padded by the caller).
 //   radius2 < 0: the global graph; pooling 0 = mean, 1 = max.
 //   Outputs: actions (E, N, A) float64, dist_sum (E) float64 (each ordered pair of active agents once).
 int fused_set_policy(int64_t E, int64_t N, int64_t H, int64_t L, int64_t Hf, int64_t A,
@@ -117,7 +125,7 @@ int fused_set_policy(int64_t E, int64_t N, int64_t H, int64_t L, int64_t Hf, int
                      int32_t torus, double radius2, int32_t pooling, double inv_2vmax, double* actions,
                      double* dist_sum) {
   if (E < 0 || N < 1 || H < 1 || L < 0 || Hf < 1 || A < 1 || (pooling != 0 && pooling != 1)) return 1;
-  if (H % BLOCK || Hf % LANES || Hf > 1024) return 1;
+  if (H % BLOCK || Hf % (4 * LANES) || Hf > 1024) return 1;
   if (!(d_norm > 0.0) || (torus && !(size > 0.0))) return 2;
   const int64_t nb = H / BLOCK;
   Work& w = work;
@@ -217,10 +225,17 @@ int fused_set_policy(int64_t E, int64_t N, int64_t H, int64_t L, int64_t Hf, int
         vstore(pooled, acc0), vstore(pooled + LANES, acc1);
       }
     }
-    // the actor's fc (ReLU) and output layers
-    for (int64_t i = 0; i < N; ++i)
-      head_layers(&w.pooled[i * H], H, local + (e * N + i) * L, L, fc_wt, fc_b, Hf, out_w, out_b, A,
-                  actions + (e * N + i) * A);
+    // the actor's fc (ReLU) and output layers, two agents at a time
+    for (int64_t i = 0; i < N; i += 2) {
+      const int64_t i1 = i + 1 < N ? i + 1 : i;
+      const float* pooled[2] = {&w.pooled[i * H], &w.pooled[i1 * H]};
+      const float* loc[2] = {local + (e * N + i) * L, local + (e * N + i1) * L};
+      double* act[2] = {actions + (e * N + i) * A, actions + (e * N + i1) * A};
+      if (i1 == i)
+        head_layers<1>(pooled, loc, H, L, fc_wt, fc_b, Hf, out_w, out_b, A, act);
+      else
+        head_layers<2>(pooled, loc, H, L, fc_wt, fc_b, Hf, out_w, out_b, A, act);
+    }
   }
   return 0;
 }
