@@ -15,8 +15,9 @@ Two parts, both printed:
   observations (set / extended) everywhere: the raw batched env (:meth:`step` with zero actions:
   neighbourhood and observations built, no policy, no metric), the distance protocol with the
   committed NN+ checkpoint on the env's float64 observations (``obs_path: core``, the path before
-  the dense one) and on the float32 dense path (``obs_path: dense``, what ``auto`` picks), the
-  latter also with torch intra-op 2 threads. Rounds are interleaved
+  the dense one), on the float32 dense path (``obs_path: dense``, torch.compile; also with torch
+  intra-op 2 threads) and on the fused native kernel (``obs_path: fused``, what ``auto`` picks:
+  :mod:`benchmarks.fused_eval`). Rounds are interleaved
   (load changes hit every case alike); each case reports env-steps per CPU-second and per
   wall-second, the ratios to the raw env, and the time 1000 x 1024 env steps take at that rate —
   on 2 idle cores (2 x the CPU-time rate: two worker processes, ``pszoo swarm-eval --workers 2``)
@@ -136,7 +137,8 @@ def roofline(n_agents: int, policy_cfg: dict) -> None:
 
 
 def kernel_rates(controller: Controller, n_agents: int, copies: int, reps: int = 5) -> None:
-    """CPU-ns per pair of the dense path's parts on one chunk of copies (compiled, one thread)."""
+    """CPU-ns per pair of the dense and fused paths' parts on one chunk of copies (compiled, one thread)."""
+    from benchmarks.fused_eval import FusedPolicy
     from benchmarks.swarm_eval import DENSE_CHUNK, DensePolicy
     from swarm_envs import dense
 
@@ -157,9 +159,11 @@ def kernel_rates(controller: Controller, n_agents: int, copies: int, reps: int =
                                                                                             out[1], local),
             "advance (unicycle motion, float64 numpy)": lambda: task.advance(actions),
         }  # fmt: skip
-        print(f"  dense path parts, {copies} copies x N = {n_agents} in one call, CPU-ns per pair:")
+        fused = FusedPolicy(controller.policy.policy, task)
+        parts["fused kernel (features + layer + pooling + head + metric; local features)"] = lambda: fused(task)
+        print(f"  dense and fused path parts, {copies} copies x N = {n_agents} in one call, CPU-ns per pair:")
         for name, f in parts.items():
-            print(f"    {name:<58} {_best(f, reps) / pairs * 1e9:6.1f}")
+            print(f"    {name:<76} {_best(f, reps) / pairs * 1e9:6.1f}")
 
 
 # ------------------------------------------------------------------------------- protocol
@@ -216,12 +220,14 @@ def main(argv: list[str] | None = None) -> int:
     # warm-up: the dense kernels compile once per process, thread count and batch shape (not timed)
     protocol_steps(nn, n, E, 2, "dense")
     _threads(2, lambda: protocol_steps(nn, n, E, 2, "dense"))()
+    protocol_steps(nn, n, E, 2, "fused")  # builds the native kernel once per host (cached)
     cases: dict[str, Callable[[], int]] = {
         "raw env (step, zero actions)": lambda: raw_steps(n, E, T),
         "protocol, zero actions (core)": lambda: protocol_steps(zeros, n, E, T, "core"),
         "protocol, NN+, core float64 obs": lambda: protocol_steps(nn, n, E, T, "core"),
         "protocol, NN+, dense float32": lambda: protocol_steps(nn, n, E, T, "dense"),
         "  same, torch 2 threads": _threads(2, lambda: protocol_steps(nn, n, E, T, "dense")),
+        "protocol, NN+, fused native": lambda: protocol_steps(nn, n, E, T, "fused"),
     }
     res: dict[str, list[tuple[float, float]]] = {k: [] for k in cases}
     for _ in range(args.rounds):  # interleaved, so that load changes hit every case alike
