@@ -87,13 +87,12 @@ class MaskedVecNormalize(VecNormalize):
 
 
 def _update_moments(rms: Any, batch: np.ndarray) -> None:
-    """``rms.update(batch)`` with the batch mean and variance from one float64 pass of sums and sums
-    of squares (two matrix-vector products) instead of ``np.mean`` + ``np.var``'s passes."""
-    x = np.asarray(batch, dtype=np.float64).reshape(batch.shape[0], -1)
+    """``rms.update(batch)`` with the batch mean and variance from sums and sums of squares
+    accumulated in float64 (no float64 copy of the batch) instead of ``np.mean`` + ``np.var``'s passes."""
+    x = batch.reshape(batch.shape[0], -1)
     n = x.shape[0]
-    ones = np.ones(n)
-    mean = (ones @ x) / n
-    var = np.maximum((ones @ (x * x)) / n - mean * mean, 0.0)
+    mean = x.sum(axis=0, dtype=np.float64) / n
+    var = np.maximum(np.einsum("ij,ij->j", x, x, dtype=np.float64) / n - mean * mean, 0.0)
     rms.update_from_moments(mean.reshape(rms.mean.shape), var.reshape(rms.var.shape), n)
 
 
@@ -272,6 +271,7 @@ class SB3Learner:
         activation: str | None = None,
         init_std: float | None = None,
         utd_ratio: float | None = None,
+        compile: bool = False,
         device: str = "cpu",
         **hyper: Any,
     ) -> None:
@@ -280,7 +280,8 @@ class SB3Learner:
         allowed = [p for p in inspect.signature(self.algo_class().__init__).parameters if p not in _RESERVED]
         bad = sorted(k for k in hyper if k not in allowed)
         if bad:
-            own = ["preset", "num_envs", "horizon", "report_every", "normalize", "net_arch", "activation", "init_std"]
+            own = ["preset", "num_envs", "horizon", "report_every", "normalize", "net_arch", "activation", "init_std",
+                   "compile"]  # fmt: skip
             raise TypeError(
                 f"{self.name}: unknown hyper-parameter(s) {bad}; allowed: {sorted(allowed + own + ['utd_ratio'])}"
             )
@@ -290,12 +291,15 @@ class SB3Learner:
             raise ValueError(f"{self.name}: init_std must be a positive finite number, got {init_std!r}")
         if utd_ratio is not None and not (math.isfinite(utd_ratio) and utd_ratio > 0):
             raise ValueError(f"{self.name}: utd_ratio must be a positive finite number, got {utd_ratio!r}")
+        if not isinstance(compile, bool):
+            raise ValueError(f"{self.name}: compile must be True or False, got {compile!r}")
         for key, value in (("num_envs", num_envs), ("horizon", horizon)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{self.name}: {key} must be a positive int, got {value!r}")
         self.seed, self.preset, self.num_envs, self.horizon = int(seed), preset, num_envs, horizon
         self.own = dict(normalize=normalize, net_arch=net_arch, activation=activation, init_std=init_std)
         self.utd_ratio, self.device, self.hyper = utd_ratio, device, dict(hyper)
+        self.compile = compile
         self._report_every = report_every
         self.model: Any = None
         self.vec_norm: VecNormalize | None = None
@@ -403,6 +407,13 @@ class SB3Learner:
         else:
             pk = self._policy_kwargs(obs_space, own, kw)
             self.model = algo(policy, venv, policy_kwargs=pk, seed=self.seed, device=self.device, **kw)
+        if self.compile:
+            if not isinstance(self.model.policy, SwarmActorCriticPolicy):
+                raise ValueError(
+                    f"{self.name}: compile=True needs an on-policy learner on a swarm task with the 'set' observation"
+                    f" model (SwarmActorCriticPolicy's compiled rollout pass), got {type(self.model.policy).__name__}"
+                )
+            self.model.policy.compile_rollouts(venv.num_envs)
         self._after_build(own)
 
     def _after_build(self, own: Mapping[str, Any]) -> None:

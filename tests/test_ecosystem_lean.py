@@ -164,3 +164,130 @@ def test_torchrl_step_without_the_completion_pass_equals_it():
             a, b = out_f.get(key), out_s.get(key)
             assert a.shape == b.shape and a.dtype == b.dtype, key
             torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def _rollout(cls, policy, policy_kwargs=None):
+    """One ``collect_rollouts`` of a PPO of class ``cls`` on a small façade with two time-limit ends."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Nop(BaseCallback):
+        def _on_step(self) -> bool:
+            return True
+
+    venv = registry.make_sb3_vec(SWARM, num_envs=2, seed=0, n_agents=3, max_steps=4)
+    model = cls(policy, venv, n_steps=10, batch_size=30, seed=0, device="cpu", policy_kwargs=policy_kwargs)
+    model._setup_learn(total_timesteps=10**6, callback=None)
+    cb = Nop()
+    cb.init_callback(model)
+    assert model.collect_rollouts(model.env, cb, model.rollout_buffer, n_rollout_steps=10)
+    return model
+
+
+def test_lean_rollout_loop_fills_the_buffer_as_sb3():
+    """The lean loop (one batched value pass for the time-limit bootstraps, one copy per buffer
+    entry) vs SB3's loop: the same buffer, advantages and returns over two time-limit ends."""
+    from stable_baselines3 import PPO
+
+    lean, stock = _rollout(SwarmPPO, "MultiInputPolicy"), _rollout(PPO, "MultiInputPolicy")
+    a, b = lean.rollout_buffer, stock.rollout_buffer
+    assert a.full and b.full and lean.num_timesteps == stock.num_timesteps == 10 * 6
+    starts = np.flatnonzero(b.episode_starts.all(axis=1))
+    assert starts.tolist() == [0, 4, 8] and b.episode_starts.sum() == 3 * 6  # two time-limit ends inside
+    for key in b.observations:
+        np.testing.assert_array_equal(a.observations[key], b.observations[key], err_msg=key)
+    for name in ("actions", "episode_starts", "log_probs"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    for name in ("rewards", "values", "advantages", "returns"):  # the bootstraps: one batched pass
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-6, atol=1e-6, err_msg=name)
+
+
+def _set_policy_kwargs(**kw):
+    return dict(
+        features_extractor_class=SetEmbeddingExtractor,
+        features_extractor_kwargs=dict(features=16, seed=0),
+        share_features_extractor=False,
+        net_arch=dict(pi=[16, 16], vf=[16]),
+        **kw,
+    )
+
+
+@pytest.mark.parametrize("activation", ["relu", "tanh"])
+def test_set_actor_critic_is_the_policy_forward(activation):
+    """The compiled kernel's function, run eagerly: the modules' means, values and log-probabilities
+    (the same noise draw as SB3's Normal.rsample)."""
+    from algos.sb3 import set_actor_critic_sample
+
+    venv, obs = _obs()
+    obs["mask"][0, :2] = 0.0
+    act = torch.nn.ReLU if activation == "relu" else torch.nn.Tanh
+    pol = SwarmActorCriticPolicy(venv.observation_space, venv.action_space, lambda _: 1e-3,
+                                 **_set_policy_kwargs(activation_fn=act))  # fmt: skip
+    with torch.no_grad():
+        pol.log_std.fill_(-0.3)
+        for det in (False, True):
+            torch.manual_seed(7)
+            want = pol(obs, deterministic=det)
+            torch.manual_seed(7)
+            B = obs["mask"].shape[0]
+            noise = torch.zeros(B, 2) if det else torch.empty(B, 2).normal_()
+            got = set_actor_critic_sample(pol.log_std, noise, *pol._kernel_weights(), obs["neighbors"], obs["mask"],
+                                          obs["local"])  # fmt: skip
+            for g, w in zip(got, want, strict=True):
+                torch.testing.assert_close(g, w, rtol=1e-5, atol=1e-6)
+
+
+def test_compiled_rollout_pass_equals_the_eager_one():
+    from system_deps import require_cxx
+
+    require_cxx()
+    venv, obs = _obs()
+    obs["mask"][1, :3] = 0.0
+    kw = _set_policy_kwargs()
+    eager = SwarmActorCriticPolicy(venv.observation_space, venv.action_space, lambda _: 1e-3, **kw)
+    comp = SwarmActorCriticPolicy(venv.observation_space, venv.action_space, lambda _: 1e-3, **kw)
+    comp.load_state_dict(eager.state_dict())
+    B = obs["mask"].shape[0]
+    comp.compile_rollouts(B)
+    with torch.inference_mode():  # as the lean rollouts run it
+        for det in (False, True):
+            torch.manual_seed(3)
+            want = eager(obs, deterministic=det)
+            torch.manual_seed(3)
+            got = comp(obs, deterministic=det)
+            assert comp.compiled_batch == B  # no eager fallback happened
+            for g, w in zip(got, want, strict=True):
+                assert g.shape == w.shape
+                torch.testing.assert_close(g, w, rtol=1e-5, atol=1e-5)  # float32, other summation order
+        half = {k: v[: B // 2] for k, v in obs.items()}  # another batch size: the eager pass, exactly
+        torch.manual_seed(3)
+        want = eager(half)
+        torch.manual_seed(3)
+        for g, w in zip(comp(half), want, strict=True):
+            torch.testing.assert_close(g, w, rtol=0, atol=0)
+    v1, lp1, _ = comp.evaluate_actions(obs, want[0].new_zeros(B, 2))  # training: SB3's autograd pass
+    assert v1.requires_grad and lp1.requires_grad
+
+
+def test_compile_rollouts_rejects_what_it_cannot_compute():
+    venv, _ = _obs()
+    lr = lambda _: 1e-3  # noqa: E731
+    shared = SwarmActorCriticPolicy(venv.observation_space, venv.action_space, lr,
+                                    features_extractor_class=SetEmbeddingExtractor)  # fmt: skip
+    with pytest.raises(ValueError, match="share their features extractor"):
+        shared.compile_rollouts(6)
+    maxpool = SwarmActorCriticPolicy(
+        venv.observation_space, venv.action_space, lr,
+        **{**_set_policy_kwargs(), "features_extractor_kwargs": dict(features=8, pooling="max")},
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="mean pooling"):
+        maxpool.compile_rollouts(6)
+    ok = SwarmActorCriticPolicy(venv.observation_space, venv.action_space, lr, **_set_policy_kwargs())
+    with pytest.raises(ValueError, match="positive int"):
+        ok.compile_rollouts(0)
+    with pytest.raises(ValueError, match="compile must be True or False"):
+        registry.make_learner("sb3_ppo", seed=0, compile="yes")
+    learner = registry.make_learner("sb3_ppo", seed=0, num_envs=2, horizon=8, compile=True)
+    env = registry.make_vec(SWARM, num_envs=2, seed=0, n_agents=3, obs_model="concat")
+    venv, n = learner._wrap(env)
+    with pytest.raises(ValueError, match="compile=True needs"):
+        learner._build(venv, n)

@@ -135,17 +135,24 @@ def _stock_ppo(learner: Any, num_envs: int, **task_kw: Any) -> Any:
     return PPO(policy, venv, policy_kwargs=pk, seed=learner.seed, device="cpu", **kw)
 
 
-def bench_sb3(num_envs: int, steps: int, blocks: int, **task_kw: Any) -> dict[str, dict[str, float]]:
-    """(a): PPO's rollout collection (the learner's, and the same PPO on SB3's stock classes) and the
-    bare façade vs the raw env (agent steps per call: E * N * steps)."""
+def bench_sb3(
+    num_envs: int, steps: int, blocks: int, compiled: bool = True, **task_kw: Any
+) -> dict[str, dict[str, float]]:
+    """(a): PPO's rollout collection (the learner's, with ``compile=True`` too, and the same PPO on
+    SB3's stock classes) and the bare façade vs the raw env (agent steps per call: E * N * steps)."""
     import torch
 
     torch.set_num_threads(1)
-    learner = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps)
-    env = registry.make_vec(TASK, num_envs=num_envs, seed=0, **task_kw)
-    venv, n = learner._wrap(env)
-    learner._build(venv, n)  # the learner's lean swarm path (keeps large buffers in the heap: process wide)
-    rollout = _rollout_of(learner.model, steps)
+    def model(**hyper: Any) -> Any:  # the learner's lean swarm path (keeps large buffers in the heap: process wide)
+        learner = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps, **hyper)
+        venv, n = learner._wrap(registry.make_vec(TASK, num_envs=num_envs, seed=0, **task_kw))
+        learner._build(venv, n)
+        return learner.model
+
+    rollout = _rollout_of(model(), steps)
+    out: dict[str, Callable[[], None]] = {}
+    if compiled:
+        out["ppo_compiled"] = _rollout_of(model(compile=True), steps)
     twin = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps)
     stock = _rollout_of(_stock_ppo(twin, num_envs, **task_kw), steps)
 
@@ -158,11 +165,8 @@ def bench_sb3(num_envs: int, steps: int, blocks: int, **task_kw: Any) -> dict[st
             facade.step(rng.uniform(-1.0, 1.0, (facade.num_envs, 2)))
 
     raw = _raw_stepper(num_envs, steps, **task_kw)
-    return {
-        "ppo_rollout": _interleaved(raw, rollout, blocks),
-        "ppo_stock": _interleaved(raw, stock, blocks),
-        "facade": _interleaved(raw, facade_steps, blocks),
-    }
+    cands = {"ppo_rollout": rollout, **out, "ppo_stock": stock, "facade": facade_steps}
+    return {name: _interleaved(raw, fn, blocks) for name, fn in cands.items()}
 
 
 def _validated_torchrl(num_envs: int) -> Any:
@@ -228,6 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--blocks", type=int, default=5)
     p.add_argument("--only", choices=("a", "b"))
     p.add_argument("--no-heap", action="store_true", help="(b) without algos.allocator.keep_buffers_in_heap")
+    p.add_argument("--no-compile", action="store_true", help="(a) without the compiled rollout pass (compile=True)")
     a = p.parse_args(argv)
     if not a.no_heap or a.only != "b":  # (a): the SB3 swarm learners set it themselves
         from algos.allocator import keep_buffers_in_heap
@@ -237,10 +242,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{TASK}, N = 20; ratios = median over {a.blocks} interleaved blocks (CPU; wall); load {load:.1f}")
     if a.only in (None, "a"):
         print(f"(a) observation model {a.obs_model!r}")
-        r = bench_sb3(a.sb3_envs, a.steps, a.blocks, obs_model=a.obs_model)
+        compiled = not a.no_compile and a.obs_model == "set"
+        r = bench_sb3(a.sb3_envs, a.steps, a.blocks, compiled, obs_model=a.obs_model)
         for name, v in r.items():
             print(f"(a) SB3 {name:12s} E={a.sb3_envs:3d}: {v['cpu']:.2f} of the raw env's agent-steps/s "
-                  f"(wall {v['wall']:.2f}); target {TARGETS['a']} for ppo_rollout")  # fmt: skip
+                  f"(wall {v['wall']:.2f}); target {TARGETS['a']} for ppo_*")  # fmt: skip
     if a.only in (None, "b"):
         for name, v in bench_torchrl(a.torchrl_envs, a.steps, a.blocks).items():
             print(f"(b) torchrl {name:12s} E={a.torchrl_envs:3d}: {v['cpu']:.2f} of the raw env's env-steps/s "
