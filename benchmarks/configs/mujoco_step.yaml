@@ -14,14 +14,16 @@
 # every 4 000 steps. At this budget the rows show where the step-based learners start, not where
 # they end.
 # SAC (Table B.2: batch 256, buffer 1e6, polyak 5e-3, lr 3e-4, [256, 256] ReLU, warm-up 10 000,
-# initial std 1.0, auto entropy) has the same 32 000 env steps (22 000 updates) but only ONE seed
-# (seed 0: `--algos sb3_sac --seeds 0`): ~30 CPU-minutes for the three tasks is what the 2 cores allow;
-# `pszoo bench` without `--seeds` adds SAC seed 1.
+# initial std 1.0, auto entropy) runs at a smaller budget, ONE seed: 20 000 env steps (10 000 updates
+# after the warm-up), `pszoo bench benchmarks/configs/mujoco_step.yaml --algos sb3_sac --seeds 0
+# --budget 20000` (~6-7 CPU-minutes per run, ~20 for the three tasks: what the 2 shared cores allow);
+# its rows are their own table group (budget 20 000 steps). A plain `pszoo bench` of this config
+# would run SAC at 32 000 steps for both seeds (not done).
 # Status 2026-12-17 17:23 UTC: PPO seeds 0-1 and TD3 seed 0 on all three tasks finished and exported
 # (leaderboard/data/mujoco_step.json.gz; PPO ~1-1.5, TD3 ~2 CPU-minutes per run); no success in any
-# episode yet. 18:35 UTC: TD3 seed 1 and SAC seed 0 started (session 4).
+# episode yet. 18:28 UTC: TD3 seed 1 started; then SAC seed 0 at 20 000 steps (session 4).
 name: mujoco_step
-description: thesis Figs. 5.9 / 5.11 / 5.13 step-based baselines — SB3 PPO / TD3 (2 seeds) and SAC (1 seed) on the MuJoCo step twins (noisy), 32 000 env steps per run, REDUCED budgets
+description: thesis Figs. 5.9 / 5.11 / 5.13 step-based baselines — SB3 PPO / TD3 (2 seeds, 32 000 env steps) and SAC (1 seed, 20 000 env steps) on the MuJoCo step twins (noisy), REDUCED budgets
 seeds: 2
 budget: 32000                       # env steps per run
 eval: {every: 1, episodes: 8}       # deterministic policy after every iteration, 8 noisy episodes
