@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from benchmarks.report import claims as claims_mod
-from benchmarks.report import plots
+from benchmarks.report import plots, twins
 from benchmarks.report.data import Group
 from benchmarks.report.ecdf import ecdfs
 from benchmarks.report.stats import Estimate, iqm_ci
@@ -106,36 +106,75 @@ def _column(group: Group, key: str) -> dict[str, np.ndarray]:
     return {a: np.array([_value(r, key) for r in runs], dtype=np.float64) for a, runs in group.runs.items()}
 
 
-def group_table(group: Group, reps: int, seed: int) -> Table:
-    """The ranked table of one group: IQM [95 % CI] of the final metrics per algorithm."""
-    ret = iqm_ci(_column(group, "final_mean_return"), reps=reps, seed=seed)
-    cols: list[tuple[str, dict[str, Estimate]]] = []
-    if group.is_bbob:
-        ret_title = "f − f_opt of the mean"
-        cols.append(("mean reached 1e-8", iqm_ci(_column(group, "final_mean_success"), reps=reps, seed=seed)))
-    else:
-        ret_title = "return of the mean"
-        cols.append(("sample return", iqm_ci(_column(group, "final_sample_return"), reps=reps, seed=seed)))
-        cols.append(("success rate", iqm_ci(_column(group, "final_success_rate"), reps=reps, seed=seed)))
-        if group.has_collision:
-            cols.append(("collision rate", iqm_ci(_column(group, "final_collision_rate"), reps=reps, seed=seed)))
-    cols.append((group.budget_unit, iqm_ci(_column(group, "evaluations"), reps=reps, seed=seed)))
-    cols.append(("wall time [s]", iqm_ci(_column(group, "wall_time"), reps=reps, seed=seed)))
-    cols.append(("optimizer ms/iter", iqm_ci(_column(group, "opt_ms_per_iter"), reps=reps, seed=seed)))
-    order = sorted(group.runs, key=lambda a: -ret[a].value if a in ret else math.inf)
-    rows = []
-    for rank, algo in enumerate(order, 1):
-        r = ret.get(algo)
-        if r is not None and group.is_bbob:
-            r = r.negated()
-        rows.append([str(rank), algo, cell(r), *(cell(c.get(algo)) for _, c in cols), str(len(group.runs[algo]))])
+def _unit(group: Group) -> str:
+    """The budget unit of a mixed table's cells: env steps for the step-based learners, episodes for
+    the optimizers of a ProMP task (one evaluation = one episode), else the runner's unit."""
+    if twins.is_learner_group(group):
+        return "env steps"
+    if group.budget_unit == "evaluations" and twins.twin_id(group.task_id):
+        return "episodes"
+    return group.budget_unit
+
+
+def group_table(group: Group, reps: int, seed: int, step_groups: Sequence[Group] = ()) -> Table:
+    """The ranked table of one group: IQM [95 % CI] of the final metrics per algorithm; with
+    ``step_groups`` (the step-based learners on the task's step twin, :mod:`benchmarks.report.twins`)
+    their rows too, ranked together, each budget cell with its unit. Learners have no optimizer
+    ms/iter (their update is not an ask + tell): the column is left out of a learners' table and
+    shows "–" on their rows of a mixed one."""
+    members = [(group, "")] + [(g, f" (step-based · {g.experiment})") for g in step_groups]
+    learners_only = twins.is_learner_group(group)
+    mixed = bool(step_groups)
+    collision = any(g.has_collision for g, _ in members)
+    ret_title = "f − f_opt of the mean" if group.is_bbob else "return of the mean"
+    titles = ["mean reached 1e-8"] if group.is_bbob else ["sample return", "success rate"]
+    titles += ["collision rate"] if collision and not group.is_bbob else []
+    budget_title = "budget used" if mixed else "env steps" if learners_only else group.budget_unit
+    titles += [budget_title, "wall time [s]"] + ([] if learners_only else ["optimizer ms/iter"])
+    keys = {"mean reached 1e-8": "final_mean_success", "sample return": "final_sample_return",
+            "success rate": "final_success_rate", "collision rate": "final_collision_rate", budget_title: "evaluations",
+            "wall time [s]": "wall_time", "optimizer ms/iter": "opt_ms_per_iter"}  # fmt: skip
+    rows: list[tuple[float, list[str]]] = []
+    for g, tag in members:
+        ret = iqm_ci(_column(g, "final_mean_return"), reps=reps, seed=seed)
+        est = {t: iqm_ci(_column(g, keys[t]), reps=reps, seed=seed) for t in titles}
+        learner = twins.is_learner_group(g)
+        for algo in g.runs:
+            r = ret.get(algo)
+            if r is not None and g.is_bbob:
+                r = r.negated()
+            cells = []
+            for t in titles:
+                if t == "optimizer ms/iter" and learner:
+                    cells.append("–")
+                elif t == budget_title and mixed:  # every run used its budget: one number with its unit
+                    e = est[t].get(algo)
+                    exact = e is not None and e.low == e.high == e.value
+                    cells.append(f"{fmt(e.value) if exact else cell(e)} {_unit(g)}")
+                else:
+                    cells.append(cell(est[t].get(algo)))
+            order = -ret[algo].value if algo in ret else math.inf
+            rows.append((order, [algo + tag, cell(r), *cells, str(len(g.runs[algo]))]))
+    rows.sort(key=lambda kv: kv[0])
     where = "of the samples at the final iteration" if not group.is_bbob else "at the final iteration"
     caption = (
         f"{group.label()} — IQM over seeds with 95 % stratified bootstrap CI (rliable, {reps} resamples) "
-        f"of the final {ret_title} and the rates {where}; ranked by the {ret_title}. "
-        "Optimizer ms/iter: ask + tell without the episodes (cf. thesis Table 5.1)."
+        f"of the final {ret_title} and the rates {where}; ranked by the {ret_title}."
     )
-    return Table(caption, ["#", "algorithm", ret_title, *(t for t, _ in cols), "seeds"], rows)
+    if learners_only:
+        caption += " Step-based learners: the budget counts env steps; an iteration is one update."
+    else:
+        caption += " Optimizer ms/iter: ask + tell without the episodes (cf. thesis Table 5.1)."
+    for g in step_groups:
+        steps = twins.episode_steps(g.task_id)
+        per = f", {steps:,} per episode: {g.budget:,} steps = {g.budget / steps:,.0f} episodes" if steps else ""
+        caption += (
+            f" Rows `(step-based · {g.experiment})`: {', '.join(g.runs)} on the step twin {g.task_id} (same task "
+            f"settings), {g.label()}; their budget counts env steps (control steps{per}), the optimizers' "
+            "counts episodes; no optimizer ms/iter."
+        )
+    header = ["#", "algorithm", ret_title, *titles, "seeds"]
+    return Table(caption, header, [[str(i), *row] for i, (_, row) in enumerate(rows, 1)])
 
 
 def build(
@@ -182,6 +221,7 @@ def build(
     sections.append(summary)
     if verdicts:
         sections.append(claims_section(verdicts))
+    step_rows = twins.step_groups_for(groups)  # the step-based learners' rows in the optimizers' tables
     for exp in sorted({g.experiment for g in groups}):
         head = Section(f"Experiment {exp}", level=2)
         info = (experiments or {}).get(exp)
@@ -208,7 +248,7 @@ def build(
             note = model_size_note(g)
             if note:
                 s.paragraphs.append(note)
-            s.tables.append(group_table(g, reps, seed))
+            s.tables.append(group_table(g, reps, seed, step_rows.get(id(g), ())))
             img = plots.learning_curves(g, plot_dir / f"curves-{g.slug}.png", reps=curve_reps, seed=seed)
             s.images.append((f"{PLOTS_DIR}/{img.name}", f"learning curves of {exp} / {g.task}, {g.label()}"))
             sections.append(s)
