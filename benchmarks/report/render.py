@@ -169,7 +169,7 @@ def group_table(group: Group, reps: int, seed: int, step_groups: Sequence[Group]
         steps = twins.episode_steps(g.task_id)
         per = f", {steps:,} per episode: {g.budget:,} steps = {g.budget / steps:,.0f} episodes" if steps else ""
         caption += (
-            f" Rows `(step-based · {g.experiment})`: {', '.join(g.runs)} on the step twin {g.task_id} (same task "
+            f' Rows "(step-based · {g.experiment})": {", ".join(g.runs)} on the step twin {g.task_id} (same task '
             f"settings), {g.label()}; their budget counts env steps (control steps{per}), the optimizers' "
             "counts episodes; no optimizer ms/iter."
         )
