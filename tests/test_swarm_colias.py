@@ -64,7 +64,7 @@ def test_link_reward_three_agent_chain():
     assert rew[0, 0] == pytest.approx(0.8 / d_sp, rel=1e-9) and rew[0, 0] < 1.0
     assert task.link_path(0) == [0, 1, 2, 3]
     assert link_reward(np.array([0.8]), np.array([np.inf]))[0] == 0.0
-    # the thesis's Fig. 3.3b: three robots span points 0.76 m apart (hops 0.19 m <= d_c = 0.2 m)
+    # the thesis's Fig. 3.3b: three robots span points 0.76 m apart (hops 0.19 m <= d_c = 0.24 m)
     q = np.array([[0.12, 0.5], [0.88, 0.5]])
     three = [[0.31, 0.5], [0.50, 0.5], [0.69, 0.5]]
     _place(task, three + FAR, points=q)
@@ -76,6 +76,23 @@ def test_link_reward_three_agent_chain():
     _, rew, *_ = task.step(np.zeros(task.action_shape))
     assert rew[0, 0] == pytest.approx(0.76 / np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum(), rel=1e-9)
 
+
+
+def test_link_range_needs_three_robots():
+    """d_c = 0.24 m (LINK_RANGE): two robots cannot bridge points 0.75 m apart, three can."""
+    from swarm_envs.tasks.link import LINK_RANGE, MIN_LINK_DISTANCE
+
+    assert Link(1, 10).comm_radius == LINK_RANGE == 0.24
+    assert 3 * LINK_RANGE < MIN_LINK_DISTANCE <= 4 * LINK_RANGE
+    p = np.array([[0.125, 0.5], [0.875, 0.5]])  # exactly 0.75 m apart
+    task = Link(1, 10)
+    task.reset(seed=0)
+    two = [[0.375, 0.5], [0.625, 0.5]]  # the best two-robot chain: three hops of 0.25 m > d_c
+    _place(task, two + FAR + [[0.9, 0.9]], points=p)
+    assert task.link_length(task.nb)[0] == np.inf
+    three = [[0.3125, 0.5], [0.5, 0.5], [0.6875, 0.5]]  # four hops of 0.1875 m
+    _place(task, three + FAR, points=p)
+    assert task.link_length(task.nb)[0] == pytest.approx(0.75)
 
 # ------------------------------------------------- observations vs loops
 def _random_link(seed, n=10, obs_model="2DSP", E=3):

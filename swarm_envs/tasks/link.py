@@ -12,6 +12,11 @@ from swarm_envs.neighbors import Neighborhood
 from swarm_envs.tasks._colias_base import ColiasConfig, ColiasTask
 
 MIN_LINK_DISTANCE = 0.75  # m between the two points (thesis: "larger than 75 cm")
+#: m, the link task's d_c (communication and sensing). The thesis only says a link needs at least
+#: three robots, i.e. 3 d_c < 0.75 m <= 4 d_c, so 0.1875 <= d_c < 0.25. At the edge task's 0.2 m a
+#: random swarm links in 0.01 % of steps and swarm TRPO never saw a reward in 200 000 env steps; at
+#: 0.24 m it links in ~1 % and learns (README deviations; session-4 probe).
+LINK_RANGE = 0.24
 POINT_MARGIN = 0.05  # m between the points and the walls
 
 
@@ -27,6 +32,7 @@ class LinkConfig(ColiasConfig):
     """Keywords of :class:`Link`: the chapter-3 ones (``2DSP`` by default) and ``min_link_distance``."""
 
     obs_model: str = "2DSP"
+    comm_radius: float | None = LINK_RANGE
     min_link_distance: float = MIN_LINK_DISTANCE
 
 
@@ -36,8 +42,9 @@ class Link(ColiasTask):
     ## Description
     As :class:`~swarm_envs.tasks.edge.Edge` (10 robots, 1 m x 1 m arena, pymunk), plus two points
     placed uniformly at random at least ``min_link_distance`` (0.75 m) apart. Robots communicate
-    within ``d_c = 0.2`` m and see a point within ``d_c``; since ``3 d_c < 0.75`` m, a link needs
-    at least three robots (thesis 3.3.2, Fig. 3.3b).
+    within ``d_c = 0.24`` m (:data:`LINK_RANGE`; at the edge task's 0.2 m a random swarm almost
+    never links) and see a point within ``d_c``; since ``3 d_c < 0.75`` m, a link needs at least
+    three robots (thesis 3.3.2, Fig. 3.3b).
 
     ## Action Space
     Per agent ``Box(-1, 1, (2,), float32)``: left and right motor commands.
