@@ -109,6 +109,9 @@ class ColiasDynamics:
         index = {int(b): k for k, b in enumerate(order)}
         self._records = len(order)
         self._rows = np.array([index[b.id] for b in self.bodies[0]])
+        lo = int(self._rows[0])
+        # the robots' records are usually one contiguous run: slices (views) instead of fancy indexing
+        self._sel = slice(lo, lo + n_agents) if np.array_equal(self._rows, np.arange(lo, lo + n_agents)) else self._rows
         self._read_fields = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
         self._read_fields |= pb.BodyFields.ANGULAR_VELOCITY
         self._write_fields = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
@@ -135,14 +138,14 @@ class ColiasDynamics:
         self._active[e] = alive
 
     # ----------------------------------------------------------------- step
-    def _read(self) -> np.ndarray:
-        """``(E, N, 6)``: angle, x, y, vx, vy, omega of every robot (slot order)."""
+    def _read(self, out: np.ndarray | None = None) -> np.ndarray:
+        """``(E, N, 6)``: angle, x, y, vx, vy, omega of every robot (slot order), into ``out`` if given."""
         pb = self._pb
-        out = np.empty((self.E, self.N, 6))
+        out = np.empty((self.E, self.N, 6)) if out is None else out
         for e, (space, buf) in enumerate(zip(self.spaces, self._read_bufs)):
             buf.clear()
             pb.get_space_bodies(space, self._read_fields, buf)
-            out[e] = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._records, 6)[self._rows]
+            out[e] = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._records, 6)[self._sel]
         return out
 
     def step(
@@ -155,22 +158,26 @@ class ColiasDynamics:
         stepped = np.flatnonzero(move.any(axis=1))
         drive = move & self._active
         cmd_l, cmd_r = actions[..., 0] * V_MAX, actions[..., 1] * V_MAX
+        fancy = not isinstance(self._sel, slice)
+        st = np.empty((self.E, self.N, 6))
         for _ in range(self.substeps):
-            st = self._read()
+            self._read(st)
             th, vx, vy, w = st[..., 0], st[..., 3], st[..., 4], st[..., 5]
             c, s = np.cos(th), np.sin(th)
             v = vx * c + vy * s
             lateral = -vx * s + vy * c
-            f_l = k * (cmd_l - (v - w * ROBOT_RADIUS))
-            f_r = k * (cmd_r - (v + w * ROBOT_RADIUS))
-            f_lat = -np.clip(ROBOT_MASS * lateral / h, -grip, grip)
+            wr = w * ROBOT_RADIUS
+            f_l = k * (cmd_l - (v - wr))
+            f_r = k * (cmd_r - (v + wr))
+            f_lat = -np.minimum(np.maximum(ROBOT_MASS * lateral / h, -grip), grip)  # = -clip (cheaper call)
             fwd = np.where(drive, f_l + f_r, 0.0)
             side = np.where(drive, f_lat, 0.0)
-            rows = self._forces[:, self._rows]
-            rows[..., 0] = fwd * c - side * s
-            rows[..., 1] = fwd * s + side * c
+            rows = self._forces[:, self._sel]  # a view, unless the records are not contiguous
+            np.subtract(fwd * c, side * s, out=rows[..., 0])
+            np.add(fwd * s, side * c, out=rows[..., 1])
             rows[..., 2] = np.where(drive, (f_r - f_l) * ROBOT_RADIUS, 0.0)
-            self._forces[:, self._rows] = rows
+            if fancy:
+                self._forces[:, self._sel] = rows
             for e in stepped:
                 pb.set_space_bodies(self.spaces[e], self._write_fields, self._write_bufs[e])
                 self.spaces[e].step(h)

@@ -43,6 +43,15 @@ class Geometry:
         pos = np.where(pos < 0.0, pos + L, pos)
         return np.where(pos >= L, pos - L, pos)
 
+    def bound_(self, pos: np.ndarray) -> np.ndarray:
+        """:meth:`bound` in place (the same numbers, no temporaries); returns ``pos``."""
+        L = self.size
+        if not self.torus:
+            np.maximum(pos, 0.0, out=pos)
+            return np.minimum(pos, L, out=pos)
+        np.add(pos, L, out=pos, where=pos < 0.0)
+        return np.subtract(pos, L, out=pos, where=pos >= L)
+
     def displacement(self, diff: np.ndarray) -> np.ndarray:
         """Minimal-image displacement on the torus (identity with walls)."""
         if not self.torus:
@@ -98,7 +107,9 @@ def step_unicycle(
     """
     cmd_v = action[..., 0] * params.v_max
     cmd_w = action[..., 1] * params.omega_max
-    x, y = pos[..., 0].copy(), pos[..., 1].copy()
+    # x and y move together: one array (..., 2) updated in place, the same operations per element
+    xy = np.array(pos, dtype=np.float64)
+    trig = np.empty_like(xy)
     th = theta.copy()
     if params.dynamics == "single":
         v, w = cmd_v, cmd_w
@@ -112,10 +123,13 @@ def step_unicycle(
             v = np.minimum(np.maximum(v * keep + acc_v, -params.v_max), params.v_max)
             w = np.minimum(np.maximum(w * keep + acc_w, -params.omega_max), params.omega_max)
         step = params.dt * v
-        x = geom.bound(x + step * np.cos(th))
-        y = geom.bound(y + step * np.sin(th))
+        np.cos(th, out=trig[..., 0])
+        np.sin(th, out=trig[..., 1])
+        trig *= step[..., None]  # = step * cos / step * sin
+        xy += trig
+        geom.bound_(xy)
         th = (th + params.dt * w) % two_pi
-    return np.stack([x, y], axis=-1), th, np.stack([v, w], axis=-1)
+    return xy, th, np.stack([v, w], axis=-1)
 
 
 def step_points(pos: np.ndarray, direction: np.ndarray, distance: float, geom: Geometry) -> np.ndarray:
