@@ -11,24 +11,27 @@ swarm learners set it themselves), baseline and candidates alike; ``--no-heap`` 
   ``registry.make_learner("sb3_ppo")``'s swarm model: ``SwarmPPO`` + ``SwarmActorCriticPolicy`` +
   ``SwarmVecNormalize``; the policy's forward pass, Gaussian sampling, VecNormalize, the rollout
   buffer, SB3's per-step Python over dones/infos) on the SB3 façade with ``E`` copies (``E * N``
-  sub-envs), vs the raw env's agent-steps/s. Target: >= 0.5. Also reported: ``ppo_stock``, the same
+  sub-envs), vs the raw env's agent-steps/s; ``ppo_compiled``: the same with ``compile=True``
+  (``set`` model; ``--no-compile`` skips it). Target: >= 0.5. Also reported: ``ppo_stock``, the same
   PPO on SB3's stock classes (``PPO``, ``MultiInputPolicy`` / ``MlpPolicy``, ``VecNormalize``: the
   "before"), and the façade alone (random actions through ``VecEnv.step``).
 * **(b) torchrl env** — env-steps/s of ``SwarmTorchRLEnv.rollout(T, break_when_any_done=False)``
   (random actions, TensorDict building, torchrl's step/reset bookkeeping, the trajectory stack) vs
   the raw env's env-steps/s. Target: >= 0.8. Also reported: ``rollout_v0``, the env as first
   written (validating TensorDict constructors, torchrl's post-step completion: the "before"), and
-  the step loop alone (``step_and_maybe_reset``, as a collector runs it, without the stack).
+  the step loop alone (``step_and_maybe_reset``, as a collector runs it, without the stack), and two
+  ceilings (``bound``: a free core step; ``floor``: a free ``_step`` too, torchrl alone).
 
-Measured 2026-12-17 16:07-16:15 UTC on the 2 shared cores at load 13-15 (CPU time; T = 64 steps):
+Measured 2026-12-17 18:57-19:01 UTC on the 2 shared cores at load 7-8 (CPU time; T = 64 steps):
 
-* (a) ``set`` model, E = 32: PPO rollout **0.28** (stock SB3 0.26; the façade alone 0.97);
-  ``concat`` model, E = 32: **0.62** (stock 0.48). Not met with the thesis's set network: its
-  forward pass (two 64-feature mean embeddings over 19 neighbours per agent, the actor's and the
-  separate critic's) is ~45 % of the rollout and costs more than the env step itself (~31 %);
-  with a zero-cost embedding the rest of SB3's step would still cap the ratio near 0.42 (estimated
-  from the same breakdown: VecNormalize 9 %, the MLP heads and sampling 18 %, SB3's loop 11 %).
-* (b) E = 32: rollout **0.63** (as first written 0.55; step loop 0.72); E = 128: see README.
+* (a) ``set`` model, E = 32: PPO rollout **0.30** eager, **0.40** with ``compile=True`` (stock SB3
+  0.28; the façade alone 0.87); ``concat`` model: **0.56** (stock 0.50). Not met with the thesis's
+  set network: even compiled, its two 64-feature mean embeddings over 19 neighbours per agent
+  (~4.7 M multiply-adds per step) cost half an env step in isolation (~0.75 inside the rollout),
+  VecNormalize and SB3's loop another ~0.45 (session 3: 0.28 eager, the embeddings 27 % of it).
+* (b) E = 32: rollout **0.62-0.71** (two runs; as first written 0.56-0.63; step loop 0.72-0.78);
+  ``bound`` 0.75, ``floor`` 0.81: torchrl's own per-step bookkeeping, random actions and stack
+  (~0.4 ms per step at E = 32) leave at most ~0.8 at this size; E = 128: **0.80**; E = 8: 0.54.
 
 Run::
 
@@ -143,6 +146,7 @@ def bench_sb3(
     import torch
 
     torch.set_num_threads(1)
+
     def model(**hyper: Any) -> Any:  # the learner's lean swarm path (keeps large buffers in the heap: process wide)
         learner = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps, **hyper)
         venv, n = learner._wrap(registry.make_vec(TASK, num_envs=num_envs, seed=0, **task_kw))
@@ -216,11 +220,43 @@ def bench_torchrl(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str,
             td = env.step_and_maybe_reset(env.rand_action(td))[1]
 
     raw = _raw_stepper(num_envs, steps)
-    return {
+    out = {
         "rollout": _interleaved(raw, rollout, blocks),
         "rollout_v0": _interleaved(raw, before, blocks),
         "step_loop": _interleaved(raw, step_loop, blocks),
     }
+    out.update(_torchrl_bounds(num_envs, steps, blocks, raw))
+    return out
+
+
+def _torchrl_bounds(num_envs: int, steps: int, blocks: int, raw: Callable[[], None]) -> dict[str, dict[str, float]]:
+    """The best ratios the rollout could reach with this torchrl, ``raw / (raw + free)`` (median over
+    blocks of interleaved CPU timings), ``free`` being the same rollout with
+    ``bound``: a free core step (``task.step`` returns one precomputed result): torchrl's step /
+    step_mdp / reset bookkeeping, the trajectory stack, the random actions and the façade's
+    conversions; ``floor``: a free ``_step`` too (a shallow copy of one output): torchrl alone."""
+    env = registry.make_torchrl(TASK, num_envs=num_envs, seed=0)
+    td = env.reset()
+    result = env.task.step(np.zeros(env.task.action_shape))
+    env.task.step = lambda _actions: result
+
+    def free() -> None:
+        env.rollout(steps, break_when_any_done=False, auto_reset=False, tensordict=env.reset())
+
+    out = {}
+    for name in ("bound", "floor"):
+        if name == "floor":
+            one = env._step(env.rand_action(td.clone()))
+            env._step = lambda _td, one=one: one.clone(False)
+        free()
+        cpu, wall = [], []
+        for _ in range(blocks):
+            bw, bc = _timed(raw)
+            fw, fc = _timed(free)
+            cpu.append(bc / (bc + fc))
+            wall.append(bw / (bw + fw))
+        out[name] = {"cpu": float(np.median(cpu)), "wall": float(np.median(wall)), "base_cpu_s": bc, "cand_cpu_s": fc}
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -248,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"(a) SB3 {name:12s} E={a.sb3_envs:3d}: {v['cpu']:.2f} of the raw env's agent-steps/s "
                   f"(wall {v['wall']:.2f}); target {TARGETS['a']} for ppo_*")  # fmt: skip
     if a.only in (None, "b"):
-        for name, v in bench_torchrl(a.torchrl_envs, a.steps, a.blocks).items():
+        for name, v in bench_torchrl(a.torchrl_envs, a.steps, a.blocks).items():  # bound / floor: see _torchrl_bounds
             print(f"(b) torchrl {name:12s} E={a.torchrl_envs:3d}: {v['cpu']:.2f} of the raw env's env-steps/s "
                   f"(wall {v['wall']:.2f}); target {TARGETS['b']} for rollout")  # fmt: skip
     return 0
