@@ -291,3 +291,31 @@ def test_compile_rollouts_rejects_what_it_cannot_compute():
     venv, n = learner._wrap(env)
     with pytest.raises(ValueError, match="compile=True needs"):
         learner._build(venv, n)
+
+
+@pytest.mark.slow
+def test_compiled_learner_trains_as_the_eager_one():
+    """``compile=True`` through the runner's path (learn: rollouts with the compiled pass, SB3's
+    autograd updates): the same rows as the eager learner up to float32 summation order."""
+    from system_deps import require_cxx
+
+    from benchmarks.runner.protocols import run_swarm_learner
+
+    require_cxx()
+
+    def rows(**hyper):
+        out: list[dict] = []
+        learner = registry.make_learner("sb3_ppo", seed=2, num_envs=2, horizon=10, batch_size=30, n_epochs=2, **hyper)
+        reason = run_swarm_learner(SWARM, {"n_agents": 3, "max_steps": 10}, learner, seed=0, budget=40, eval_every=1,
+                                   eval_episodes=1, log=out.append)  # fmt: skip
+        assert reason == "budget"
+        assert (learner.model.policy.compiled_batch == 6) is bool(hyper)  # no silent eager fallback
+        return out, learner
+
+    (eager, le), (comp, lc) = rows(), rows(compile=True)
+    assert len(eager) == len(comp) >= 2
+    for a, b in zip(eager, comp, strict=True):
+        assert a["evaluations"] == b["evaluations"]
+        np.testing.assert_allclose(a["mean_return"], b["mean_return"], rtol=1e-4, atol=1e-4)
+    for p, q in zip(le.model.policy.parameters(), lc.model.policy.parameters(), strict=True):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-4)
