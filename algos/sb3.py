@@ -331,17 +331,18 @@ class LeanRolloutsMixin:
             and type(rollout_buffer) in (RolloutBuffer, DictRolloutBuffer)
         )
 
-    def _collect_lean(self, env: Any, callback: Any, buffer: Any, n_rollout_steps: int) -> bool:
+    def _collect_lean(self, env: Any, callback: Any, rollout_buffer: Any, n_rollout_steps: int) -> bool:
         """SB3's ``OnPolicyAlgorithm.collect_rollouts`` for the façade, step for step (the same policy
         calls, clipping, callback locals, episode infos, buffer contents and GAE), except that
         time-limit bootstraps take one batched value pass over the truncated sub-envs' terminal
         observations (SB3: one pass per sub-env; equal up to float summation order) and the buffer
-        rows are written without SB3's intermediate copies."""
+        rows are written without SB3's intermediate copies. Callbacks see SB3's local names
+        (``rollout_buffer``, ``new_obs``, ``rewards``, ``dones``, ``infos``, ``actions``, ...)."""
         from stable_baselines3.common.utils import obs_as_tensor
 
         self.policy.set_training_mode(False)  # type: ignore[attr-defined]
         n_steps = 0
-        buffer.reset()
+        rollout_buffer.reset()
         callback.on_rollout_start()
         low, high = self.action_space.low, self.action_space.high  # type: ignore[attr-defined]
         new_obs = dones = None
@@ -360,11 +361,11 @@ class LeanRolloutsMixin:
             ended = np.flatnonzero(dones)
             if ended.size:
                 self._bootstrap_timeouts(rewards, ended, infos)
-            self._buffer_add(buffer, actions, rewards, values, log_probs)
+            self._buffer_add(rollout_buffer, actions, rewards, values, log_probs)
             self._last_obs = new_obs
             self._last_episode_starts = dones
         values = self.policy.predict_values(obs_as_tensor(new_obs, self.device))  # type: ignore[attr-defined]
-        buffer.compute_returns_and_advantage(last_values=values, dones=dones)
+        rollout_buffer.compute_returns_and_advantage(last_values=values, dones=dones)
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
