@@ -27,7 +27,7 @@ Two parts, both printed:
 
 Run::
 
-    python -m benchmarks.perf.swarm_eval_bench [--roofline] [--copies 32] [--steps 60] [--rounds 3]
+    python -m benchmarks.perf.swarm_eval_bench [--roofline] [--copies 32] [--steps 60] [--rounds 3] [--skip-slow]
 """
 
 from __future__ import annotations
@@ -205,6 +205,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the median rate is reported")
     p.add_argument("--roofline", action="store_true", help="also measure the machine and count the goal's work")
     p.add_argument("--only-roofline", action="store_true", help="with --roofline: stop after it")
+    p.add_argument("--skip-slow", action="store_true",
+                   help="only the raw env and the dense and fused paths (the core-path NN+ and 2-thread cases "
+                        "take most of the time; the raw env stays the baseline)")  # fmt: skip
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     n, E, T = args.n_agents, args.copies, args.steps
@@ -219,7 +222,8 @@ def main(argv: list[str] | None = None) -> int:
     zeros.obs_kwargs = dict(nn.obs_kwargs)
     # warm-up: the dense kernels compile once per process, thread count and batch shape (not timed)
     protocol_steps(nn, n, E, 2, "dense")
-    _threads(2, lambda: protocol_steps(nn, n, E, 2, "dense"))()
+    if not args.skip_slow:
+        _threads(2, lambda: protocol_steps(nn, n, E, 2, "dense"))()
     protocol_steps(nn, n, E, 2, "fused")  # builds the native kernel once per host (cached)
     cases: dict[str, Callable[[], int]] = {
         "raw env (step, zero actions)": lambda: raw_steps(n, E, T),
@@ -229,6 +233,9 @@ def main(argv: list[str] | None = None) -> int:
         "  same, torch 2 threads": _threads(2, lambda: protocol_steps(nn, n, E, T, "dense")),
         "protocol, NN+, fused native": lambda: protocol_steps(nn, n, E, T, "fused"),
     }
+    if args.skip_slow:
+        keep = ("raw", "protocol, NN+, dense", "protocol, NN+, fused")
+        cases = {k: f for k, f in cases.items() if k.startswith(keep)}
     res: dict[str, list[tuple[float, float]]] = {k: [] for k in cases}
     for _ in range(args.rounds):  # interleaved, so that load changes hit every case alike
         for k, f in cases.items():
