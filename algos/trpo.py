@@ -167,6 +167,36 @@ def _flat(tensors: list[torch.Tensor]) -> torch.Tensor:
     return torch.cat([t.reshape(-1) for t in tensors])
 
 
+class FlatAdam:
+    """Adam on one flat tensor with exactly the arithmetic of ``torch.optim.Adam(foreach=True)`` at
+    its defaults besides ``lr`` (betas 0.9 / 0.999, eps 1e-8, no weight decay, amsgrad or maximize):
+    the same tensor ops in the same order (on CPU the foreach kernels loop over these ops), so the
+    same numbers bit for bit — without the optimizer's per-step grouping and bookkeeping, which
+    costs more than the update itself on the value fit's few thousand weights. ``step()`` uses
+    ``param.grad``."""
+
+    def __init__(self, param: torch.Tensor, lr: float, betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8):
+        self.param, self.lr, self.eps = param, float(lr), float(eps)
+        self.beta1, self.beta2 = (float(b) for b in betas)
+        self.steps = 0
+        self.exp_avg = torch.zeros_like(param, memory_format=torch.preserve_format)
+        self.exp_avg_sq = torch.zeros_like(param, memory_format=torch.preserve_format)
+
+    @torch.no_grad()
+    def step(self) -> None:
+        grad = self.param.grad
+        self.steps += 1
+        k = float(self.steps)  # torch keeps the count in a float32 tensor: exact integers
+        self.exp_avg.lerp_(grad, 1 - self.beta1)
+        self.exp_avg_sq.mul_(self.beta2)
+        self.exp_avg_sq.addcmul_(grad, grad, value=1 - self.beta2)
+        step_size = (self.lr / (1 - self.beta1**k)) * -1
+        denom = torch.sqrt(self.exp_avg_sq)
+        denom.div_((1 - self.beta2**k) ** 0.5)
+        denom.add_(self.eps)
+        self.param.addcdiv_(self.exp_avg, denom, value=step_size)
+
+
 def _share_flat(params: list[torch.nn.Parameter]) -> torch.nn.Parameter:
     """One flat parameter whose storage the ``params`` become views of (their values unchanged).
 
@@ -295,7 +325,7 @@ class TRPO:
         self._rng = np.random.default_rng(s_np)
         self._env_seed = s_env % (2**31)
         self.policy: SwarmPolicy | None = None
-        self._vf_opt: torch.optim.Optimizer | None = None
+        self._vf_opt: FlatAdam | None = None
         self._vf_flat: torch.nn.Parameter | None = None  # the critic's parameters as one tensor (Adam's)
         self._meta: dict[str, Any] = {}
         self.iteration = 0
@@ -337,7 +367,7 @@ class TRPO:
                 seed=self._init_seed,
             )
             self._vf_flat = _share_flat(self.policy.critic_parameters())
-            self._vf_opt = torch.optim.Adam([self._vf_flat], lr=self.config.vf_lr, foreach=True)
+            self._vf_opt = FlatAdam(self._vf_flat, lr=self.config.vf_lr)
             N = task.n_agents
             S = N if self.config.sub_agents is None else min(self.config.sub_agents, N)
             if S == N:  # all agents, in order

@@ -180,6 +180,31 @@ def test_heap_buffers_change_where_buffers_live_not_the_numbers():
     assert off[0] == on[0]
 
 
+@pytest.mark.parametrize("lr", [1e-3, 3e-4])
+def test_flat_adam_is_torch_adam_bit_for_bit(lr):
+    """The value fit's FlatAdam over one flat view of the critic = torch.optim.Adam(foreach=True) over
+    the separate parameters, for hundreds of steps of random gradients (incl. zeros and tiny ones)."""
+    g = torch.Generator().manual_seed(0)
+    shapes = [(7, 64), (64,), (67, 64), (64,), (1, 64), (1,)]
+    ref = [torch.nn.Parameter(torch.randn(s, generator=g)) for s in shapes]
+    mine = [torch.nn.Parameter(p.detach().clone()) for p in ref]
+    flat = trpo_mod._share_flat(mine)
+    opt_ref = torch.optim.Adam(ref, lr=lr, foreach=True)
+    opt = trpo_mod.FlatAdam(flat, lr=lr)
+    for k in range(300):
+        for a, b in zip(ref, mine):
+            grad = torch.randn(a.shape, generator=g) * 10.0 ** float(torch.randint(-8, 3, (), generator=g))
+            if k % 7 == 0:
+                grad[..., :1] = 0.0
+            a.grad, b.grad = grad, grad.clone()
+        trpo_mod._gather_grad(flat, mine)
+        opt_ref.step()
+        opt.step()
+    for a, b in zip(ref, mine):
+        assert torch.equal(a, b)
+        assert b.data_ptr() >= flat.data_ptr()  # still views of the flat tensor
+
+
 def test_keep_buffers_in_heap_checks_its_limit():
     from algos.allocator import keep_buffers_in_heap
 
