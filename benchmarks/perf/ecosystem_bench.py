@@ -22,15 +22,15 @@ swarm learners set it themselves), baseline and candidates alike; ``--no-heap`` 
   the step loop alone (``step_and_maybe_reset``, as a collector runs it, without the stack), and two
   ceilings (``bound``: a free core step; ``floor``: a free ``_step`` too, torchrl alone).
 
-Measured 2026-12-17 18:57-19:01 UTC on the 2 shared cores at load 7-8 (CPU time; T = 64 steps):
+Measured 2026-12-17 18:57-19:10 UTC on the 2 shared cores at load 5-8 (CPU time; T = 64 steps):
 
-* (a) ``set`` model, E = 32: PPO rollout **0.30** eager, **0.40** with ``compile=True`` (stock SB3
-  0.28; the façade alone 0.87); ``concat`` model: **0.56** (stock 0.50). Not met with the thesis's
-  set network: even compiled, its two 64-feature mean embeddings over 19 neighbours per agent
-  (~4.7 M multiply-adds per step) cost half an env step in isolation (~0.75 inside the rollout),
+* (a) ``set`` model, E = 32: PPO rollout **0.29-0.30** eager, **0.38-0.40** with ``compile=True``
+  (stock SB3 0.25-0.28; the façade alone 0.87-0.92); ``concat`` model: **0.56** (stock 0.50).
+  Not met with the thesis's set network: even compiled, its two 64-feature mean embeddings over
+  19 neighbours per agent (~4.7 M multiply-adds per step) cost half an env step in isolation (~0.75 inside the rollout),
   VecNormalize and SB3's loop another ~0.45 (session 3: 0.28 eager, the embeddings 27 % of it).
-* (b) E = 32: rollout **0.62-0.71** (two runs; as first written 0.56-0.63; step loop 0.72-0.78);
-  ``bound`` 0.75, ``floor`` 0.81: torchrl's own per-step bookkeeping, random actions and stack
+* (b) E = 32: rollout **0.58-0.71** (three runs; as first written 0.56-0.63; step loop 0.72-0.78);
+  ``bound`` 0.74-0.75, ``floor`` 0.81: torchrl's own per-step bookkeeping, random actions and stack
   (~0.4 ms per step at E = 32) leave at most ~0.8 at this size; E = 128: **0.80**; E = 8: 0.54.
 
 Run::
