@@ -3,7 +3,8 @@
 #   libosmesa6 — OSMesa, MuJoCo's off-screen rendering (importing and simulating MuJoCo needs no GL)
 #   chromium   — the headless browser of the leaderboard page test
 #   g++        — the C++ compiler torch.compile (inductor) needs for the swarm evaluation's compiled
-#                kernels (without one they run eagerly, with a warning)
+#                kernels (without one they run eagerly, with a warning) and that builds the fused
+#                native evaluation kernel (benchmarks/native; without one obs_path auto uses dense)
 # Run by `make venv` (so by `make bench` and `make test`) and by .ci/run. As root with apt-get, the
 # missing ones are installed; otherwise the exact install command is printed and set-up continues
 # (the tests needing them are then skipped with that reason) — except under CI=true, where a
