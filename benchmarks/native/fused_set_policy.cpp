@@ -56,6 +56,13 @@ struct Work {
 
 thread_local Work work;
 
+// The first 64-byte aligned float of ``v`` after resizing it to hold ``n`` floats from there.
+float* aligned(std::vector<float>& v, int64_t n) {
+  v.resize(n + 16);
+  const auto addr = reinterpret_cast<std::uintptr_t>(v.data());
+  return v.data() + ((64 - addr % 64) % 64) / sizeof(float);
+}
+
 // Displacement p_j - p_i (minimal image on the torus), distance, squared distance and unit vector of every j.
 template <bool TORUS>
 void geometry_row(const double* __restrict P, int64_t N, double xi, double yi, double size, double* __restrict dist,
@@ -129,11 +136,11 @@ int fused_set_policy(int64_t E, int64_t N, int64_t H, int64_t L, int64_t Hf, int
   if (!(d_norm > 0.0) || (torus && !(size > 0.0))) return 2;
   const int64_t nb = H / BLOCK;
   Work& w = work;
-  w.table.resize(nb * N * 6 * LANES);
-  w.own.resize(N * 3 * H);
+  float* const table = aligned(w.table, nb * N * 6 * LANES);  // 32-byte loads must not straddle cache lines
+  float* const own_all = aligned(w.own, N * 3 * H);
   w.pairs.resize(N * N);
   w.count.resize(N);
-  w.pooled.resize(N * H);
+  float* const pooled_all = aligned(w.pooled, N * H);
   w.dist.resize(N), w.ux.resize(N), w.uy.resize(N), w.d2.resize(N);
   const float *Wd = feat_w, *Wcb = feat_w + H, *Wsb = feat_w + 2 * H, *Wcr = feat_w + 3 * H;
   const float *Wsr = feat_w + 4 * H, *Wvx = feat_w + 5 * H, *Wvy = feat_w + 6 * H;
@@ -149,7 +156,7 @@ int fused_set_policy(int64_t E, int64_t N, int64_t H, int64_t L, int64_t Hf, int
       const double c64 = std::cos(TH[a]), s64 = std::sin(TH[a]);
       const v8 c = vset(static_cast<float>(c64)), s = vset(static_cast<float>(s64));
       const v8 vx = vset(static_cast<float>(VL[2 * a] * c64)), vy = vset(static_cast<float>(VL[2 * a] * s64));
-      float* own = &w.own[a * 3 * H];
+      float* own = own_all + a * 3 * H;
       for (int64_t h = 0; h < H; h += LANES) {
         const v8 q = (vload(Wvx + h) * vx + vload(Wvy + h) * vy) * kv;
         const v8 cb = vload(Wcb + h), sb = vload(Wsb + h), cr = vload(Wcr + h), sr = vload(Wsr + h);
@@ -157,7 +164,7 @@ int fused_set_policy(int64_t E, int64_t N, int64_t H, int64_t L, int64_t Hf, int
         vstore(own + H + h, cb * c - sb * s);
         vstore(own + 2 * H + h, cb * s + sb * c);
         const int64_t blk = h / BLOCK, half = (h % BLOCK) / LANES;
-        float* t = &w.table[(blk * N + a) * 6 * LANES];
+        float* t = table + (blk * N + a) * 6 * LANES;
         vstore(t + half * LANES, q);
         vstore(t + (2 + half) * LANES, sr * s - cr * c);
         vstore(t + (4 + half) * LANES, zero - cr * s - sr * c);
@@ -187,13 +194,13 @@ int fused_set_policy(int64_t E, int64_t N, int64_t H, int64_t L, int64_t Hf, int
     dist_sum[e] = total;
     // the embedding layer, ReLU and pooling: blocks of 16 hidden units outermost (their tables stay in L1)
     for (int64_t blk = 0; blk < nb; ++blk) {
-      const float* tb = &w.table[blk * N * 6 * LANES];
+      const float* tb = table + blk * N * 6 * LANES;
       const int64_t h0 = blk * BLOCK;
       const v8 wd0 = vload(Wd + h0), wd1 = vload(Wd + h0 + LANES);
       for (int64_t i = 0; i < N; ++i) {
         const int32_t K = w.count[i];
-        float* pooled = &w.pooled[i * H + h0];
-        const float* own = &w.own[i * 3 * H];
+        float* pooled = pooled_all + i * H + h0;
+        const float* own = own_all + i * 3 * H;
         const v8 p0 = vload(own + h0), p1 = vload(own + h0 + LANES);
         const v8 u0 = vload(own + H + h0), u1 = vload(own + H + h0 + LANES);
         const v8 v0 = vload(own + 2 * H + h0), v1 = vload(own + 2 * H + h0 + LANES);
@@ -228,7 +235,7 @@ int fused_set_policy(int64_t E, int64_t N, int64_t H, int64_t L, int64_t Hf, int
     // the actor's fc (ReLU) and output layers, two agents at a time
     for (int64_t i = 0; i < N; i += 2) {
       const int64_t i1 = i + 1 < N ? i + 1 : i;
-      const float* pooled[2] = {&w.pooled[i * H], &w.pooled[i1 * H]};
+      const float* pooled[2] = {pooled_all + i * H, pooled_all + i1 * H};
       const float* loc[2] = {local + (e * N + i) * L, local + (e * N + i1) * L};
       double* act[2] = {actions + (e * N + i) * A, actions + (e * N + i1) * A};
       if (i1 == i)
