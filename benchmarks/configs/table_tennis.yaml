@@ -1,46 +1,47 @@
 # Thesis Fig. 5.9: 7-DoF WAM forehand smash, ball x-velocity noisy, 14 parameters (App. B.5.2).
 # Noisy environment, sparse-in-time reward (the thesis setting for all MuJoCo tasks).
-# Algorithms and hyper-parameters as in hole_reacher.yaml (thesis 5.5.2, Tables B.1/B.2): 64
-# samples per iteration, MORE family with the episodic preset, BBRL with Table B.2, initial std 0.3 (below),
-# initial mean 0.
-# Initial std 0.3, not 1.0 (issue 13 investigation, 2026-12-17, measured on the noisy task): the zero
-# ProMP (the start posture) already blocks every ball (64 of 64 hit; it drops back onto the robot's
-# own half, x ~ +1.2, condition 3, return 2.77), while N(0, 1.0^2) samples miss 98 % of the balls
-# (condition 1, reward <= 0.2 minus the action cost: mean -1.2), so the first iterations see almost
-# no signal; with 0.3, 14 % hit. pycma's sanity test uses 0.4.
-# REDUCED for the shared 2-core machine (5 engineers, load 7-11, 2026-12-17): 3 seeds (0-2; thesis: 20),
-# 100 iterations = 6 400 episodes per run, and of the optimizers only CAS-MORE, MORE-LS, CMA-ES and
-# cas_more_eps_bbo were run (`--algos cas_more cas_more_eps_bbo more_ls cma_es`): MORE (least-squares surrogate here) coincides with MORE-LS
-# up to round-off (README deviations), xNES and BBRL did not fit the slot. The mean is evaluated on
-# 16 episodes every 5th iteration (and at the end).
-# WHY CAS-MORE (episodic preset) STAYS AT 0 % WHILE CMA-ES SUCCEEDS (issue 13, measured 2026-12-17):
-# - Not the reward's cliff and not the noise: along the straight line from the zero ProMP to a
-#   successful swing (16 noisy episodes per point) the expected return rises smoothly inside
-#   condition 3, 2.77 -> 4.58 (the landing point moves from the robot's own half, x = +1.2, over the
-#   net to x = -1.18), and jumps to ~14 (condition 4, 50 % success) only in the last 5 %; there is no
-#   valley. The slope along that path is shallow: +1.8 over a parameter distance of 2.96 (~10 initial stds).
-# - The trust regions: with the episodic preset (eps_mu 0.05, eps_sigma 0.005) the mean climbs that
-#   ramp by ~0.005 per iteration (2.76 -> 3.21 in 100 iterations, seed 0 here; the issue's 3.3 after
-#   400 at std 1.0) and never reaches condition 4. The same CAS-MORE with Table B.1's trust regions
-#   for n = 14 (eps_mu 0.5, eps_sigma 0.024; row cas_more_eps_bbo) crosses it (seed 1 probe, std 0.3:
-#   mean return 10.9 and 9 % sample success after 80 iterations, rising). CMA-ES (rank-based, its own
-#   step size) crosses it within ~40 iterations.
-# - Initial std: 1.0 makes 98 % of the first samples miss (above), which slows every optimizer; 0.3
-#   is used here for all of them.
-# - What success counts: landing in the last 10 cm of the far half (x <= -1.27) — as the thesis.
-#   A fixed (non-contextual) swing's success is bounded by the ball-speed noise: last session's
-#   estimate for the documented swing was ~67 % (landing x std 4.3 cm, 95 % of it set by the noise);
-#   CMA-ES's final mean below reaches 81 % on 16 episodes, so less speed-sensitive swings exist and
-#   the thesis's ~90 % is not ruled out by the task.
-# RESULTS (seeds 0 / 1 / 2, 100 iterations x 64, final iteration; the leaderboard has the curves;
-# seed 0 at load ~12, 560-1090 s per run; seeds 1-2 on the quiet machine at 18:00 UTC, 82-102 s):
-#   CMA-ES: 61 / 56 / 56 % sample success, the mean 81 / 31 / 38 % (16 episodes), return of the mean
-#   15.1 / 6.75 / 7.78 — the thesis's ~60 % for CMA-ES; CAS-MORE (episodic preset): 0 % in every seed,
-#   return of the mean 3.21 / 3.11 / 3.12 — the thesis's ~90 % for CAS-MORE is not reproduced with
-#   its episodic trust regions at this budget. cas_more_eps_bbo (Table B.1 trust regions): 25 / 14 /
-#   13 % sample success, the mean 38 / 44 / 19 % (return 11.2 / 9.73 / 5.64), first successes at ~70
-#   iterations and still rising at 100. MORE-LS (episodic preset): 4.7 / 0 / 1.6 % sample success,
-#   the mean 0 % (return 3.55 / 3.45 / 3.50).
+# Algorithms and hyper-parameters as in hole_reacher.yaml: 64 samples per iteration, MORE family
+# with the episodic preset, BBRL with Table B.2, initial std 0.3 (below), initial mean 0.
+# CAS-MORE's trust regions: the thesis states them for all its episodic-RL experiments (5.5.1, "for
+# more careful exploration, we set eps_mu = 0.05 and eps_Sigma = 0.005 and draw 64 samples per
+# iteration", standard target normalisation) = the `episodic` preset, the main `cas_more` row.
+# Table B.1 (eps_mu 0.5, eps_Sigma 1.5/(10 + n^1.5)) is the thesis's default set for the BBOB
+# benchmarks (App. B.3); the row `cas_more_eps_bbo` (100 iterations only) is a labelled variant.
+# Initial std 0.3, not 1.0 (issue 13 investigation, measured on the noisy task): the zero ProMP (the
+# start posture) already blocks every ball (it drops back onto the robot's own half, x ~ +1.2,
+# condition 3, return 2.77), while N(0, 1.0^2) samples miss 98 % of the balls (condition 1), so the
+# first iterations see almost no signal; with 0.3, 14 % hit. pycma's sanity test uses 0.4.
+# BUDGET, REDUCED for the shared 2-core machine: 300 iterations x 64 = 19 200 episodes per run, 3
+# seeds (0-2; thesis: 20), CAS-MORE and CMA-ES only (`--algos cas_more cma_es`), one run at a time at
+# nice 10, 8-12 min wall per run at load ~7 (~0.5 core; ~40 CPU-minutes for the six runs). The
+# earlier 100-iteration runs (budget 6 400: CAS-MORE, cas_more_eps_bbo, MORE-LS, CMA-ES, 3 seeds)
+# stay on the page as their own group. Not run: MORE (coincides with MORE-LS up to round-off here,
+# README deviations), xNES, BBRL. The mean is evaluated on 16 episodes every 5th iteration.
+# WHY CAS-MORE WAS AT 0 % AFTER 100 ITERATIONS: THE BUDGET (measured, issue 13):
+# - Its first ~100 iterations shrink the search distribution until its samples hit the ball (seed
+#   0: 8 % of the samples hit at iteration 0, 100 % from ~70 on) — the zero ProMP is a sharp peak
+#   (hit) in a plain of misses; with eps_Sigma 0.005 the covariance shrinks slowly.
+# - Then the mean climbs a smooth, shallow ramp inside condition 3 (the landing point moves from the
+#   robot's own half over the net: seed 0, x +1.2 -> +0.27 by iteration 90; along the straight line
+#   to a successful swing E[R] rises 2.77 -> 4.58 over ~10 initial stds, then jumps to ~14-17.5 at
+#   condition 4; no valley), by at most sqrt(2 eps_mu) = 0.32 stds per iteration.
+# - First successful samples at iterations 124 / 143 / 135 (seeds 0 / 1 / 2), 25 % at 174 / 191 /
+#   186; seed 0 reaches 50 % at 219 and 91 % at 300. CMA-ES (rank-based, its own step size) crosses
+#   within ~30 iterations (first success 26 / 29, 50 % at 67 / 71).
+# - Not the reward's cliff, not the noise, not what success counts (the last 10 cm of the far half,
+#   x <= -1.27, as the thesis): the thesis's trust regions need more than 100 iterations here; the
+#   thesis's Fig. 5.9 iteration count is not in the text (its hole reacher ran 1000).
+# RESULTS at 300 iterations x 64 (final iteration; sample success = share of the 64 samples that
+# land in the target zone; the mean's success on 16 noisy episodes):
+#   CAS-MORE (episodic, the thesis's setting): sample success 91 / 36 / 45 % (seeds 0 / 1 / 2), the
+#   mean 94 / 50 / 69 %, return of the mean 17.0 / 10.9 / 14.1; seeds 1 and 2 still rising (max so
+#   far 42 / 47 %) — the thesis's ~90 % is reached by seed 0 only at this budget.
+#   CMA-ES: sample success 69 / 56 / 72 %, the mean 88 / 63 / 88 %, return of the mean 16.2 /
+#   12.2 / 16.5; it plateaus at 55-85 % from ~70 iterations on — the thesis's ~60 %.
+# RESULTS at 100 iterations x 64 (budget 6 400, seeds 0 / 1 / 2): CMA-ES 61 / 56 / 56 % sample
+# success (the mean 81 / 31 / 38 %); CAS-MORE (episodic) 0 % in every seed (return of the mean
+# 3.21 / 3.11 / 3.12); cas_more_eps_bbo 25 / 14 / 13 % (the mean 38 / 44 / 19 %); MORE-LS
+# (episodic) 4.7 / 0 / 1.6 % (the mean 0 %).
 name: table_tennis
 description: thesis Fig. 5.9 — 7-DoF WAM forehand smash, ball x-velocity noisy, 14 parameters (App. B.5.2)
 seeds: 3
@@ -54,8 +55,8 @@ tasks:
     hyper: {popsize: 64}
 algorithms:
   cas_more: {hyper: {preset: episodic}}
-  # CAS-MORE with Table B.1's (BBO) trust regions for n = 14 instead of the episodic preset's 0.05 / 0.005
-  # (issue 13 investigation; not a thesis curve): eps_mu 0.5, eps_sigma 1.5 / (10 + 14^1.5) = 0.024
+  # labelled variant, not a thesis curve (issue 13 investigation; run at 100 iterations only): CAS-MORE with
+  # Table B.1's BBOB trust regions for n = 14, eps_mu 0.5, eps_sigma 1.5 / (10 + 14^1.5) = 0.024
   cas_more_eps_bbo: {algo: cas_more, hyper: {preset: episodic, eps_mu: 0.5, eps_sigma: 0.024}}
   more: {hyper: {preset: episodic}}
   more_ls: {hyper: {preset: episodic}}
