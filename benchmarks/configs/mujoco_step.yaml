@@ -21,7 +21,10 @@
 # would run SAC at 32 000 steps for both seeds (not done).
 # Status 2026-12-17 17:23 UTC: PPO seeds 0-1 and TD3 seed 0 on all three tasks finished and exported
 # (leaderboard/data/mujoco_step.json.gz; PPO ~1-1.5, TD3 ~2 CPU-minutes per run); no success in any
-# episode yet. 18:28 UTC: TD3 seed 1 started; then SAC seed 0 at 20 000 steps (session 4).
+# episode yet. Session 4 (18:28-19:40 UTC, nice 10, one worker, ~35 % of a core under load): TD3 seed 1
+# (deterministic return: table tennis -1.71, beerpong -1.77, hopper jump 0.64; 370 / 742 / 1008 s wall)
+# and SAC seed 0 at 20 000 steps (table tennis -1.16, beerpong -69.8, hopper jump -0.22; 845 / 631 /
+# 657 s wall); no success in any episode. All 15 runs exported.
 name: mujoco_step
 description: thesis Figs. 5.9 / 5.11 / 5.13 step-based baselines — SB3 PPO / TD3 (2 seeds, 32 000 env steps) and SAC (1 seed, 20 000 env steps) on the MuJoCo step twins (noisy), REDUCED budgets
 seeds: 2

@@ -305,11 +305,13 @@ def summary_section(
         gs = [g for g in groups if g.experiment == exp]
         desc = str((experiments.get(exp) or {}).get("description") or "").split(" — ")[0]
         best = []
+        repeated = {t for t in (g.task for g in gs) if sum(h.task == t for h in gs) > 1}  # several budgets
         for g in gs:
             ranked = [a for a in g.runs if _final_mean(g, a) is not None]
             if ranked:
                 top = max(ranked, key=lambda a: _final_mean(g, a))  # type: ignore[arg-type, return-value]
-                best.append(f"{g.task}: {top}")
+                at = f" ({g.budget:,} {g.budget_unit})" if g.task in repeated else ""
+                best.append(f"{g.task}{at}: {top}")
         budgets = sorted({g.label() for g in gs})
         line = f"**[{exp}](#{anchor('Experiment ' + exp)})**" + (f" ({desc})" if desc else "")
         line += f" — {len(gs)} task(s), {' / '.join(budgets)}; best by the return of the mean: " + (
