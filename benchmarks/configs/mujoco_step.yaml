@@ -16,7 +16,7 @@
 # SAC (Table B.2: batch 256, buffer 1e6, polyak 5e-3, lr 3e-4, [256, 256] ReLU, warm-up 10 000,
 # initial std 1.0, auto entropy) runs at a smaller budget, ONE seed: 20 000 env steps (10 000 updates
 # after the warm-up), `pszoo bench benchmarks/configs/mujoco_step.yaml --algos sb3_sac --seeds 0
-# --budget 20000` (~6-7 CPU-minutes per run, ~20 for the three tasks: what the 2 shared cores allow);
+# --budget 20000` (~4-5 CPU-minutes per run, ~14 for the three tasks; what the 2 shared cores allowed);
 # its rows are their own table group (budget 20 000 steps). A plain `pszoo bench` of this config
 # would run SAC at 32 000 steps for both seeds (not done).
 # Status 2026-12-17 17:23 UTC: PPO seeds 0-1 and TD3 seed 0 on all three tasks finished and exported
