@@ -34,7 +34,7 @@
 #   0.538 / 0.593 (0.563 [0.495, 0.589]; 0.83-1.18 m); CAS-MORE with the same samples (64 / 812,
 #   diagonal model) 0.435 / 0.470 / 0.418 / 0.491 / 0.483 (0.462 [0.424, 0.488]; 1.04-1.38 m). The
 #   thesis's picture: factorized at least as good as the full model (CIs overlap, factorized ahead
-#   in 4 of 5 seeds) and ahead of the low-sample CAS-MORE.
+#   in every seed) and ahead of the low-sample CAS-MORE.
 #   8 arms (5 seeds, 200 iterations, initial std 0.05): no collapse any more, but hardly any
 #   learning at this budget: factorized 0.278 / 0.277 / 0.261 / 0.273 / 0.271 (IQM 0.274; gain over
 #   the first iteration 0.021 [0.013, 0.026]; end-effectors 3.0-4.2 m), CAS-MORE (64 / 1622,
