@@ -38,6 +38,7 @@ ALL_EPISODIC = {"cma_es", "xnes", "more", "more_ls", "cas_more", "bbrl_ppo", "bb
         ("table_tennis", ALL_EPISODIC | {"cas_more_eps_bbo"}),  # + CAS-MORE with Table B.1 trust regions
         ("beerpong", ALL_EPISODIC),
         ("hopper_jump", ALL_EPISODIC),
+        ("fig6_3_multi_arm", {"factorized_more", "cas_more", "cas_more_full"}),  # + the full model (4 arms)
     ],
 )
 def test_thesis_configs_build(name: str, algos: set[str]) -> None:
