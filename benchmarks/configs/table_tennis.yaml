@@ -11,9 +11,10 @@
 # start posture) already blocks every ball (it drops back onto the robot's own half, x ~ +1.2,
 # condition 3, return 2.77), while N(0, 1.0^2) samples miss 98 % of the balls (condition 1), so the
 # first iterations see almost no signal; with 0.3, 14 % hit. pycma's sanity test uses 0.4.
-# BUDGET, REDUCED for the shared 2-core machine: 300 iterations x 64 = 19 200 episodes per run, 3
-# seeds (0-2; thesis: 20), CAS-MORE and CMA-ES only (`--algos cas_more cma_es`), one run at a time at
-# nice 10, 8-12 min wall per run at load ~7 (~0.5 core; ~40 CPU-minutes for the six runs). The
+# BUDGET, REDUCED for the shared 2-core machine: 300 iterations x 64 = 19 200 episodes per run, 4
+# seeds (0-3; thesis: 20), CAS-MORE and CMA-ES only (`--algos cas_more cma_es`), one run at a time at
+# nice 10, 8-12 min wall per run at load ~7 (~0.5 core; ~40 CPU-minutes for seeds 0-2), 4-5 min for
+# seed 3 at load ~4. The
 # earlier 100-iteration runs (budget 6 400: CAS-MORE, cas_more_eps_bbo, MORE-LS, CMA-ES, 3 seeds)
 # stay on the page as their own group. Not run: MORE (coincides with MORE-LS up to round-off here,
 # README deviations), xNES, BBRL. The mean is evaluated on 16 episodes every 5th iteration.
@@ -25,26 +26,27 @@
 #   robot's own half over the net: seed 0, x +1.2 -> +0.27 by iteration 90; along the straight line
 #   to a successful swing E[R] rises 2.77 -> 4.58 over ~10 initial stds, then jumps to ~14-17.5 at
 #   condition 4; no valley), by at most sqrt(2 eps_mu) = 0.32 stds per iteration.
-# - First successful samples at iterations 124 / 143 / 135 (seeds 0 / 1 / 2), 25 % at 174 / 191 /
-#   186; seed 0 reaches 50 % at 219 and 91 % at 300. CMA-ES (rank-based, its own step size) crosses
-#   within ~30 iterations (first success 26 / 29, 50 % at 67 / 71).
+# - First successful samples at iterations 124 / 143 / 135 / 119 (seeds 0-3), 25 % at 174 / 191 /
+#   186 / 157; seed 0 reaches 50 % at 219 and 91 % at 300. CMA-ES (rank-based, its own step size)
+#   crosses within ~30 iterations (first success 26 / 29 / 26, 50 % at 67 / 71 / 73).
 # - Not the reward's cliff, not the noise, not what success counts (the last 10 cm of the far half,
 #   x <= -1.27, as the thesis): the thesis's trust regions need more than 100 iterations here; the
 #   thesis's Fig. 5.9 iteration count is not in the text (its hole reacher ran 1000).
 # RESULTS at 300 iterations x 64 (final iteration; sample success = share of the 64 samples that
 # land in the target zone; the mean's success on 16 noisy episodes):
-#   CAS-MORE (episodic, the thesis's setting): sample success 91 / 36 / 45 % (seeds 0 / 1 / 2), the
-#   mean 94 / 50 / 69 %, return of the mean 17.0 / 10.9 / 14.1; seeds 1 and 2 still rising (max so
-#   far 42 / 47 %) — the thesis's ~90 % is reached by seed 0 only at this budget.
-#   CMA-ES: sample success 69 / 56 / 72 %, the mean 88 / 63 / 88 %, return of the mean 16.2 /
-#   12.2 / 16.5; it plateaus at 55-85 % from ~70 iterations on — the thesis's ~60 %.
+#   CAS-MORE (episodic, the thesis's setting): sample success 91 / 36 / 45 / 36 % (seeds 0-3), the
+#   mean 94 / 50 / 69 / 6 %, return of the mean 17.0 / 10.9 / 14.1 / 4.84; seeds 1-3 still rising
+#   (max so far 42 / 47 / 41 %) — the thesis's ~90 % is reached by seed 0 only at this budget.
+#   CMA-ES: sample success 69 / 56 / 72 / 58 %, the mean 88 / 63 / 88 / 63 %, return of the mean
+#   16.2 / 12.2 / 16.5 / 12.2; it plateaus at 55-85 % from ~70 iterations on — the thesis's ~60 %.
+#   Claims table (IQM over the 4 seeds): CAS-MORE 0.406 [0.359, 0.906], CMA-ES 0.633 [0.562, 0.719].
 # RESULTS at 100 iterations x 64 (budget 6 400, seeds 0 / 1 / 2): CMA-ES 61 / 56 / 56 % sample
 # success (the mean 81 / 31 / 38 %); CAS-MORE (episodic) 0 % in every seed (return of the mean
 # 3.21 / 3.11 / 3.12); cas_more_eps_bbo 25 / 14 / 13 % (the mean 38 / 44 / 19 %); MORE-LS
 # (episodic) 4.7 / 0 / 1.6 % (the mean 0 %).
 name: table_tennis
 description: thesis Fig. 5.9 — 7-DoF WAM forehand smash, ball x-velocity noisy, 14 parameters (App. B.5.2)
-seeds: 3
+seeds: 4
 budget: 19200                      # episodes per run = 300 iterations x 64 (session 4; the 100-iteration runs stay at 6400)
 eval: {every: 5, episodes: 16}
 tasks:
