@@ -63,6 +63,10 @@ def table_tennis_reward(
     cond. 1: not hit -> ``0.2 rho(d_br)``; cond. 2: hit, did not land on the table ->
     ``0.5 rho(d_br) + rho(d_bg)``; cond. 3: landed on the table at ``x >= -1.25`` ->
     ``2 rho(d_br) + 3 rho(|x - p_gx|)``; cond. 4: landed at ``x < -1.25`` -> ``5 rho(d_br) + 10 |x|``.
+
+    "Landed on the table" is the thesis's wording, taken literally: a ball that lands on the robot's
+    own half (no legal return in a real game) is cond. 3 too, scored lower the farther it lands
+    from the opponent's edge. Success (landing within 10 cm of that edge) is not affected.
     """
     lx = np.where(on_table, landing_x, 0.0)
     cond = np.where(~hit, 1, np.where(~on_table, 2, np.where(lx >= COND4_X, 3, 4)))
