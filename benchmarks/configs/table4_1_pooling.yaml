@@ -4,16 +4,18 @@
 # benchmarks/swarm_eval/pooling.yaml` evaluates the checkpoints of these runs (a trial "found a
 # catching policy" when its deterministic policy catches the evader in at least half of the
 # protocol's episodes).
-# REDUCED for the shared 2-core machine: 2 trials per pooling (thesis 16), 40 960 env steps each
-# (10 iterations of 4 copies x 1024 steps; thesis 1e7), about 8 CPU-minutes for the file.
+# REDUCED for the shared 2-core machine: 2 trials per pooling (thesis 16), 245 760 env steps each
+# (60 iterations of 4 copies x 1024 steps; thesis 1e7), about 5 CPU-minutes per trial on an idle
+# machine. (Session 2 ran 40 960 steps, where no trial could catch: the one longer NN+ run first
+# caught after 204 800 env steps.)
 # Run: nice -n 5 pszoo bench benchmarks/configs/table4_1_pooling.yaml --workers 2 --no-progress --db results/swarm_eval.sqlite
 name: table4_1_pooling
 description: >-
   thesis Table 4.1 — pooling of the mean embedding (mean / softmax / max) on pursuit (10 pursuers, NN+).
-  REDUCED: 2 trials per pooling (thesis 16), 40 960 env steps per trial (thesis 1e7), 4 copies x 1024 steps.
+  REDUCED: 2 trials per pooling (thesis 16), 245 760 env steps per trial (thesis 1e7), 4 copies x 1024 steps.
 seeds: 2
-budget: 40960
-eval: {every: 5, episodes: 10}
+budget: 245760
+eval: {every: 10, episodes: 10}
 tasks:
   pursuit:
     id: pszoo/PursuitGlobal-v0
