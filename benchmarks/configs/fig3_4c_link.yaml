@@ -3,7 +3,8 @@
 # 2DSP (2-D shortest-path partitions, the communication protocol of 3.2); swarm TRPO with the history
 # policy. The thesis: 2DSP best, 1D above 2D, models without shortest paths struggle.
 # The link task's d_c is 0.24 m (swarm_envs/tasks/link.py LINK_RANGE): at 0.2 m (the first runs) a
-# random swarm links in 0.01 % of the steps and no trial saw a reward, even 2DSP over 200 000 steps.
+# random swarm links in 0.0125 % of the steps; the 40 000-step trials stayed at 0 and a 200 000-step
+# 2DSP probe at a sample return of 0-8.
 # REDUCED for 2 cores: 4 copies x 500 steps per iteration, 50 iterations = 100 000 env steps per trial
 # (the thesis states no budget), 3 seeds (thesis 8).
 # Run: pszoo bench benchmarks/configs/fig3_4c_link.yaml --workers 2 --no-progress

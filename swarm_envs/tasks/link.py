@@ -14,8 +14,8 @@ from swarm_envs.tasks._colias_base import ColiasConfig, ColiasTask
 MIN_LINK_DISTANCE = 0.75  # m between the two points (thesis: "larger than 75 cm")
 #: m, the link task's d_c (communication and sensing). The thesis only says a link needs at least
 #: three robots, i.e. 3 d_c < 0.75 m <= 4 d_c, so 0.1875 <= d_c < 0.25. At the edge task's 0.2 m a
-#: random swarm links in 0.01 % of steps and swarm TRPO never saw a reward in 200 000 env steps; at
-#: 0.24 m it links in ~1 % and learns (README deviations; session-4 probe).
+#: random swarm links in 0.0125 % of steps and swarm TRPO's sample return stayed at 0-8 (of ~500)
+#: over 200 000 env steps; at 0.24 m it links in ~1 % and learns (README deviations; session-4 probe).
 LINK_RANGE = 0.24
 POINT_MARGIN = 0.05  # m between the points and the walls
 
