@@ -1,6 +1,6 @@
 # Thesis Table 4.1: how many trials of each pooling found a catching policy on PursuitGlobal-v0
 # (10 pursuers, NN+ observations). The trials are the runs of benchmarks/configs/table4_1_pooling.yaml
-# (2 per pooling, 40 960 env steps each; thesis 16 trials of 1e7). A trial counts as catching when its
+# (2 per pooling, 245 760 env steps each; thesis 16 trials of 1e7). A trial counts as catching when its
 # deterministic policy catches the evader within 1024 steps in at least half of the episodes.
 # REDUCED for the shared 2-core machine: 64 episodes per trial.
 # Run: pszoo swarm-eval benchmarks/swarm_eval/table4_1_pooling.yaml --out-dir leaderboard/swarm/eval
@@ -8,10 +8,11 @@ name: table4_1_pooling
 protocol: pooling
 description: >-
   thesis Table 4.1 — trials that found a catching policy per pooling (mean / softmax / max).
-  REDUCED: 2 trials per pooling of 40 960 env steps (thesis 16 of 1e7), 64 episodes per trial. At this
-  budget no trial can be expected to catch: our one longer NN+ run (swarm_eval_policies pursuit_nn_plus,
-  409 600 env steps) first caught in its deterministic evaluation after 50 iterations (204 800 env
-  steps) and always from 70 (286 720).
+  REDUCED: 2 trials per pooling of 245 760 env steps (thesis 16 of 1e7), 64 episodes per trial. Our one
+  longer NN+ run (swarm_eval_policies pursuit_nn_plus, 409 600 env steps) first caught in its
+  deterministic evaluation after 50 iterations (204 800 env steps) and always from 70 (286 720), so at
+  this budget a trial catches only if it finds the catching solution early (session 2's 40 960-step
+  trials could not).
 seed: 0
 episodes: 64
 batch: 64
