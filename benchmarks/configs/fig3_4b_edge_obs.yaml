@@ -6,7 +6,7 @@
 # runs had 20 iterations = 40 000, where the returns were still rising; a 200 000-step probe of eta = 2
 # kept rising to a sample return of 5 370)
 # (the thesis states no budget), 3 seeds (thesis 8).
-# Session 4 ran seeds 0-1 of this budget (seed 2 was stopped for time: `--seeds 2` adds it).
+# Session 4 ran all 3 seeds at this budget (seed 2 last, on the quiet machine, ~100 s per run).
 # Run: pszoo bench benchmarks/configs/fig3_4b_edge_obs.yaml --workers 2 --no-progress
 name: fig3_4b_edge_obs
 description: >-
