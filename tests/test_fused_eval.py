@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pytest
 import torch
+from swarm_states import stepped_env
 from system_deps import require_cxx
 
 import registry
@@ -26,16 +27,6 @@ def _compiler():
     require_cxx()
 
 
-def _stepped(task_id: str, seed: int = 0, steps: int = 5, counts=None, **kw):
-    """A batched env after a few random steps (non-zero velocities), some copies with inactive agents."""
-    env = registry.make_vec(task_id, num_envs=3, obs_model="set", **kw)
-    env.reset(seed=seed, options=None if counts is None else {"n_agents": np.array(counts)})
-    rng = np.random.default_rng(seed)
-    for _ in range(steps):
-        env.task.step(rng.uniform(-1, 1, env.task.action_shape))
-    return env
-
-
 CASES = [
     ("pszoo/RendezvousGlobal-v0", {"n_agents": 12, "feature_set": "extended"}, None),  # walls, global, 7 features
     ("pszoo/RendezvousGlobal-v0", {"n_agents": 12, "feature_set": "basic"}, [12, 7, 2]),  # inactive agents
@@ -48,7 +39,7 @@ CASES = [
 @pytest.mark.parametrize("kind", ["nn_mean", "nn_max"])
 @pytest.mark.parametrize(("task_id", "kw", "counts"), CASES, ids=lambda x: str(x))
 def test_fused_actions_match_the_policy_on_the_core_observations(task_id, kw, counts, kind, one_torch_thread):
-    env = _stepped(task_id, counts=counts, **kw)
+    env = stepped_env(task_id, counts=counts, obs_model="set", **kw)
     task = env.task
     hidden = 20 if kind == "nn_max" else 64  # 20: padded to the kernel's blocks of 16 and 8 units
     pol = make_policy(kind, env.single_observation_space, env.single_action_space, hidden=hidden, seed=3)
@@ -66,7 +57,7 @@ def test_fused_actions_match_the_policy_on_the_core_observations(task_id, kw, co
 
 
 def test_fused_kernel_is_per_copy_deterministic_and_independent_of_the_batch(one_torch_thread):
-    big = _stepped("pszoo/RendezvousGlobal-v0", n_agents=30, feature_set="extended", steps=8)
+    big = stepped_env("pszoo/RendezvousGlobal-v0", obs_model="set", n_agents=30, feature_set="extended", steps=8)
     pol = make_policy("nn_mean", big.single_observation_space, big.single_action_space, seed=1)
     acts, dist = FusedPolicy(pol, big.task)(big.task)
     again, dist2 = FusedPolicy(pol, big.task)(big.task)

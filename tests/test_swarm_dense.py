@@ -5,22 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from swarm_states import stepped_env
 
 import registry
 from algos.policies import make_policy
 from swarm_envs import dense
 
 FEATURE_ATOL = 1e-6  # float32 features from float32 displacements vs the core's float64 ones rounded
-
-
-def _stepped(task_id: str, seed: int = 0, steps: int = 5, counts=None, **kw):
-    """A batched env after a few random steps (non-zero velocities), with some inactive agents."""
-    env = registry.make_vec(task_id, num_envs=3, **kw)
-    env.reset(seed=seed, options=None if counts is None else {"n_agents": np.array(counts)})
-    rng = np.random.default_rng(seed)
-    for _ in range(steps):
-        env.task.step(rng.uniform(-1, 1, env.task.action_shape))
-    return env
 
 
 CASES = [
@@ -34,7 +25,7 @@ CASES = [
 
 @pytest.mark.parametrize(("task_id", "kw", "counts"), CASES, ids=lambda x: str(x))
 def test_dense_features_match_the_core_rows(task_id, kw, counts):
-    env = _stepped(task_id, counts=counts, obs_model="set", **kw)
+    env = stepped_env(task_id, counts=counts, obs_model="set", **kw)
     task = env.task
     obs = task.observe()
     rows, mask, dist_sum = dense.pair_features(dense.spec_of(task), *dense.state_tensors(task))
@@ -56,7 +47,7 @@ def test_dense_features_match_the_core_rows(task_id, kw, counts):
 
 @pytest.mark.parametrize("kind", ["nn_mean", "nn_max"])
 def test_dense_mean_gives_the_policys_actions(kind):
-    env = _stepped("pszoo/RendezvousLocal-v0", n_agents=15, counts=[15, 9, 4], obs_model="set",
+    env = stepped_env("pszoo/RendezvousLocal-v0", n_agents=15, counts=[15, 9, 4], obs_model="set",
                    feature_set="extended")  # fmt: skip
     task = env.task
     pol = make_policy(kind, env.single_observation_space, env.single_action_space, seed=3)
@@ -87,8 +78,8 @@ def test_unsupported_observations_are_named():
 
 
 def test_advance_leaves_the_state_step_leaves():
-    a = _stepped("pszoo/RendezvousGlobal-v0", steps=0, n_agents=10)
-    b = _stepped("pszoo/RendezvousGlobal-v0", steps=0, n_agents=10)
+    a = stepped_env("pszoo/RendezvousGlobal-v0", steps=0, n_agents=10)
+    b = stepped_env("pszoo/RendezvousGlobal-v0", steps=0, n_agents=10)
     rng = np.random.default_rng(0)
     mask = np.array([True, False, True])
     for _ in range(40):
