@@ -3,6 +3,7 @@
 #   rendezvous_local  Fig 4.5 (local): RendezvousLocal-v0, N = 20, NN+ (set, extended), mean embedding
 #   pursuit_nn_plus   Figs 4.8/4.9: PursuitGlobal-v0, 10 pursuers, NN+, mean embedding
 #   pursuit_local     Fig 4.9 (local): PursuitLocal-v0, 20 pursuers, NN++ (set, comm), mean embedding
+#                     (pursuit_local_long: the same at 245 760 env steps)
 #   multi_*           Fig 4.10: PursuitMulti-v0, 50 pursuers, 5 evaders: NN+ 2x (two embeddings),
 #                     RBF 2x (one RBF summary per set), CONCAT, MOMENTS (flat MLP policy)
 # The global rendezvous policy of Fig 4.5 (N = 20) is the fig4_3a_rendezvous NN+ run.
@@ -15,7 +16,7 @@ name: swarm_eval_policies
 description: >-
   policies for the swarm evaluation protocols (issue 10). REDUCED budgets (2-core machine), one seed,
   4 copies x 1024 steps per iteration: pursuit NN+ 409 600 env steps (100 iterations), rendezvous local
-  81 920 (20) and 163 840 (40), pursuit local 81 920 (20), multi-evader 32 768 (8) per representation;
+  81 920 (20) and 163 840 (40), pursuit local 81 920 (20) and 245 760 (60), multi-evader 32 768 (8) per representation;
   thesis 1e7.
 seeds: [0]
 budget: 81920
@@ -35,6 +36,10 @@ tasks:
   pursuit_local:
     id: pszoo/PursuitLocal-v0
     kwargs: {obs_model: set, feature_set: comm}
+  pursuit_local_long:              # the Fig 4.9 policy from session 5 (the 81 920-step one rarely caught)
+    id: pszoo/PursuitLocal-v0
+    kwargs: {obs_model: set, feature_set: comm}
+    budget: 245760
   multi_nn_plus_2x:
     id: pszoo/PursuitMulti-v0
     kwargs: {obs_model: set, feature_set: extended}
@@ -55,7 +60,7 @@ algorithms:
   trpo_nn:
     algo: trpo
     hyper: {policy: nn_mean, num_envs: 4, horizon: 1024}
-    tasks: [pursuit_nn_plus, rendezvous_local, rendezvous_local_long, pursuit_local]
+    tasks: [pursuit_nn_plus, rendezvous_local, rendezvous_local_long, pursuit_local, pursuit_local_long]
   trpo_nn_2x:
     algo: trpo
     hyper: {policy: nn_mean_2x, num_envs: 4, horizon: 1024}
