@@ -49,3 +49,19 @@
   steps: 400
   every: 4
   caption: "PursuitMulti-v0, 50 pursuers, 5 respawning evaders: NN+ 2x (32 768 env steps) vs random actions (the Voronoi strategy is for one evader)."
+- file: edge.gif
+  task: pszoo/Edge-v0
+  policy: leaderboard/swarm/checkpoints/edge_hist_2d.pt
+  baseline: random
+  seed: 1
+  steps: 500
+  every: 4
+  caption: "Edge-v0, 10 robots (pymunk): swarm TRPO with the 2D-histogram observation, eta = 2 (fig3_4b, 100 000 env steps) vs random actions; orange: the pairs closer than d_c = 0.2 m (each counts as an edge)."
+- file: link.gif
+  task: pszoo/Link-v0
+  policy: leaderboard/swarm/checkpoints/link_sp_2d.pt
+  baseline: random
+  seed: 1
+  steps: 500
+  every: 4
+  caption: "Link-v0, 10 robots, two red points: swarm TRPO with 2DSP observations (fig3_4c, d_c = 0.24 m, 100 000 env steps) vs random actions; orange: the shortest path of a link between the points. The policy links them in part of its steps (training's sample return 171; a linked step earns at most 1)."
