@@ -5,15 +5,15 @@
 # Policies: the best seed (deterministic return) of each representation of fig4_3a_rendezvous
 # (NN+, NN, RBF; 147 456 env steps each); checkpoints in leaderboard/swarm/checkpoints/ (see its README).
 # REDUCED for the shared 2-core machine: the first 400 of the 1024 steps (the curves are flat
-# after ~200 steps, thesis 4.4.2), 512 episodes (thesis: 1000).
+# after ~200 steps, thesis 4.4.2); the thesis's 1000 episodes (512 before session 5).
 # Run: pszoo swarm-eval benchmarks/swarm_eval/fig4_5_rendezvous.yaml --out-dir leaderboard/swarm/eval
 name: fig4_5_rendezvous
 protocol: distance
 description: >-
   thesis Fig. 4.5a — mean inter-agent distance, global rendezvous policies trained and run with 20 agents
-  vs the consensus + PD controller. REDUCED: 400 steps, 512 episodes (thesis 1000).
+  vs the consensus + PD controller. REDUCED: 400 of 1024 steps; 1000 episodes as in the thesis.
 seed: 0
-episodes: 512
+episodes: 1000
 batch: 64
 steps: 400
 policies:
