@@ -10,18 +10,27 @@
 * ``("agents", "reward")`` ``(E, N, 1)``; ``("agents", "alive")`` ``(E, N, 1)`` bool (inactive
   agent slots when a copy runs fewer agents than its capacity);
 * ``done`` / ``terminated`` / ``truncated`` ``(E, 1)`` at the root: a copy's agents end together
-  (capture or time limit). torchrl's multi-agent losses read per-agent flags: expand them with
-  :func:`expand_done` (what VMAS users do by hand), e.g. for ``MultiAgentGAE`` / ``ClipPPOLoss``.
+  (capture or time limit). torchrl's ``MultiAgentGAE`` (the estimator of ``MAPPOLoss`` /
+  ``IPPOLoss``) broadcasts them along the agent dimension itself; for estimators that expect
+  per-agent flags (e.g. plain ``GAE`` in ``ClipPPOLoss``) expand them with :func:`expand_done`
+  (what VMAS users do by hand).
 
 Partial resets: torchrl passes ``"_reset"`` ``(E, 1)`` and only those copies are reset (the core's
 ``reset_mask``); the others keep their state and observation. Seeding: ``set_seed(s)`` seeds the
 next full reset (copy ``i`` gets ``s + i``, bitwise the single env reset with that seed); a
 ``seed`` given to the constructor does the same. Requires ``torchrl`` (extra ``[torchrl]``).
 
-Speed: the step's TensorDicts are built without tensordict's per-entry validation (every entry is
-made here with its spec's shape, dtype and device; ``check_env_specs`` is tested for every preset)
-and torchrl's post-step completion pass, a no-op on this output, is skipped unless
-``run_type_checks`` is set (then torchrl's completion and type checks run).
+Speed (torchrl's per-step bookkeeping costs about as much as a fifth of the core step at E = 32; the
+env keeps its own share small): the step's TensorDicts are built without tensordict's per-entry
+validation (every entry is made here with its spec's shape, dtype and device; ``check_env_specs``
+is tested for every preset) from the core's fresh arrays shared through ``torch.from_numpy`` (no
+copies where the dtype already matches; the core writes none of them again), torchrl's post-step
+completion pass, a no-op on this output, is skipped unless ``run_type_checks`` is set (then
+torchrl's completion and type checks run), ``step_mdp`` runs by dict operations
+(:mod:`swarm_envs.torchrl_mdp`, torchrl's result) and random actions are one ``uniform_`` draw.
+The done flags stay root-only by design: torchrl's ``any_done`` takes its one-key fast path and a
+step carries 6 flag tensors instead of 12 (per-agent copies would add 6 entries to every step,
+``step_mdp`` and trajectory stack, for no loss that needs them).
 """
 
 from __future__ import annotations
@@ -35,6 +44,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from swarm_envs.core import SwarmTask, make_task
+from swarm_envs.torchrl_mdp import FastStepMDP
 
 _DONE_KEYS = ("done", "terminated", "truncated")
 
@@ -72,6 +82,7 @@ class SwarmTorchRLEnv(EnvBase):
         self.num_envs, self.n_agents = task.num_envs, task.n_agents
         self._pending_seed = seed
         self._agent_batch = torch.Size([task.num_envs, task.n_agents])
+        self._on_cpu = self.device.type == "cpu"
         self._make_specs()
 
     # ------------------------------------------------------------------ specs
@@ -98,6 +109,9 @@ class SwarmTorchRLEnv(EnvBase):
             low.expand(E, N, A), high.expand(E, N, A), shape=(E, N, A), dtype=torch.float32, device=self.device
         )
         self._action_low, self._action_span = action.space.low.clone(), (action.space.high - action.space.low).clone()
+        lo, hi = float(low.min()), float(high.max())
+        uniform = bool((low == lo).all() and (high == hi).all())
+        self._action_box = (lo, hi) if uniform else None
         self.action_spec = Composite(
             agents=Composite(action=action, shape=(E, N), device=self.device), shape=(E,), device=self.device
         )
@@ -109,8 +123,15 @@ class SwarmTorchRLEnv(EnvBase):
         self.done_spec = Composite(flags, shape=(E,), device=self.device)
 
     # ------------------------------------------------------------- conversion
-    def _tensor(self, x: np.ndarray, dtype: torch.dtype = torch.float32) -> torch.Tensor:
-        return torch.as_tensor(np.asarray(x), dtype=dtype, device=self.device)
+    def _tensor(self, x: np.ndarray, dtype: np.dtype = np.float32) -> torch.Tensor:
+        """``x`` as a tensor of ``dtype`` on the env's device. The core returns fresh arrays at every
+        call (nothing of it is written to later), so arrays of the right dtype are shared, not copied
+        (``torch.from_numpy``: one cheap call instead of ``torch.as_tensor``'s conversion path)."""
+        arr = np.asarray(x, dtype=dtype)
+        if not arr.flags.writeable:  # read-only views (broadcasts): torch needs writable memory
+            arr = arr.copy()
+        t = torch.from_numpy(arr)
+        return t if self._on_cpu else t.to(self.device)
 
     def _agents_entries(self, obs: Any, alive: np.ndarray) -> dict[str, Any]:
         """``observation`` (a tensor, or a TensorDict for the ``set`` model) and ``alive`` of the agents."""
@@ -120,7 +141,7 @@ class SwarmTorchRLEnv(EnvBase):
             )
         else:
             ob = self._tensor(obs)
-        return {"observation": ob, "alive": self._tensor(alive, torch.bool).unsqueeze(-1)}
+        return {"observation": ob, "alive": self._tensor(alive[..., None], np.bool_)}
 
     def _agents_td(self, obs: Any, alive: np.ndarray, **extra: torch.Tensor) -> TensorDict:
         """The ``agents`` TensorDict ``(E, N)``. Built without per-entry validation (``_new_unsafe``):
@@ -146,13 +167,14 @@ class SwarmTorchRLEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get(("agents", "action"))
-        a = action.detach().cpu().numpy().astype(np.float64, copy=False)
-        obs, rew, term, trunc, info = self.task.step(a)
-        t, tr = term[:, :1], trunc[:, :1]
-        flags = np.concatenate([t | tr, t, tr & ~t], axis=1)  # one conversion for the three flags
-        done, terminated, truncated = self._tensor(flags, torch.bool).split(1, dim=1)
-        agents = self._agents_td(obs, info["alive"], reward=self._tensor(rew).unsqueeze(-1))
-        out = {"agents": agents, "done": done, "terminated": terminated, "truncated": truncated}
+        a = action.detach()
+        # the core converts to float64 itself (validate_actions), the same values as converting here
+        obs, rew, term, trunc, info = self.task.step(a.numpy() if self._on_cpu else a.cpu().numpy())
+        t, tr = term[:, :1], trunc[:, :1]  # a copy's agents end together
+        flags = {"done": t | tr, "terminated": t.copy(), "truncated": tr & ~t}
+        agents = self._agents_td(obs, info["alive"], reward=self._tensor(rew[..., None]))
+        out: dict[str, Any] = {"agents": agents}
+        out.update((k, self._tensor(v, np.bool_)) for k, v in flags.items())
         return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
 
     def _step_proc_data(self, next_tensordict_out: TensorDictBase) -> TensorDictBase:
@@ -163,9 +185,26 @@ class SwarmTorchRLEnv(EnvBase):
             return super()._step_proc_data(next_tensordict_out)
         return next_tensordict_out
 
+    @property
+    def _step_mdp(self) -> FastStepMDP:
+        """torchrl's step-to-next-step move (``EnvBase._step_mdp``, called by ``step_and_maybe_reset``,
+        hence by ``rollout`` and the collectors) with the same result by dict operations
+        (:class:`swarm_envs.torchrl_mdp.FastStepMDP`); rebuilt whenever torchrl's own (cached while
+        the specs are locked) is."""
+        generic = EnvBase._step_mdp.fget(self)
+        fast = self.__dict__.get("_fast_step_mdp")
+        if fast is None or fast.generic is not generic:
+            fast = self.__dict__["_fast_step_mdp"] = FastStepMDP(generic)
+        return fast
+
     def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
-        """Uniform random actions in the action box (the spec's own distribution, drawn in one call)."""
-        action = torch.rand(self._action_low.shape, device=self.device) * self._action_span + self._action_low
+        """Uniform random actions in the action box (the spec's own distribution, from torch's global
+        generator as torchrl's ``rand_action``; one draw: ``uniform_`` where the box is the same for
+        every entry, as for every swarm task, else ``rand * span + low``)."""
+        if self._action_box is not None:
+            action = torch.empty(self._action_low.shape, device=self.device).uniform_(*self._action_box)
+        else:
+            action = torch.rand(self._action_low.shape, device=self.device) * self._action_span + self._action_low
         if tensordict is None:
             tensordict = TensorDict(batch_size=self.batch_size, device=self.device)
         tensordict.set(("agents", "action"), action)

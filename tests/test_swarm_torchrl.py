@@ -14,6 +14,9 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from tensordict import LazyStackedTensorDict, TensorDict  # noqa: E402
 from torchrl.envs.utils import check_env_specs  # noqa: E402
 
 import registry  # noqa: E402
@@ -92,6 +95,121 @@ def test_expand_done_adds_per_agent_flags():
     td = expand_done(env.rollout(2, break_when_any_done=False), 3)
     assert td["next", "agents", "done"].shape == (2, 2, 3, 1)
     assert td["next", "agents", "done"][:, 1].all() and not td["next", "agents", "done"][:, 0].any()
+
+
+def _same_tree(a, b, identical: bool = True) -> None:
+    """The same nested keys, batch sizes and leaf tensors (the very objects, as step_mdp shares them;
+    equal values where ``identical`` is False: a lazy stack builds its leaves at every read)."""
+    assert type(a) is type(b) and a.batch_size == b.batch_size and a.device == b.device
+    assert set(a.keys(True, True)) == set(b.keys(True, True))
+    for key in b.keys(True):
+        va, vb = a.get(key), b.get(key)
+        if isinstance(vb, torch.Tensor) and not hasattr(vb, "batch_size"):
+            assert va is vb if identical else torch.equal(va, vb), key
+        else:
+            assert va.batch_size == vb.batch_size, key
+
+
+def _nodes(td) -> list:
+    return [td] + [v for k in td.keys(True) if hasattr(v := td.get(k), "batch_size")]
+
+
+def _shares_no_node(out, stepped) -> bool:
+    """No TensorDict of ``out`` is one of ``stepped``'s (step_mdp makes new structures)."""
+    ids = {id(node) for node in _nodes(stepped)}
+    return not any(id(node) in ids for node in _nodes(out))
+
+
+def _stepped(env, extra=None):
+    td = env.rand_action(env.reset())
+    for key, value in (extra or {}).items():
+        td.set(key, value)
+    return env.step(td)
+
+
+@pytest.mark.parametrize(("task_id", "obs_model"), [(RDV, "set"), (RDV, "concat"), ("pszoo/PursuitMulti-v0", "set")])
+def test_fast_step_mdp_is_torchrls(task_id, obs_model):
+    """The env's step_mdp (dict operations) returns torchrl's _StepMDP result: policy outputs and other
+    root entries kept, reward / "_reset" / "next" dropped, next's observation and flags placed, new
+    nested structures (never the step's own TensorDicts)."""
+    env = registry.make_torchrl(task_id, num_envs=3, seed=0, n_agents=4, obs_model=obs_model)
+    E, N = 3, 4
+    extra = {
+        ("agents", "loc"): torch.zeros(E, N, 2),
+        ("agents", "policy", "hidden"): torch.ones(E, N, 5),
+        ("agents", "reward"): torch.ones(E, N, 1),  # excluded from the root, as torchrl does
+        "sample_log_prob": torch.zeros(E),
+        "_reset": torch.ones(E, 1, dtype=torch.bool),
+    }
+    stepped = _stepped(env, extra)
+    fast, generic = env._step_mdp, env._step_mdp.generic
+    out, ref = fast(stepped), generic(stepped)
+    _same_tree(out, ref)
+    assert _shares_no_node(out, stepped)
+    assert ("agents", "reward") not in out.keys(True) and "_reset" not in out.keys() and "next" not in out.keys()
+    assert out["agents"] is not stepped["agents"] and out["agents"] is not stepped["next", "agents"]
+    if obs_model == "set":
+        assert out["agents", "observation"] is not stepped["next", "agents", "observation"]
+    out["agents"].set("written", torch.zeros(E, N))  # the step's TensorDicts are not touched
+    assert "written" not in stepped["agents"].keys() and "written" not in stepped["next", "agents"].keys()
+    # inputs outside the plain-TensorDict case: torchrl's own path gives the result
+    named = _stepped(env).refine_names("env")
+    assert fast(named).names == generic(named).names == ["env"]
+    lazy = LazyStackedTensorDict.lazy_stack([_stepped(env)[i] for i in range(E)], 0)
+    _same_tree(fast(lazy), generic(lazy), identical=False)
+    with_text = _stepped(env)
+    with_text.set_non_tensor(("agents", "note"), "x")
+    assert fast(with_text).get_non_tensor(("agents", "note")) == "x"
+
+
+_EXTRA_KEYS = st.lists(
+    st.tuples(st.sampled_from(["root", "agents", "observation"]), st.sampled_from(["a", "b", "done", "reward"])),
+    max_size=5,
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(keys=_EXTRA_KEYS, nested=st.booleans())
+def test_fast_step_mdp_is_torchrls_for_any_extra_entries(keys, nested):
+    """Property: whatever extra entries a policy writes (at the root, under "agents", inside the set
+    observation, as tensors or nested TensorDicts, with names torchrl excludes), both give one tree."""
+    env = registry.make_torchrl(RDV, num_envs=2, seed=0, n_agents=3, obs_model="set")
+    td = env.rand_action(env.reset())
+    prefix = {"root": (), "agents": ("agents",), "observation": ("agents", "observation")}
+    for level, name in keys:
+        shape = (2,) if level == "root" else (2, 3)
+        value = TensorDict({"x": torch.zeros(*shape, 1)}, batch_size=shape) if nested else torch.zeros(*shape, 1)
+        td.set((*prefix[level], name), value)
+    stepped = env.step(td)
+    out = env._step_mdp(stepped)
+    _same_tree(out, env._step_mdp.generic(stepped))
+    assert _shares_no_node(out, stepped)
+
+
+def test_rollout_steps_carry_the_next_observation_over_partial_resets():
+    """Step t's root observation is step t-1's next observation except where copy e was reset (its
+    first observation after the time limit), and every step of the stacked trajectory is its own."""
+    env = registry.make_torchrl(RDV, num_envs=3, seed=0, n_agents=4, max_steps=3)
+    td = env.rollout(7, break_when_any_done=False)
+    obs, nxt = td["agents", "observation", "neighbors"], td["next", "agents", "observation", "neighbors"]
+    done = td["next", "done"].squeeze(-1)
+    for t in range(1, 7):
+        for e in range(3):
+            same = torch.equal(obs[e, t], nxt[e, t - 1])
+            assert same != bool(done[e, t - 1]), (e, t)
+    assert not torch.equal(nxt[:, 0], nxt[:, 1])
+
+
+def test_rand_action_is_uniform_in_the_box_and_seeded():
+    env = registry.make_torchrl(RDV, num_envs=4, seed=0, n_agents=5)
+    torch.manual_seed(3)
+    a = env.rand_action()["agents", "action"]
+    torch.manual_seed(3)
+    b = env.rand_action()["agents", "action"]
+    assert torch.equal(a, b) and a.shape == (4, 5, 2) and a.dtype == torch.float32
+    assert env.full_action_spec["agents", "action"].is_in(a)
+    draws = torch.cat([env.rand_action()["agents", "action"].flatten() for _ in range(50)])
+    assert draws.min() < -0.95 and draws.max() > 0.95 and abs(float(draws.mean())) < 0.05
 
 
 def test_wrong_kind_and_bad_kwargs():
