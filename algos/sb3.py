@@ -229,6 +229,8 @@ class SwarmActorCriticPolicy(MultiInputActorCriticPolicy):
     # ------------------------------------------------------------- compiled rollout pass
     #: batch size that :meth:`forward` runs through the compiled kernel (None: off; :meth:`compile_rollouts`)
     compiled_batch: int | None = None
+    #: the native rollout pass (:class:`algos.sb3_native.NativeActorCritic`; None: off; :meth:`native_rollouts`)
+    native: Any = None
 
     def kernel_unsupported(self) -> str | None:
         """Why :func:`set_actor_critic` cannot compute this policy's forward pass (None: it can)."""
@@ -267,6 +269,38 @@ class SwarmActorCriticPolicy(MultiInputActorCriticPolicy):
             raise ValueError(f"batch must be a positive int, got {batch!r}")
         self.compiled_batch = batch
 
+    def native_rollouts(self) -> None:
+        """Run every no-gradient :meth:`forward`, :meth:`predict_values` and :meth:`_predict` (rollouts,
+        time-limit bootstraps, ``predict``; any batch size) through the hand-written C++ kernel of
+        :mod:`algos.sb3_native`: both embeddings, the MLPs, the outputs and the Gaussian draw (the noise
+        drawn as SB3's ``Normal.rsample`` draws it), the weights read from the modules at every call.
+        Equal to the eager pass up to float32 summation order (~1e-6); autograd passes and
+        ``evaluate_actions`` stay SB3's. ``ValueError`` when the architecture has no kernel
+        (:meth:`kernel_unsupported`); :class:`~algos.native.NativeBuildError` without a C++ compiler."""
+        from algos.sb3_native import NativeActorCritic
+
+        self.native = NativeActorCritic(self)
+
+    def _native_on(self, obs: Any) -> bool:
+        return self.native is not None and not torch.is_grad_enabled() and isinstance(obs, dict) and "mask" in obs
+
+    def _native_pass(self, obs: Any, deterministic: bool, actor: bool = True, critic: bool = True) -> Any:
+        pre = preprocess_obs(obs, self.observation_space, normalize_images=self.normalize_images)
+        shape = (pre["mask"].shape[0], self.action_net.out_features)
+        # the draw SB3's Normal.rsample makes (same generator call, same stream); deterministic: the mean
+        noise = None if deterministic or not actor else torch.empty(shape, dtype=self.log_std.dtype).normal_()
+        return self.native(pre, noise, actor=actor, critic=critic)
+
+    def predict_values(self, obs: Any) -> torch.Tensor:
+        if self._native_on(obs):
+            return self._native_pass(obs, True, actor=False)[1]
+        return super().predict_values(obs)
+
+    def _predict(self, observation: Any, deterministic: bool = False) -> torch.Tensor:
+        if self._native_on(observation):
+            return self._native_pass(observation, deterministic, critic=False)[0]
+        return super()._predict(observation, deterministic)
+
     def _kernel_weights(self) -> tuple[Any, ...]:
         def lin(m: nn.Module) -> tuple[torch.Tensor, torch.Tensor]:
             return m.weight, m.bias
@@ -280,6 +314,9 @@ class SwarmActorCriticPolicy(MultiInputActorCriticPolicy):
                 lin(self.action_net), lin(self.value_net))  # fmt: skip
 
     def forward(self, obs: Any, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        if self._native_on(obs):
+            actions, values, log_prob = self._native_pass(obs, deterministic)
+            return actions.reshape((-1, *self.action_space.shape)), values, log_prob
         batch = obs["mask"].shape[0] if isinstance(obs, dict) and "mask" in obs else None
         if self.compiled_batch is None or batch != self.compiled_batch or not self._fusable():
             return super().forward(obs, deterministic)

@@ -67,6 +67,8 @@ from swarm_envs.core import SwarmTask
 from swarm_envs.sb3 import SB3AgentVecEnv
 
 PRESETS = ("thesis", "sb3")
+#: the rollout-pass backends of ``compile`` (swarm ``set`` policies): torch.compile, the hand-written C++ kernel
+COMPILE_BACKENDS = ("inductor", "native")
 #: SB3 constructor arguments the learner sets itself
 _RESERVED = ("self", "policy", "env", "seed", "_init_setup_model", "tensorboard_log")
 
@@ -103,7 +105,36 @@ class SwarmVecNormalize(MaskedVecNormalize):
     statistics stay float64; within a few float32 ulps of SB3's float64 arithmetic), keys outside
     ``norm_obs_keys`` (the masks) are passed through without a copy (SB3 deep-copies the whole
     dict), the mask columns of a flat observation are copied back, batch moments come from one
-    pass (:func:`_update_moments`), and only the done sub-envs' terminal observations are visited."""
+    pass (:func:`_update_moments`), and only the done sub-envs' terminal observations are visited.
+    :meth:`use_native`: the statistics and the normalisation in C++ (:class:`algos.sb3_native.NativeRunningNorm`)."""
+
+    #: the native kernels (:meth:`use_native`; None: numpy)
+    native: Any = None
+
+    def use_native(self) -> None:
+        """Update the observation and return statistics and normalise the float32 observations with the
+        C++ kernels of :class:`~algos.sb3_native.NativeRunningNorm` (the same statistics up to float64
+        summation order, the same float32 normalisation); :class:`~algos.native.NativeBuildError`
+        without a C++ compiler."""
+        from algos.sb3_native import NativeRunningNorm
+
+        self.native = NativeRunningNorm()
+        self._keep_mask = None
+        if self.keep_columns.size and not isinstance(self.observation_space, spaces.Dict):
+            self._keep_mask = np.zeros(int(np.prod(self.observation_space.shape)), np.uint8)
+            self._keep_mask[self.keep_columns] = 1
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = super().__getstate__()  # pickled by save(): without the kernels (a loaded copy runs numpy)
+        state.pop("native", None)
+        state.pop("_keep_mask", None)
+        return state
+
+    def _update_reward(self, reward: np.ndarray) -> None:
+        if self.native is None:
+            return super()._update_reward(reward)
+        self.returns = self.returns * self.gamma + reward
+        self.native.update(self.ret_rms, self.returns)
 
     def normalize_obs(self, obs: np.ndarray | dict[str, np.ndarray]) -> np.ndarray | dict[str, np.ndarray]:
         if not self.norm_obs:
@@ -115,9 +146,16 @@ class SwarmVecNormalize(MaskedVecNormalize):
             return out
         return self._normalize_obs(obs, self.obs_rms)
 
-    def _normalize_obs(self, obs: np.ndarray, obs_rms: Any) -> np.ndarray:
+    def _normalize_obs(self, obs: np.ndarray, obs_rms: Any, update: bool = False) -> np.ndarray:
         if obs.dtype != np.float32:
+            if update:
+                _update_moments(obs_rms, obs)
             return super()._normalize_obs(obs, obs_rms).astype(np.float32)
+        if self.native is not None:
+            keep = self._keep_mask if obs_rms is self.obs_rms else None
+            return self.native.normalize(obs, obs_rms, self.epsilon, self.clip_obs, keep, update)
+        if update:
+            _update_moments(obs_rms, obs)
         mean = obs_rms.mean.astype(np.float32)
         inv_std = (1.0 / np.sqrt(obs_rms.var + self.epsilon)).astype(np.float32)
         out = np.subtract(obs, mean)
@@ -130,13 +168,14 @@ class SwarmVecNormalize(MaskedVecNormalize):
     def step_wait(self) -> Any:
         obs, rewards, dones, infos = self.venv.step_wait()
         self.old_obs, self.old_reward = obs, rewards
-        if self.training and self.norm_obs:
+        update = self.training
+        if self.norm_obs:  # the statistics updated, then the batch normalised with them (SB3's order), per key
             if isinstance(obs, dict):
-                for key, rms in self.obs_rms.items():
-                    _update_moments(rms, obs[key])
+                obs = dict(obs)
+                for key in self.norm_obs_keys or ():
+                    obs[key] = self._normalize_obs(obs[key], self.obs_rms[key], update)
             else:
-                _update_moments(self.obs_rms, obs)
-        obs = self.normalize_obs(obs)
+                obs = self._normalize_obs(obs, self.obs_rms, update)
         if self.training:
             self._update_reward(rewards)
         rewards = self.normalize_reward(rewards)
@@ -271,7 +310,7 @@ class SB3Learner:
         activation: str | None = None,
         init_std: float | None = None,
         utd_ratio: float | None = None,
-        compile: bool = False,
+        compile: bool | str = False,
         device: str = "cpu",
         **hyper: Any,
     ) -> None:
@@ -291,15 +330,17 @@ class SB3Learner:
             raise ValueError(f"{self.name}: init_std must be a positive finite number, got {init_std!r}")
         if utd_ratio is not None and not (math.isfinite(utd_ratio) and utd_ratio > 0):
             raise ValueError(f"{self.name}: utd_ratio must be a positive finite number, got {utd_ratio!r}")
-        if not isinstance(compile, bool):
-            raise ValueError(f"{self.name}: compile must be True or False, got {compile!r}")
+        if not (isinstance(compile, bool) or (isinstance(compile, str) and compile in COMPILE_BACKENDS)):
+            allowed = ", ".join(map(repr, COMPILE_BACKENDS))
+            raise ValueError(f"{self.name}: compile must be one of False, True, {allowed} (True = 'inductor'), "
+                             f"got {compile!r}")  # fmt: skip
         for key, value in (("num_envs", num_envs), ("horizon", horizon)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{self.name}: {key} must be a positive int, got {value!r}")
         self.seed, self.preset, self.num_envs, self.horizon = int(seed), preset, num_envs, horizon
         self.own = dict(normalize=normalize, net_arch=net_arch, activation=activation, init_std=init_std)
         self.utd_ratio, self.device, self.hyper = utd_ratio, device, dict(hyper)
-        self.compile = compile
+        self.compile: str | None = ("inductor" if compile is True else compile) or None
         self._report_every = report_every
         self.model: Any = None
         self.vec_norm: VecNormalize | None = None
@@ -409,11 +450,17 @@ class SB3Learner:
             self.model = algo(policy, venv, policy_kwargs=pk, seed=self.seed, device=self.device, **kw)
         if self.compile:
             if not isinstance(self.model.policy, SwarmActorCriticPolicy):
+                flag = "compile=True" if self.compile == "inductor" else f"compile={self.compile!r}"
                 raise ValueError(
-                    f"{self.name}: compile=True needs an on-policy learner on a swarm task with the 'set' observation"
+                    f"{self.name}: {flag} needs an on-policy learner on a swarm task with the 'set' observation"
                     f" model (SwarmActorCriticPolicy's compiled rollout pass), got {type(self.model.policy).__name__}"
                 )
-            self.model.policy.compile_rollouts(venv.num_envs)
+            if self.compile == "native":
+                self.model.policy.native_rollouts()
+                if isinstance(self.vec_norm, SwarmVecNormalize):
+                    self.vec_norm.use_native()
+            else:
+                self.model.policy.compile_rollouts(venv.num_envs)
         self._after_build(own)
 
     def _after_build(self, own: Mapping[str, Any]) -> None:

@@ -284,7 +284,7 @@ def test_compile_rollouts_rejects_what_it_cannot_compute():
     ok = SwarmActorCriticPolicy(venv.observation_space, venv.action_space, lr, **_set_policy_kwargs())
     with pytest.raises(ValueError, match="positive int"):
         ok.compile_rollouts(0)
-    with pytest.raises(ValueError, match="compile must be True or False"):
+    with pytest.raises(ValueError, match="compile must be one of False, True"):
         registry.make_learner("sb3_ppo", seed=0, compile="yes")
     learner = registry.make_learner("sb3_ppo", seed=0, num_envs=2, horizon=8, compile=True)
     env = registry.make_vec(SWARM, num_envs=2, seed=0, n_agents=3, obs_model="concat")
