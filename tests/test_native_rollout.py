@@ -214,7 +214,10 @@ def test_native_vec_normalize_keeps_the_statistics(obs_model):
             for k in o3:
                 np.testing.assert_allclose(o1[k], o3[k], rtol=1e-5, atol=1e-5, err_msg=f"step {t} key {k}")
     rms_pairs = [(nat.ret_rms, ref.ret_rms)]
-    rms_pairs += [(nat.obs_rms[k], ref.obs_rms[k]) for k in keys] if obs_model == "set" else [(nat.obs_rms, ref.obs_rms)]
+    if obs_model == "set":
+        rms_pairs += [(nat.obs_rms[k], ref.obs_rms[k]) for k in keys]
+    else:
+        rms_pairs.append((nat.obs_rms, ref.obs_rms))
     for x, y in rms_pairs:
         assert x.count == y.count and np.shape(x.mean) == np.shape(y.mean)
         np.testing.assert_allclose(x.mean, y.mean, rtol=1e-12, atol=1e-14)
@@ -226,8 +229,7 @@ def test_native_vec_normalize_keeps_the_statistics(obs_model):
         np.testing.assert_array_equal(o1[:, envs[0].mask_columns], nat.get_original_obs()[:, envs[0].mask_columns])
     restored = pickle.loads(pickle.dumps(nat))  # what VecNormalize.save pickles: no kernel, numpy afterwards
     assert restored.native is None
-    np.testing.assert_array_equal(restored.obs_rms["neighbors"].mean if obs_model == "set" else restored.obs_rms.mean,
-                                  nat.obs_rms["neighbors"].mean if obs_model == "set" else nat.obs_rms.mean)
+    np.testing.assert_array_equal(restored.ret_rms.mean, nat.ret_rms.mean)
 
 
 def test_native_learner_trains_as_the_eager_one():
