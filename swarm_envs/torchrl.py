@@ -127,7 +127,7 @@ class SwarmTorchRLEnv(EnvBase):
         """``x`` as a tensor of ``dtype`` on the env's device. The core returns fresh arrays at every
         call (nothing of it is written to later), so arrays of the right dtype are shared, not copied
         (``torch.from_numpy``: one cheap call instead of ``torch.as_tensor``'s conversion path)."""
-        arr = np.asarray(x, dtype=dtype)
+        arr = x if x.dtype == dtype else x.astype(dtype)
         if not arr.flags.writeable:  # read-only views (broadcasts): torch needs writable memory
             arr = arr.copy()
         t = torch.from_numpy(arr)
@@ -196,6 +196,17 @@ class SwarmTorchRLEnv(EnvBase):
         if fast is None or fast.generic is not generic:
             fast = self.__dict__["_fast_step_mdp"] = FastStepMDP(generic)
         return fast
+
+    def any_done(self, tensordict: TensorDictBase) -> bool:
+        """torchrl's ``any_done`` (whether a copy is done; writes ``"_reset"`` then) with the root-only
+        flags read through numpy on CPU (no tensor reduction and scalar sync per step)."""
+        done = tensordict.get("done", None) if self._on_cpu else None
+        if type(done) is not torch.Tensor:
+            return super().any_done(tensordict)
+        if not done.numpy().any():
+            return False
+        tensordict.set("_reset", done.clone())
+        return True
 
     def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
         """Uniform random actions in the action box (the spec's own distribution, from torch's global

@@ -200,6 +200,22 @@ def test_rollout_steps_carry_the_next_observation_over_partial_resets():
     assert not torch.equal(nxt[:, 0], nxt[:, 1])
 
 
+def test_any_done_is_torchrls():
+    """The env's any_done (numpy read of the root flag) answers and writes "_reset" as torchrl's."""
+    from torchrl.envs import EnvBase
+
+    env = registry.make_torchrl(RDV, num_envs=3, seed=0, n_agents=4)
+    for flags in ([False, False, False], [False, True, False], [True, True, True]):
+        td = env.reset().set("done", torch.tensor(flags).unsqueeze(-1))
+        ref = td.clone()
+        assert env.any_done(td) == bool(EnvBase.any_done(env, ref)) == any(flags)
+        assert set(td.keys()) == set(ref.keys())
+        if any(flags):
+            assert torch.equal(td["_reset"], ref["_reset"]) and td["_reset"] is not td["done"]
+    lazy = LazyStackedTensorDict.lazy_stack([env.reset()[i] for i in range(3)], 0)  # lazy stacks too
+    assert not env.any_done(lazy)
+
+
 def test_rand_action_is_uniform_in_the_box_and_seeded():
     env = registry.make_torchrl(RDV, num_envs=4, seed=0, n_agents=5)
     torch.manual_seed(3)
