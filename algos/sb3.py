@@ -280,12 +280,15 @@ class SwarmActorCriticPolicy(MultiInputActorCriticPolicy):
         from algos.sb3_native import NativeActorCritic
 
         self.native = NativeActorCritic(self)
+        self._box_obs = all(isinstance(sp, spaces.Box) for sp in self.observation_space.spaces.values())
 
     def _native_on(self, obs: Any) -> bool:
         return self.native is not None and not torch.is_grad_enabled() and isinstance(obs, dict) and "mask" in obs
 
     def _native_pass(self, obs: Any, deterministic: bool, actor: bool = True, critic: bool = True) -> Any:
-        pre = preprocess_obs(obs, self.observation_space, normalize_images=self.normalize_images)
+        # SB3's preprocessing of Box keys is ``.float()``: nothing to do for float32 tensors
+        float32 = self._box_obs and all(v.dtype is torch.float32 for v in obs.values())
+        pre = obs if float32 else preprocess_obs(obs, self.observation_space, normalize_images=self.normalize_images)
         shape = (pre["mask"].shape[0], self.action_net.out_features)
         # the draw SB3's Normal.rsample makes (same generator call, same stream); deterministic: the mean
         noise = None if deterministic or not actor else torch.empty(shape, dtype=self.log_std.dtype).normal_()

@@ -35,11 +35,23 @@ def kernel() -> Any:
     return fn
 
 
+def _addr(a: np.ndarray) -> int:
+    """The address of a C-contiguous array's data (``from_buffer`` is several times cheaper than
+    ``a.ctypes.data`` for writable arrays; read-only ones take the latter)."""
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+    except (TypeError, ValueError, BufferError):
+        return a.ctypes.data
+
+
+_F32 = torch.float32
+
+
 def _f32(t: torch.Tensor) -> torch.Tensor:
     """``t`` as a C-contiguous float32 CPU tensor (no copy when it already is one)."""
-    if t.dtype != torch.float32 or t.device.type != "cpu" or not t.is_contiguous():
-        t = t.detach().to("cpu", torch.float32).contiguous()
-    return t
+    if t.dtype is _F32 and t.is_cpu and t.is_contiguous():
+        return t
+    return t.detach().to("cpu", _F32).contiguous()
 
 
 class NativeActorCritic:
@@ -60,15 +72,17 @@ class NativeActorCritic:
         widths = [int(w.shape[0]) for w, _ in (*pi_layers, *vf_layers)]
         dims = [len(pi_layers), len(vf_layers), int(pi_embed[0].shape[1]), int(vf_embed[0].shape[1]), *widths]
         self._dims = np.asarray(dims, np.int64)
+        self._dims_ptr = self._dims.ctypes.data
         self._fn = kernel()
         self._slots = self._param_slots()
+        self._ptrs = _ptr * len(self._slots)
 
-    def __getstate__(self) -> dict[str, Any]:  # pickled with the policy: without the ctypes function
-        return {k: v for k, v in self.__dict__.items() if k != "_fn"}
+    def __getstate__(self) -> dict[str, Any]:  # pickled with the policy: without the ctypes objects
+        return {k: v for k, v in self.__dict__.items() if k not in ("_fn", "_ptrs", "_dims_ptr")}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._fn = kernel()
+        self._fn, self._ptrs, self._dims_ptr = kernel(), _ptr * len(self._slots), self._dims.ctypes.data
 
     def _param_slots(self) -> list[tuple[torch.nn.Module, str]]:
         """``(module, "weight" / "bias")`` of every weight the kernel reads, in its order."""
@@ -107,17 +121,16 @@ class NativeActorCritic:
                 raise ValueError(f"noise of shape {(B, A)} expected, got {tuple(noise.shape)}")
         params = self._params()
         log_std = _f32(self.policy.log_std)
-        actions = torch.empty((B, A)) if actor else None
-        log_prob = torch.empty(B) if actor else None
-        values = torch.empty((B, 1)) if critic else None
-        ptrs = (_ptr * len(params))(*[p.data_ptr() for p in params])
-
-        def ptr(t: torch.Tensor | None) -> int | None:
-            return None if t is None else t.data_ptr()
-
-        rc = self._fn(B, K, F, L, A, rows.data_ptr(), mask.data_ptr(), ptr(local), self._dims.ctypes.data, ptrs,
-                      self.activation, log_std.data_ptr(), ptr(noise), ptr(actions), ptr(values),
-                      ptr(log_prob))  # fmt: skip
+        out = torch.empty(B * (A + 2))  # one allocation: actions (B, A), log_prob (B), values (B, 1)
+        base = out.data_ptr()
+        actions = out[: B * A].view(B, A) if actor else None
+        log_prob = out[B * A : B * (A + 1)] if actor else None
+        values = out[B * (A + 1) :].view(B, 1) if critic else None
+        ptrs = self._ptrs(*[p.data_ptr() for p in params])
+        rc = self._fn(B, K, F, L, A, rows.data_ptr(), mask.data_ptr(), None if local is None else local.data_ptr(),
+                      self._dims_ptr, ptrs, self.activation, log_std.data_ptr(),
+                      None if noise is None else noise.data_ptr(), base if actor else None,
+                      base + 4 * B * (A + 1) if critic else None, base + 4 * B * A if actor else None)  # fmt: skip
         if rc != 0:
             raise RuntimeError(f"set_actor_critic kernel: {_ERRORS.get(rc, f'error {rc}')}")
         return actions, values, log_prob
@@ -157,15 +170,15 @@ class NativeRunningNorm:
         x = np.ascontiguousarray(x, np.float32)
         n, D, mean, var = self._stats(rms, x)
         out = np.empty(x.shape, np.float32)
-        new_mean, new_var = (np.empty_like(mean), np.empty_like(var)) if update and n else (mean, var)
-        kp = None if keep is None else keep.ctypes.data
-        rc = self._norm(n, D, x.ctypes.data, int(update and n > 0), mean.ctypes.data, var.ctypes.data,
-                        float(rms.count), float(epsilon), float(clip), kp, new_mean.ctypes.data, new_var.ctypes.data,
-                        out.ctypes.data)  # fmt: skip
+        update = bool(update and n)
+        stats = np.empty((2, *mean.shape))  # the new mean and variance (written when update)
+        kp = None if keep is None else _addr(keep)
+        rc = self._norm(n, D, _addr(x), int(update), _addr(mean), _addr(var), float(rms.count), float(epsilon),
+                        float(clip), kp, _addr(stats), _addr(stats) + 8 * D, _addr(out))  # fmt: skip
         if rc != 0:
             raise RuntimeError(f"running_normalize kernel: bad sizes (n={n}, D={D})")
-        if update and n:
-            rms.mean, rms.var, rms.count = new_mean, new_var, n + rms.count
+        if update:
+            rms.mean, rms.var, rms.count = stats[0], stats[1], n + rms.count
         return out
 
     def update(self, rms: Any, x: np.ndarray) -> None:
@@ -174,12 +187,12 @@ class NativeRunningNorm:
         n, D, mean, var = self._stats(rms, x)
         if not n:
             return
-        new_mean, new_var = np.empty_like(mean), np.empty_like(var)
-        rc = self._update(n, D, x.ctypes.data, mean.ctypes.data, var.ctypes.data, float(rms.count),
-                          new_mean.ctypes.data, new_var.ctypes.data)  # fmt: skip
+        stats = np.empty((2, *mean.shape))
+        rc = self._update(n, D, _addr(x), _addr(mean), _addr(var), float(rms.count), _addr(stats),
+                          _addr(stats) + 8 * D)  # fmt: skip
         if rc != 0:
             raise RuntimeError(f"running_update_f64 kernel: bad sizes (n={n}, D={D})")
-        rms.mean, rms.var, rms.count = new_mean, new_var, n + rms.count
+        rms.mean, rms.var, rms.count = stats[0], stats[1], n + rms.count
 
 
 __all__ = ["ACTIVATION_CODES", "NativeActorCritic", "NativeRunningNorm", "kernel"]
