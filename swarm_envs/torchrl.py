@@ -167,7 +167,7 @@ class SwarmTorchRLEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get(("agents", "action"))
-        a = action.detach()
+        a = action.detach() if action.requires_grad else action
         # the core converts to float64 itself (validate_actions), the same values as converting here
         obs, rew, term, trunc, info = self.task.step(a.numpy() if self._on_cpu else a.cpu().numpy())
         t, tr = term[:, :1], trunc[:, :1]  # a copy's agents end together

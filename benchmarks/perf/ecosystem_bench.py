@@ -199,63 +199,156 @@ def _validated_torchrl(num_envs: int) -> Any:
     return Validated(task_cls, num_envs=num_envs, seed=0, **kwargs)
 
 
+def _generic_mdp_torchrl(num_envs: int) -> Any:
+    """The torchrl env with torchrl's own ``_StepMDP`` instead of the env's dict-operation one."""
+    from torchrl.envs import EnvBase
+
+    from swarm_envs.torchrl import SwarmTorchRLEnv
+
+    class GenericMDP(SwarmTorchRLEnv):
+        _step_mdp = EnvBase._step_mdp
+
+    task_cls, kwargs = registry._swarm_task_class(registry.task_spec(TASK), {})
+    return GenericMDP(task_cls, num_envs=num_envs, seed=0, **kwargs)
+
+
+def _raw_rollout(num_envs: int, steps: int) -> Callable[[], None]:
+    """(b)'s baseline: a reset, then ``steps`` random-action steps of the raw env (a torchrl rollout
+    starts from a reset too; a full reset costs about one env step)."""
+    env = registry.make_vec(TASK, num_envs=num_envs, seed=0)
+    env.reset()
+    rng = np.random.default_rng(0)
+    shape = env.action_space.shape
+
+    def run() -> None:
+        env.reset()
+        for _ in range(steps):
+            env.step(rng.uniform(-1.0, 1.0, shape))
+
+    return run
+
+
 def bench_torchrl(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str, float]]:
-    """(b): torchrl random-action rollout (and the bare step loop; and the rollout of the env as first
-    written) vs the raw env (env steps per call: E * steps)."""
+    """(b): torchrl random-action rollout (and the bare step loop; the env with torchrl's generic
+    step_mdp; the rollout of the env as first written; the two ceilings) vs the raw env from a reset
+    (env steps per call: E * steps). Round robin: every block times each candidate right after its
+    own baseline run, so all rows of one block saw the same machine load."""
     import torch
 
     torch.set_num_threads(1)
 
     def rollout_of(env: Any) -> Callable[[], None]:
         env.reset()
-        return lambda: env.rollout(steps, break_when_any_done=False, auto_reset=False, tensordict=env.reset())
+        return _rollout_from_reset(env, steps)
 
     env = registry.make_torchrl(TASK, num_envs=num_envs, seed=0)
-    rollout = rollout_of(env)
-    before = rollout_of(_validated_torchrl(num_envs))
 
     def step_loop() -> None:  # what a collector does per step, without stacking the trajectory
         td = env.reset()
         for _ in range(steps):
             td = env.step_and_maybe_reset(env.rand_action(td))[1]
 
-    raw = _raw_stepper(num_envs, steps)
-    out = {
-        "rollout": _interleaved(raw, rollout, blocks),
-        "rollout_v0": _interleaved(raw, before, blocks),
-        "step_loop": _interleaved(raw, step_loop, blocks),
+    cands = {
+        "rollout": rollout_of(env),
+        "generic_mdp": rollout_of(_generic_mdp_torchrl(num_envs)),
+        "rollout_v0": rollout_of(_validated_torchrl(num_envs)),
+        "step_loop": step_loop,
     }
-    out.update(_torchrl_bounds(num_envs, steps, blocks, raw))
+    bounds = _torchrl_bounds(num_envs, steps)
+    raw = _raw_rollout(num_envs, steps)
+    for _ in range(3):  # warm-up: glibc's heap settles after a few trajectory stacks (no page faults then)
+        for fn in (raw, *cands.values(), *bounds.values()):
+            fn()
+    rows: dict[str, list[tuple[float, float, float, float]]] = {name: [] for name in (*cands, *bounds)}
+    for _ in range(blocks):
+        for name, fn in (*cands.items(), *bounds.items()):
+            rows[name].append((*_timed(raw), *_timed(fn)))
+    out = {}
+    for name, times in rows.items():
+        bw, bc, cw, cc = (np.array(x) for x in zip(*times))
+        if name in bounds:  # raw / (raw + free): the ratio with the rest of the rollout costing nothing
+            cw, cc = bw + cw, bc + cc
+        out[name] = {"cpu": float(np.median(bc / cc)), "wall": float(np.median(bw / cw)),
+                     "base_cpu_s": float(bc[-1]), "cand_cpu_s": float(cc[-1])}  # fmt: skip
     return out
 
 
-def _torchrl_bounds(num_envs: int, steps: int, blocks: int, raw: Callable[[], None]) -> dict[str, dict[str, float]]:
-    """The best ratios the rollout could reach with this torchrl, ``raw / (raw + free)`` (median over
-    blocks of interleaved CPU timings), ``free`` being the same rollout with
-    ``bound``: a free core step (``task.step`` returns one precomputed result): torchrl's step /
-    step_mdp / reset bookkeeping, the trajectory stack, the random actions and the façade's
-    conversions; ``floor``: a free ``_step`` too (a shallow copy of one output): torchrl alone."""
-    env = registry.make_torchrl(TASK, num_envs=num_envs, seed=0)
-    td = env.reset()
-    result = env.task.step(np.zeros(env.task.action_shape))
-    env.task.step = lambda _actions: result
-
-    def free() -> None:
-        env.rollout(steps, break_when_any_done=False, auto_reset=False, tensordict=env.reset())
-
+def _torchrl_bounds(num_envs: int, steps: int) -> dict[str, Callable[[], None]]:
+    """Rollouts that bound what the rollout could reach with this torchrl: the ratio
+    ``raw / (raw + free)``, ``free`` being the same rollout with ``bound``: a free core step
+    (``task.step`` returns one precomputed result): torchrl's step / step_mdp / reset bookkeeping,
+    the trajectory stack, the random actions and the façade's conversions; ``floor``: a free
+    ``_step`` too (a shallow copy of one output): torchrl (and the env's step_mdp / any_done /
+    rand_action) alone."""
     out = {}
     for name in ("bound", "floor"):
+        env = registry.make_torchrl(TASK, num_envs=num_envs, seed=0)
+        td = env.reset()
+        result = env.task.step(np.zeros(env.task.action_shape))
+        env.task.step = lambda _actions, result=result: result
         if name == "floor":
             one = env._step(env.rand_action(td.clone()))
             env._step = lambda _td, one=one: one.clone(False)
-        free()
-        cpu, wall = [], []
-        for _ in range(blocks):
-            bw, bc = _timed(raw)
-            fw, fc = _timed(free)
-            cpu.append(bc / (bc + fc))
-            wall.append(bw / (bw + fw))
-        out[name] = {"cpu": float(np.median(cpu)), "wall": float(np.median(wall)), "base_cpu_s": bc, "cand_cpu_s": fc}
+        out[name] = _rollout_from_reset(env, steps)
+    return out
+
+
+def _rollout_from_reset(env: Any, steps: int) -> Callable[[], None]:
+    """``env.rollout(steps)`` of random actions from a reset, through every copy's time limit."""
+    return lambda: env.rollout(steps, break_when_any_done=False, auto_reset=False, tensordict=env.reset())
+
+
+def profile_torchrl(num_envs: int, steps: int, rollouts: int) -> dict[str, float]:
+    """Where the rollout's CPU time goes inside real rollouts (timers around its pieces, process CPU
+    time), in microseconds per env step, next to the raw env's step (reset included, as the rollout
+    starts from one) timed in the same run: ``core step`` (``task.step``), ``_step own`` (the env's
+    conversions and TensorDicts), ``step glue`` (``EnvBase.step`` around ``_step``), ``step_mdp``,
+    ``maybe_reset``, ``rand_action``, ``stack`` (the trajectory), ``reset`` (one per rollout) and
+    ``loop`` (the rest of ``rollout``). The pieces cost more here than alone: the core step's arrays
+    evict torchrl's code and data from the caches at every step."""
+    from tensordict import LazyStackedTensorDict
+
+    env = registry.make_torchrl(TASK, num_envs=num_envs, seed=0)
+    acc: dict[str, float] = {}
+
+    def timed(label: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            c = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                acc[label] = acc.get(label, 0.0) + time.process_time() - c
+
+        return wrapper
+
+    env.task.step = timed("core step", env.task.step)
+    for name in ("_step", "step", "maybe_reset", "rand_action", "reset"):
+        setattr(env, name, timed(name, getattr(env, name)))
+    mdp_cls = type(env._step_mdp)
+    stack_attr = LazyStackedTensorDict.__dict__["maybe_dense_stack"]
+    mdp_call = mdp_cls.__call__
+    mdp_cls.__call__ = timed("step_mdp", mdp_call)  # restored below
+    LazyStackedTensorDict.maybe_dense_stack = staticmethod(timed("stack", LazyStackedTensorDict.maybe_dense_stack))
+    raw = _raw_rollout(num_envs, steps)
+    rollout = _rollout_from_reset(env, steps)
+    try:
+        for _ in range(3):
+            raw(), rollout()
+        acc.clear()
+        raw_s = total = 0.0
+        for _ in range(rollouts):
+            raw_s += _timed(raw)[1]
+            total += _timed(rollout)[1]
+    finally:
+        mdp_cls.__call__ = mdp_call
+        LazyStackedTensorDict.maybe_dense_stack = stack_attr
+    per = 1e6 / (rollouts * steps)
+    top = ("step", "step_mdp", "maybe_reset", "rand_action", "stack", "reset")
+    out = {"raw env step": raw_s * per, "rollout step": total * per, "core step": acc["core step"] * per}
+    out["_step own"] = (acc["_step"] - acc["core step"]) * per
+    out["step glue"] = (acc["step"] - acc["_step"]) * per
+    out.update({name: acc[name] * per for name in top[1:]})
+    out["loop"] = (total - sum(acc[name] for name in top)) * per
     return out
 
 
@@ -268,6 +361,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--blocks", type=int, default=5)
     p.add_argument("--only", choices=("a", "b"))
     p.add_argument("--no-heap", action="store_true", help="(b) without algos.allocator.keep_buffers_in_heap")
+    p.add_argument("--profile", type=int, default=0, metavar="R", help="(b) also: where R rollouts' time goes")
     p.add_argument("--no-compile", action="store_true", help="(a) without the compiled rollout pass (compile=True)")
     a = p.parse_args(argv)
     if not a.no_heap or a.only != "b":  # (a): the SB3 swarm learners set it themselves
@@ -287,6 +381,11 @@ def main(argv: list[str] | None = None) -> int:
         for name, v in bench_torchrl(a.torchrl_envs, a.steps, a.blocks).items():  # bound / floor: see _torchrl_bounds
             print(f"(b) torchrl {name:12s} E={a.torchrl_envs:3d}: {v['cpu']:.2f} of the raw env's env-steps/s "
                   f"(wall {v['wall']:.2f}); target {TARGETS['b']} for rollout")  # fmt: skip
+        if a.profile:
+            prof = profile_torchrl(a.torchrl_envs, a.steps, a.profile)
+            raw_us = prof["raw env step"]
+            for name, us in prof.items():
+                print(f"(b) profile E={a.torchrl_envs:3d} {name:13s} {us:8.1f} us per env step = {us / raw_us:.3f} raw")
     return 0
 
 
