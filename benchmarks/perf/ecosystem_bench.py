@@ -11,8 +11,10 @@ swarm learners set it themselves), baseline and candidates alike; ``--no-heap`` 
   ``registry.make_learner("sb3_ppo")``'s swarm model: ``SwarmPPO`` + ``SwarmActorCriticPolicy`` +
   ``SwarmVecNormalize``; the policy's forward pass, Gaussian sampling, VecNormalize, the rollout
   buffer, SB3's per-step Python over dones/infos) on the SB3 façade with ``E`` copies (``E * N``
-  sub-envs), vs the raw env's agent-steps/s; ``ppo_compiled``: the same with ``compile=True``
-  (``set`` model; ``--no-compile`` skips it). Target: >= 0.5. Also reported: ``ppo_stock``, the same
+  sub-envs), vs the raw env's agent-steps/s; ``ppo_native``: the same with ``compile="native"`` (the
+  hand-written C++ rollout pass of ``algos.sb3_native`` and the C++ VecNormalize statistics;
+  ``--no-native`` skips it); ``ppo_compiled``: with ``compile=True`` (torch.compile; ``--no-compile``
+  skips it); both ``set`` model only. Target: >= 0.5. Also reported: ``ppo_stock``, the same
   PPO on SB3's stock classes (``PPO``, ``MultiInputPolicy`` / ``MlpPolicy``, ``VecNormalize``: the
   "before"), and the façade alone (random actions through ``VecEnv.step``).
 * **(b) torchrl env** — env-steps/s of ``SwarmTorchRLEnv.rollout(T, break_when_any_done=False)``
@@ -22,13 +24,15 @@ swarm learners set it themselves), baseline and candidates alike; ``--no-heap`` 
   the step loop alone (``step_and_maybe_reset``, as a collector runs it, without the stack), and two
   ceilings (``bound``: a free core step; ``floor``: a free ``_step`` too, torchrl alone).
 
-Measured 2026-12-17 18:57-19:10 UTC on the 2 shared cores at load 5-8 (CPU time; T = 64 steps):
+Measured on the 2 shared cores (CPU time; T = 64 steps):
 
-* (a) ``set`` model, E = 32: PPO rollout **0.29-0.30** eager, **0.38-0.40** with ``compile=True``
-  (stock SB3 0.25-0.28; the façade alone 0.87-0.92); ``concat`` model: **0.56** (stock 0.50).
-  Not met with the thesis's set network: even compiled, its two 64-feature mean embeddings over
-  19 neighbours per agent (~4.7 M multiply-adds per step) cost half an env step in isolation (~0.75 inside the rollout),
-  VecNormalize and SB3's loop another ~0.45 (session 3: 0.28 eager, the embeddings 27 % of it).
+* (a) ``set`` model, E = 32, 2026-12-17 21:55 UTC (load 2.2, 9 blocks): PPO rollout **0.59** with
+  ``compile="native"`` (met), 0.40 with ``compile=True``, 0.30 eager, stock SB3 0.25 (façade alone
+  1.02). The network is ~10 M multiply-adds per step at E = 32 (the two 64-feature mean embeddings
+  of 19 neighbours: 4.7 M; the two 67 -> 64 hidden layers: 5.5 M); the C++ kernel runs it in ~0.33 ms
+  (~30 G multiply-adds/s on one AVX2 core, 5x eager torch, 2.5x inductor's kernel). Earlier runs
+  (18:57-19:10 UTC, load 5-8): 0.29-0.30 eager, 0.38-0.40 compiled, stock 0.25-0.28; ``concat``
+  model: **0.56** (stock 0.50).
 * (b) E = 32: rollout **0.58-0.71** (three runs; as first written 0.56-0.63; step loop 0.72-0.78);
   ``bound`` 0.74-0.75, ``floor`` 0.81: torchrl's own per-step bookkeeping, random actions and stack
   (~0.4 ms per step at E = 32) leave at most ~0.8 at this size; E = 128: **0.80**; E = 8: 0.54.
@@ -139,7 +143,7 @@ def _stock_ppo(learner: Any, num_envs: int, **task_kw: Any) -> Any:
 
 
 def bench_sb3(
-    num_envs: int, steps: int, blocks: int, compiled: bool = True, **task_kw: Any
+    num_envs: int, steps: int, blocks: int, compiled: bool = True, native: bool = True, **task_kw: Any
 ) -> dict[str, dict[str, float]]:
     """(a): PPO's rollout collection (the learner's, with ``compile=True`` too, and the same PPO on
     SB3's stock classes) and the bare façade vs the raw env (agent steps per call: E * N * steps)."""
@@ -155,6 +159,8 @@ def bench_sb3(
 
     rollout = _rollout_of(model(), steps)
     out: dict[str, Callable[[], None]] = {}
+    if native:
+        out["ppo_native"] = _rollout_of(model(compile="native"), steps)
     if compiled:
         out["ppo_compiled"] = _rollout_of(model(compile=True), steps)
     twin = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps)
@@ -363,6 +369,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-heap", action="store_true", help="(b) without algos.allocator.keep_buffers_in_heap")
     p.add_argument("--profile", type=int, default=0, metavar="R", help="(b) also: where R rollouts' time goes")
     p.add_argument("--no-compile", action="store_true", help="(a) without the compiled rollout pass (compile=True)")
+    p.add_argument("--no-native", action="store_true", help="(a) without the native rollout pass (compile='native')")
     a = p.parse_args(argv)
     if not a.no_heap or a.only != "b":  # (a): the SB3 swarm learners set it themselves
         from algos.allocator import keep_buffers_in_heap
@@ -373,7 +380,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.only in (None, "a"):
         print(f"(a) observation model {a.obs_model!r}")
         compiled = not a.no_compile and a.obs_model == "set"
-        r = bench_sb3(a.sb3_envs, a.steps, a.blocks, compiled, obs_model=a.obs_model)
+        native = not a.no_native and a.obs_model == "set"
+        r = bench_sb3(a.sb3_envs, a.steps, a.blocks, compiled, native, obs_model=a.obs_model)
         for name, v in r.items():
             print(f"(a) SB3 {name:12s} E={a.sb3_envs:3d}: {v['cpu']:.2f} of the raw env's agent-steps/s "
                   f"(wall {v['wall']:.2f}); target {TARGETS['a']} for ppo_*")  # fmt: skip
