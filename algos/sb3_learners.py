@@ -22,7 +22,11 @@ Two kinds of env:
   same statistics): :class:`SwarmVecNormalize`, PPO / TRPO as :class:`~algos.sb3.SwarmPPO` /
   :class:`~algos.sb3.SwarmTRPO` (rollouts under ``inference_mode``, episode infos of the done
   sub-envs only) with :class:`~algos.sb3.SwarmActorCriticPolicy` (actor and critic embeddings in
-  one product during rollouts), large buffers kept in the heap (:mod:`algos.allocator`).
+  one product during rollouts), large buffers kept in the heap (:mod:`algos.allocator`). Opt-in
+  ``compile`` (PPO / TRPO on swarm ``set`` tasks; the same algorithm up to float32 summation order):
+  ``True`` / ``"inductor"`` runs the rollout's forward pass as one ``torch.compile`` kernel,
+  ``"native"`` as the hand-written C++ kernel of :mod:`algos.sb3_native` (any batch size, the
+  weights read at every call) with VecNormalize's statistics in C++ too; both need a C++ compiler.
 
 The ``thesis`` preset is Table B.2 (PPO: 16000 samples per iteration, minibatch 512, 10 epochs,
 lr 3e-4, GAE 0.95, clip 0.2 for the ratio and the critic, [256, 256] tanh, normalised observations
