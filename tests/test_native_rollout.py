@@ -232,20 +232,23 @@ def test_native_vec_normalize_keeps_the_statistics(obs_model):
     np.testing.assert_array_equal(restored.ret_rms.mean, nat.ret_rms.mean)
 
 
-def test_native_learner_trains_as_the_eager_one():
-    """``compile="native"`` through the runner's path (native rollouts and VecNormalize, SB3's
-    autograd updates): the same rows as the eager learner (returns within 1e-4) and parameters
-    within 1e-4 after 4 updates (float32 summation order only)."""
+@pytest.mark.parametrize("name", ["sb3_ppo", "sb3c_trpo"])
+def test_native_learner_trains_as_the_eager_one(name):
+    """``compile="native"`` through the runner's path (native rollouts, and VecNormalize for PPO;
+    SB3's autograd updates, TRPO's line search): the same rows as the eager learner (returns within
+    1e-4) and parameters within 1e-4 after 4 updates (float32 summation order only)."""
     from benchmarks.runner.protocols import run_swarm_learner
 
     def rows(**hyper):
         out: list[dict] = []
-        learner = registry.make_learner("sb3_ppo", seed=2, num_envs=2, horizon=10, batch_size=30, n_epochs=2, **hyper)
+        kw = dict(batch_size=30, n_epochs=2) if name == "sb3_ppo" else {}
+        learner = registry.make_learner(name, seed=2, num_envs=2, horizon=10, **kw, **hyper)
         reason = run_swarm_learner(SWARM, {"n_agents": 3, "max_steps": 10}, learner, seed=0, budget=40, eval_every=1,
                                    eval_episodes=1, log=out.append)  # fmt: skip
         assert reason == "budget"
         assert (learner.model.policy.native is not None) is bool(hyper)
-        assert (learner.vec_norm.native is not None) is bool(hyper)
+        if learner.vec_norm is not None:
+            assert (learner.vec_norm.native is not None) is bool(hyper)
         return out, learner
 
     (eager, le), (nat, ln) = rows(), rows(compile="native")
