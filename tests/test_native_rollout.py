@@ -39,14 +39,18 @@ def _obs(num_envs: int = 3, n_agents: int = 5, seed: int = 0, **kw) -> tuple[obj
     return venv, out
 
 
-def _policy(venv, activation=torch.nn.ReLU, pi=(16,), vf=(16,), features=16, seed=0):
-    kw = dict(
+def _policy_kwargs(activation=torch.nn.ReLU, pi=(16,), vf=(16,), features=16, seed=0):
+    return dict(
         features_extractor_class=SetEmbeddingExtractor,
         features_extractor_kwargs=dict(features=features, seed=seed),
         share_features_extractor=False,
         net_arch=dict(pi=list(pi), vf=list(vf)),
         activation_fn=activation,
     )
+
+
+def _policy(venv, activation=torch.nn.ReLU, pi=(16,), vf=(16,), features=16, seed=0):
+    kw = _policy_kwargs(activation, pi, vf, features, seed)
     return SwarmActorCriticPolicy(venv.observation_space, venv.action_space, lambda _: 1e-3, **kw)
 
 
@@ -103,6 +107,21 @@ def test_native_pass_equals_the_eager_one(activation, pi, vf, features):
                 torch.testing.assert_close(nat._predict(part, deterministic=det), want, rtol=1e-5, atol=1e-5)
     with torch.no_grad():  # no_grad (SB3's own rollouts and predict) too
         _assert_same_pass(eager, nat, obs, False)
+        # a NaN input propagates to that agent's outputs as in SB3's stock policy (torch's ReLU / Tanh)
+        # instead of being hidden (oneDNN's fused linear + ReLU of the eager lean pass maps NaN to 0)
+        from stable_baselines3.common.policies import MultiInputActorCriticPolicy
+
+        stock = MultiInputActorCriticPolicy(venv.observation_space, venv.action_space, lambda _: 1e-3,
+                                            **_policy_kwargs(activation, pi, vf, features))  # fmt: skip
+        stock.load_state_dict(eager.state_dict())
+        bad = {k: v.clone() for k, v in obs.items()}
+        bad["neighbors"][2, 1, 0] = float("nan")
+        pi_f, vf_f = stock.extract_features(bad)
+        want = (stock.action_net(stock.mlp_extractor.forward_actor(pi_f)),
+                stock.value_net(stock.mlp_extractor.forward_critic(vf_f)))  # fmt: skip
+        got = nat(bad, deterministic=True)[:2]
+        for g, w in zip(got, want, strict=True):
+            assert torch.equal(torch.isnan(g), torch.isnan(w)) and torch.isnan(g).any()
     actions = torch.zeros(21, 2)
     v1, lp1, _ = nat.evaluate_actions(obs, actions)  # training: SB3's autograd pass
     v2, lp2, _ = eager.evaluate_actions(obs, actions)

@@ -29,6 +29,7 @@ constexpr int TILE = 6;            // agents per MLP pass (6 x 2 accumulators: a
 inline v8 vset(float a) { return v8{a, a, a, a, a, a, a, a}; }
 inline v8 vload(const float* p) { v8 r; std::memcpy(&r, p, sizeof r); return r; }
 inline void vstore(float* p, v8 v) { std::memcpy(p, &v, sizeof v); }
+// max(a, b) with x86's rule: b when either is NaN — vmax(0, z) is a ReLU that propagates NaN (as torch's does).
 inline v8 vmax(v8 a, v8 b) {
 #if defined(__AVX__)
   return __builtin_ia32_maxps256(a, b);
@@ -41,7 +42,7 @@ inline v8 vselect(v8i m, v8 a, v8 b) { return (v8)((m & (v8i)a) | (~m & (v8i)b))
 // exp(x) for x <= 0 (x < -87 gives exp(-87)): x = n ln2 + r, |r| <= ln2 / 2, degree-7 Taylor polynomial of e^r
 // (truncation < 1e-8 relative), 2^n from the exponent bits.
 inline v8 vexp_nonpos(v8 x) {
-  x = vmax(x, vset(-87.0f));
+  x = vmax(vset(-87.0f), x);  // NaN stays NaN
   const v8 magic = vset(12582912.0f);  // 1.5 * 2^23: adding and subtracting it rounds to an integer
   const v8 n = (x * vset(1.44269504088896341f) + magic) - magic;
   v8 r = x - n * vset(0.693359375f);  // ln 2 in two parts (the first exact in a few bits)
@@ -123,7 +124,7 @@ void embed(const float* __restrict rr, int32_t n, int64_t Fr, const float* __res
           const v8 x = vset(r[f]);
           z0 += x * w0[f], z1 += x * w1[f];
         }
-        acc0 += vmax(z0, zero), acc1 += vmax(z1, zero);
+        acc0 += vmax(zero, z0), acc1 += vmax(zero, z1);
       }
     } else {
       for (int32_t k = 0; k < n; ++k) {
@@ -133,7 +134,7 @@ void embed(const float* __restrict rr, int32_t n, int64_t Fr, const float* __res
           const v8 x = vset(r[f]);
           z0 += x * vload(W + f * Hc + h), z1 += x * vload(W + f * Hc + h + LANES);
         }
-        acc0 += vmax(z0, zero), acc1 += vmax(z1, zero);
+        acc0 += vmax(zero, z0), acc1 += vmax(zero, z1);
       }
     }
     vstore(pooled + h, acc0 * inv), vstore(pooled + h + LANES, acc1 * inv);
@@ -173,7 +174,7 @@ void dense(const float* const* x, int64_t in, const float* __restrict wt, const 
     for (int a = 0; a < NA; ++a)
       for (int v = 0; v < 2; ++v) {
         v8 r = acc[a][v];
-        r = act == 0 ? vmax(r, vset(0.0f)) : vtanh(r);
+        r = act == 0 ? vmax(vset(0.0f), r) : vtanh(r);
         vstore(y[a] + o0 + v * LANES, r);
       }
   }
