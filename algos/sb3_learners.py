@@ -183,11 +183,25 @@ class SwarmVecNormalize(MaskedVecNormalize):
         if self.training:
             self._update_reward(rewards)
         rewards = self.normalize_reward(rewards)
-        for idx in np.flatnonzero(dones):
-            if "terminal_observation" in infos[idx]:
-                infos[idx]["terminal_observation"] = self.normalize_obs(infos[idx]["terminal_observation"])
+        self._normalize_terminal(dones, infos)
         self.returns[dones] = 0
         return obs, rewards, dones, infos
+
+    def _normalize_terminal(self, dones: np.ndarray, infos: list[dict[str, Any]]) -> None:
+        """The done sub-envs' terminal observations normalised in one batch (one call per key, not
+        one per sub-env: a time-limit step ends all E * N at once); each info gets its own rows."""
+        idx = [int(k) for k in np.flatnonzero(dones) if "terminal_observation" in infos[k]]
+        if not idx:
+            return
+        last = [infos[k]["terminal_observation"] for k in idx]
+        if isinstance(last[0], dict):
+            out = self.normalize_obs({key: np.stack([o[key] for o in last]) for key in last[0]})
+            for j, k in enumerate(idx):
+                infos[k]["terminal_observation"] = {key: v[j] for key, v in out.items()}
+        else:
+            out = self.normalize_obs(np.stack(last))
+            for j, k in enumerate(idx):
+                infos[k]["terminal_observation"] = out[j]
 
 
 def _is_swarm(env: Any) -> bool:
