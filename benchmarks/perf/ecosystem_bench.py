@@ -30,7 +30,8 @@ Measured on the 2 shared cores (CPU time; T = 64 steps):
   ``compile="native"`` (met), 0.40 with ``compile=True``, 0.30 eager, stock SB3 0.25 (façade alone
   1.02). The network is ~10 M multiply-adds per step at E = 32 (the two 64-feature mean embeddings
   of 19 neighbours: 4.7 M; the two 67 -> 64 hidden layers: 5.5 M); the C++ kernel runs it in ~0.33 ms
-  (~30 G multiply-adds/s on one AVX2 core, 5x eager torch, 2.5x inductor's kernel). Earlier runs
+  (~30 G multiply-adds/s on one AVX2 core); the whole forward pass 0.41 ms vs 0.61 ms compiled and
+  1.2 ms eager (min of 200 interleaved calls, 22:05 UTC, load 2.5). Earlier runs
   (18:57-19:10 UTC, load 5-8): 0.29-0.30 eager, 0.38-0.40 compiled, stock 0.25-0.28; ``concat``
   model: **0.56** (stock 0.50).
 * (b) E = 32: rollout **0.58-0.71** (three runs; as first written 0.56-0.63; step loop 0.72-0.78);
