@@ -180,6 +180,8 @@ class SwarmVecNormalize(MaskedVecNormalize):
                     obs[key] = self._normalize_obs(obs[key], self.obs_rms[key], update)
             else:
                 obs = self._normalize_obs(obs, self.obs_rms, update)
+        else:
+            obs = self.normalize_obs(obs)
         if self.training:
             self._update_reward(rewards)
         rewards = self.normalize_reward(rewards)
