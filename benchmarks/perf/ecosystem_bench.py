@@ -18,11 +18,16 @@ swarm learners set it themselves), baseline and candidates alike; ``--no-heap`` 
   PPO on SB3's stock classes (``PPO``, ``MultiInputPolicy`` / ``MlpPolicy``, ``VecNormalize``: the
   "before"), and the façade alone (random actions through ``VecEnv.step``).
 * **(b) torchrl env** — env-steps/s of ``SwarmTorchRLEnv.rollout(T, break_when_any_done=False)``
-  (random actions, TensorDict building, torchrl's step/reset bookkeeping, the trajectory stack) vs
-  the raw env's env-steps/s. Target: >= 0.8. Also reported: ``rollout_v0``, the env as first
-  written (validating TensorDict constructors, torchrl's post-step completion: the "before"), and
-  the step loop alone (``step_and_maybe_reset``, as a collector runs it, without the stack), and two
-  ceilings (``bound``: a free core step; ``floor``: a free ``_step`` too, torchrl alone).
+  from a reset (random actions, TensorDict building, torchrl's step/reset bookkeeping, the
+  trajectory stack) vs the raw env's env-steps/s over a reset and ``T`` steps. Target: >= 0.8. Also
+  reported: ``generic_mdp``, the env with torchrl's own ``_StepMDP``; ``rollout_v0``, the env as
+  first written (validating TensorDict constructors, torchrl's post-step completion, step_mdp and
+  any_done; today's array conversions and random actions: close to the "before"); the step loop alone
+  (``step_and_maybe_reset``, as a collector runs it, without the stack); two ceilings (``bound``: a
+  free core step; ``floor``: a free ``_step`` too: torchrl with the env's step_mdp / any_done /
+  rand_action alone; both optimistic, as torchrl's Python runs with warm caches there). The rows
+  of a block run round robin, each right after its own baseline run. ``--profile R``: the CPU time
+  of each piece inside ``R`` real rollouts (:func:`profile_torchrl`).
 
 Measured on the 2 shared cores (CPU time; T = 64 steps):
 
@@ -182,7 +187,8 @@ def bench_sb3(
 
 def _validated_torchrl(num_envs: int) -> Any:
     """The torchrl env as first written (the "before"): every TensorDict built through the validating
-    constructor and torchrl's post-step completion pass run (``EnvBase._step_proc_data``)."""
+    constructor, torchrl's post-step completion pass run (``EnvBase._step_proc_data``) and torchrl's
+    own step_mdp / any_done (the array conversions and random actions are today's)."""
     from tensordict import TensorDict
     from torchrl.envs import EnvBase
 
@@ -201,6 +207,9 @@ def _validated_torchrl(num_envs: int) -> Any:
 
         def _step_proc_data(self, next_tensordict_out: Any) -> Any:
             return EnvBase._step_proc_data(self, next_tensordict_out)
+
+        _step_mdp = EnvBase._step_mdp  # torchrl's own, as first written
+        any_done = EnvBase.any_done
 
     task_cls, kwargs = registry._swarm_task_class(registry.task_spec(TASK), {})
     return Validated(task_cls, num_envs=num_envs, seed=0, **kwargs)
