@@ -84,13 +84,15 @@ def _after_draw(seed: int, batch: int, det: bool) -> float:
 
 
 @pytest.mark.parametrize(
-    "activation, pi, vf, features",
-    [(torch.nn.ReLU, (16,), (16,), 16), (torch.nn.Tanh, (24, 40), (8,), 20), (torch.nn.ReLU, (), (33,), 9)],
-)
-def test_native_pass_equals_the_eager_one(activation, pi, vf, features):
+    "activation, pi, vf, features, feature_set",
+    [(torch.nn.ReLU, (16,), (16,), 16, "basic"), (torch.nn.Tanh, (24, 40), (8,), 20, "basic"),
+     (torch.nn.ReLU, (), (33,), 9, "basic"), (torch.nn.Tanh, (16,), (16,), 16, "extended")],
+)  # fmt: skip
+def test_native_pass_equals_the_eager_one(activation, pi, vf, features, feature_set):
     """Actions, values and log-probabilities (sampled: the same noise draw; deterministic: the mean),
-    ``predict_values`` and ``_predict``, for several batch sizes incl. odd ones and masked rows."""
-    venv, obs = _obs(num_envs=3, n_agents=7)  # B = 21
+    ``predict_values`` and ``_predict``, for several batch sizes incl. odd ones and masked rows; 3 and
+    7 (``extended``) pair features."""
+    venv, obs = _obs(num_envs=3, n_agents=7, feature_set=feature_set)  # B = 21
     obs["mask"][1, :3] = 0.0
     obs["mask"][4] = 0.0  # no valid neighbour: the mean embedding is 0
     eager, nat = _pair(venv, activation=activation, pi=pi, vf=vf, features=features)

@@ -104,7 +104,7 @@ void pack_rows(std::vector<float>& wt, int64_t outp, const float* w, int64_t out
 }
 
 // The masked mean of relu(b + rows W) over the valid rows of one agent, units [h0, h1) of the concatenated
-// embedding (multiples of EBLOCK). FT > 0: F known at compile time.
+// embedding (multiples of EBLOCK). FT > 0: F known at compile time (FT <= 4: the weights stay in registers).
 template <int FT>
 void embed(const float* __restrict rr, int32_t n, int64_t Fr, const float* __restrict W, const float* __restrict bias,
            int64_t Hc, int64_t h0, int64_t h1, float* __restrict pooled) {
@@ -150,6 +150,10 @@ EmbedFn embed_for(int64_t F) {
     case 2: return embed<2>;
     case 3: return embed<3>;
     case 4: return embed<4>;
+    case 5: return embed<5>;
+    case 6: return embed<6>;
+    case 7: return embed<7>;  // the "extended" pair features
+    case 8: return embed<8>;
     default: return embed<0>;
   }
 }
