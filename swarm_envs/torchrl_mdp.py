@@ -31,6 +31,21 @@ def _plain(td: Any) -> bool:
     return type(td) is TensorDict and not td.is_locked and not td._has_names()
 
 
+def _shallow(td: TensorDict) -> TensorDict:
+    """``td.copy()`` (a new structure over the same tensors) of a plain tree, without tensordict's
+    generic clone machinery."""
+    entries = {}
+    for key, value in td._tensordict.items():
+        if type(value) is TensorDict:
+            if not _plain(value):
+                raise _Fallback
+            value = _shallow(value)
+        elif type(value) is not torch.Tensor and not isinstance(value, torch.nn.Parameter):
+            raise _Fallback
+        entries[key] = value
+    return TensorDict._new_unsafe(entries, batch_size=td.batch_size, device=td.device)
+
+
 def _exclude(tree: dict, td: TensorDict) -> dict[str, Any]:
     """The entries of ``td`` not excluded by ``tree`` (``None`` leaf: drop; sub-tree: recurse); nested
     TensorDicts kept whole are shallow copies, as torchrl's ``_StepMDP._exclude``."""
@@ -41,7 +56,7 @@ def _exclude(tree: dict, td: TensorDict) -> dict[str, Any]:
             if not _plain(value):
                 raise _Fallback
             if sub is _NO:
-                out[key] = value.copy()
+                out[key] = _shallow(value)
             elif sub is not None:
                 kept = _exclude(sub, value)
                 if kept:  # torchrl drops a nested entry left empty
@@ -67,7 +82,7 @@ def _place(tree: dict, src: TensorDict, dst: dict[str, Any]) -> None:
             if not _plain(val):
                 raise _Fallback
             if sub is None:
-                dst[key] = val.copy()
+                dst[key] = _shallow(val)
                 continue
             cur = dst.get(key, None)
             if cur is None:
