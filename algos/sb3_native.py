@@ -75,6 +75,9 @@ class NativeActorCritic:
         self._dims_ptr = self._dims.ctypes.data
         self._fn = kernel()
         self._slots = self._param_slots()
+        missing = [f"{type(m).__name__}.{name}" for m, name in self._slots if m._parameters.get(name) is None]
+        if missing:
+            raise ValueError(f"no native rollout pass for this policy: no parameter {missing[0]} (layers need biases)")
         self._ptrs = _ptr * len(self._slots)
 
     def __getstate__(self) -> dict[str, Any]:  # pickled with the policy: without the ctypes objects
