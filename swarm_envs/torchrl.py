@@ -218,7 +218,13 @@ class SwarmTorchRLEnv(EnvBase):
             action = torch.rand(self._action_low.shape, device=self.device) * self._action_span + self._action_low
         if tensordict is None:
             tensordict = TensorDict(batch_size=self.batch_size, device=self.device)
-        tensordict.set(("agents", "action"), action)
+        agents = tensordict.get("agents", None)
+        if type(agents) is TensorDict and not agents.is_locked and agents.batch_size == self._agent_batch:
+            # made with the spec's shape, dtype and device: tensordict's own unvalidated write (as torchrl's
+            # any_done writes "_reset"), a fifth of ``set``'s cost right after a core step
+            agents._set_str("action", action, validated=True, inplace=False)
+        else:
+            tensordict.set(("agents", "action"), action)
         return tensordict
 
     def _set_seed(self, seed: int | None) -> None:
