@@ -231,6 +231,7 @@ class SwarmActorCriticPolicy(MultiInputActorCriticPolicy):
     compiled_batch: int | None = None
     #: the native rollout pass (:class:`algos.sb3_native.NativeActorCritic`; None: off; :meth:`native_rollouts`)
     native: Any = None
+    _box_obs = False  # every observation key a Box (SB3's preprocessing: .float()); set by native_rollouts
 
     def kernel_unsupported(self) -> str | None:
         """Why :func:`set_actor_critic` cannot compute this policy's forward pass (None: it can)."""
