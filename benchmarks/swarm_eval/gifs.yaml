@@ -35,12 +35,12 @@
   caption: "PursuitGlobal-v0, 10 pursuers (blue) vs the Voronoi evader (red, twice as fast): NN+ (swarm_eval_policies) vs the Voronoi pursuit of Zhou et al."
 - file: pursuit_local.gif
   task: pszoo/PursuitLocal-v0
-  policy: leaderboard/swarm/checkpoints/pursuit_local_nn_plus_plus.pt
+  policy: leaderboard/swarm/checkpoints/pursuit_local_nn_plus_plus_245k.pt
   baseline: voronoi
   seed: 1
   steps: 400
   every: 4
-  caption: "PursuitLocal-v0, 20 pursuers, d_c = 40, d_o = 20: NN++ (swarm_eval_policies) vs Voronoi pursuit (given global information)."
+  caption: "PursuitLocal-v0, 20 pursuers, d_c = 40, d_o = 20: NN++ (swarm_eval_policies, 245 760 env steps) vs Voronoi pursuit (given global information)."
 - file: pursuit_multi.gif
   task: pszoo/PursuitMulti-v0
   policy: leaderboard/swarm/checkpoints/multi_nn_plus_2x.pt
