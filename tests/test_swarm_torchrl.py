@@ -216,6 +216,20 @@ def test_any_done_is_torchrls():
     assert not env.any_done(lazy)
 
 
+def test_transformed_env_keeps_the_fast_paths_compatible():
+    """Under torchrl transforms (their own step_mdp over the transformed specs): specs pass, step
+    counts restart at every time limit, per-agent episode returns have the agent layout."""
+    from torchrl.envs import RewardSum, StepCounter, TransformedEnv
+
+    base = registry.make_torchrl(RDV, num_envs=3, seed=0, n_agents=4, max_steps=5)
+    env = TransformedEnv(base, StepCounter())
+    env.append_transform(RewardSum(in_keys=[("agents", "reward")], out_keys=[("agents", "episode_reward")]))
+    check_env_specs(env, seed=0)
+    td = env.rollout(12, break_when_any_done=False)
+    assert td["next", "step_count"][0].squeeze(-1).tolist() == [1, 2, 3, 4, 5] * 2 + [1, 2]
+    assert td["next", "agents", "episode_reward"].shape == (3, 12, 4, 1)
+
+
 def test_rand_action_is_uniform_in_the_box_and_seeded():
     env = registry.make_torchrl(RDV, num_envs=4, seed=0, n_agents=5)
     torch.manual_seed(3)
