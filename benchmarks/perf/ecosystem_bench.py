@@ -31,12 +31,15 @@ swarm learners set it themselves), baseline and candidates alike; ``--no-heap`` 
 
 Measured on the 2 shared cores (CPU time; T = 64 steps):
 
-* (a) ``set`` model, E = 32, 2026-12-17 21:55 UTC (load 2.2, 9 blocks): PPO rollout **0.59** with
-  ``compile="native"`` (met), 0.40 with ``compile=True``, 0.30 eager, stock SB3 0.25 (façade alone
-  1.02). The network is ~10 M multiply-adds per step at E = 32 (the two 64-feature mean embeddings
-  of 19 neighbours: 4.7 M; the two 67 -> 64 hidden layers: 5.5 M); the C++ kernel runs it in ~0.33 ms
+* (a) ``set`` model, E = 32, 2026-12-17 21:55 UTC (load 2.2) / 22:25 UTC (load 3.7), 9 blocks: PPO
+  rollout **0.59 / 0.56** with ``compile="native"`` (met), 0.40 / 0.40 with ``compile=True``,
+  0.30 / 0.31 eager, stock SB3 0.25 / 0.26 (façade alone 1.02 / 0.95); E = 8 and 128: 0.55 native.
+  Per rollout step (native; rows with a free policy / VecNormalize, round robin): env ~1.0 raw-env
+  steps, policy ~0.36, VecNormalize ~0.1 (numpy's: ~0.3-0.5), SB3's loop + buffer ~0.15. The
+  network is ~10 M multiply-adds per step at E = 32 (the two 64-feature mean embeddings of 19
+  neighbours: 4.7 M; the two 67 -> 64 hidden layers: 5.5 M); the C++ kernel runs it in ~0.33 ms
   (~30 G multiply-adds/s on one AVX2 core); the whole forward pass 0.41 ms vs 0.61 ms compiled and
-  1.2 ms eager (min of 200 interleaved calls, 22:05 UTC, load 2.5). Earlier runs
+  1.2 ms eager (min of 200 interleaved calls, 22:02 UTC, load 2.5). Earlier runs
   (18:57-19:10 UTC, load 5-8): 0.29-0.30 eager, 0.38-0.40 compiled, stock 0.25-0.28; ``concat``
   model: **0.56** (stock 0.50).
 * (b) 2026-12-17 22:06 / 22:20 UTC (load 2.6-2.8 / 1.0-2.6, 11 blocks): rollout E = 8 **0.70 /
