@@ -14,7 +14,8 @@ swarm learners set it themselves), baseline and candidates alike; ``--no-heap`` 
   sub-envs), vs the raw env's agent-steps/s; ``ppo_native``: the same with ``compile="native"`` (the
   hand-written C++ rollout pass of ``algos.sb3_native`` and the C++ VecNormalize statistics;
   ``--no-native`` skips it); ``ppo_compiled``: with ``compile=True`` (torch.compile; ``--no-compile``
-  skips it); both ``set`` model only. Target: >= 0.5. Also reported: ``ppo_stock``, the same
+  skips it); both ``set`` model only; ``--components``: where the native rollout's time goes
+  (:func:`components_sb3`). Target: >= 0.5. Also reported: ``ppo_stock``, the same
   PPO on SB3's stock classes (``PPO``, ``MultiInputPolicy`` / ``MlpPolicy``, ``VecNormalize``: the
   "before"), and the façade alone (random actions through ``VecEnv.step``).
 * **(b) torchrl env** — env-steps/s of ``SwarmTorchRLEnv.rollout(T, break_when_any_done=False)``
@@ -193,6 +194,59 @@ def bench_sb3(
     raw = _raw_stepper(num_envs, steps, **task_kw)
     cands = {"ppo_rollout": rollout, **out, "ppo_stock": stock, "facade": facade_steps}
     return {name: _interleaved(raw, fn, blocks) for name, fn in cands.items()}
+
+
+def components_sb3(num_envs: int, steps: int, blocks: int, **task_kw: Any) -> dict[str, float]:
+    """Where the ``compile="native"`` rollout's CPU time goes: the rollout per step in raw-env steps
+    (median over ``blocks`` round-robin blocks, each variant right after its own raw run) as it is,
+    with the numpy VecNormalize, with a free policy (``forward`` / ``predict_values`` return one
+    precomputed result), with a free VecNormalize (the façade's observations pass through), with
+    both free, and the façade alone; differences between rows are the pieces' costs."""
+    import torch
+    from stable_baselines3.common.utils import obs_as_tensor
+
+    torch.set_num_threads(1)
+
+    def variant(free_policy: bool = False, free_norm: bool = False, numpy_norm: bool = False) -> Callable[[], None]:
+        learner = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps, compile="native")
+        venv, n = learner._wrap(registry.make_vec(TASK, num_envs=num_envs, seed=0, **task_kw))
+        learner._build(venv, n)
+        model, norm = learner.model, learner.vec_norm
+        if numpy_norm:
+            norm.native = None
+        roll = _rollout_of(model, steps)
+        roll()
+        if free_policy:
+            with torch.inference_mode():
+                out = model.policy(obs_as_tensor(model._last_obs, "cpu"))
+            model.policy.forward = lambda obs, deterministic=False: out
+            model.policy.predict_values = lambda obs: out[1]
+        if free_norm:
+            norm.normalize_obs = lambda obs: obs
+            norm.step_wait = norm.venv.step_wait
+        return roll
+
+    facade = registry.make_sb3_vec(TASK, num_envs=num_envs, seed=0, **task_kw)
+    facade.reset()
+    rng = np.random.default_rng(0)
+
+    def facade_steps() -> None:
+        for _ in range(steps):
+            facade.step(rng.uniform(-1.0, 1.0, (facade.num_envs, 2)))
+
+    cands = {"native": variant(), "numpy VecNormalize": variant(numpy_norm=True),
+             "free policy": variant(free_policy=True), "free VecNormalize": variant(free_norm=True),
+             "free both": variant(free_policy=True, free_norm=True), "facade": facade_steps}  # fmt: skip
+    raw = _raw_stepper(num_envs, steps, **task_kw)
+    for _ in range(2):
+        for fn in (raw, *cands.values()):
+            fn()
+    rows: dict[str, list[float]] = {name: [] for name in cands}
+    for _ in range(blocks):
+        for name, fn in cands.items():
+            base, cand = _timed(raw)[1], _timed(fn)[1]
+            rows[name].append(cand / base)
+    return {name: float(np.median(v)) for name, v in rows.items()}
 
 
 def _validated_torchrl(num_envs: int) -> Any:
@@ -390,6 +444,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--profile", type=int, default=0, metavar="R", help="(b) also: where R rollouts' time goes")
     p.add_argument("--no-compile", action="store_true", help="(a) without the compiled rollout pass (compile=True)")
     p.add_argument("--no-native", action="store_true", help="(a) without the native rollout pass (compile='native')")
+    p.add_argument("--components", action="store_true", help="(a) also: where the native rollout's time goes")
     a = p.parse_args(argv)
     if not a.no_heap or a.only != "b":  # (a): the SB3 swarm learners set it themselves
         from algos.allocator import keep_buffers_in_heap
@@ -405,6 +460,9 @@ def main(argv: list[str] | None = None) -> int:
         for name, v in r.items():
             print(f"(a) SB3 {name:12s} E={a.sb3_envs:3d}: {v['cpu']:.2f} of the raw env's agent-steps/s "
                   f"(wall {v['wall']:.2f}); target {TARGETS['a']} for ppo_*")  # fmt: skip
+        if a.components and a.obs_model == "set":
+            for name, cost in components_sb3(a.sb3_envs, a.steps, a.blocks, obs_model=a.obs_model).items():
+                print(f"(a) components E={a.sb3_envs:3d} {name:18s} {cost:.3f} raw-env steps per step")
     if a.only in (None, "b"):
         for name, v in bench_torchrl(a.torchrl_envs, a.steps, a.blocks).items():  # bound / floor: see _torchrl_bounds
             print(f"(b) torchrl {name:12s} E={a.torchrl_envs:3d}: {v['cpu']:.2f} of the raw env's env-steps/s "
