@@ -34,9 +34,10 @@ Measured on the 2 shared cores (CPU time; T = 64 steps):
 
 * (a) ``set`` model, E = 32, 2026-12-17 21:55 UTC (load 2.2) / 22:25 UTC (load 3.7), 9 blocks: PPO
   rollout **0.59 / 0.56** with ``compile="native"`` (met), 0.40 / 0.40 with ``compile=True``,
-  0.30 / 0.31 eager, stock SB3 0.25 / 0.26 (façade alone 1.02 / 0.95); E = 8 and 128: 0.55 native.
-  Per rollout step (native; rows with a free policy / VecNormalize, round robin): env ~1.0 raw-env
-  steps, policy ~0.36, VecNormalize ~0.1 (numpy's: ~0.3-0.5), SB3's loop + buffer ~0.15. The
+  0.30 / 0.31 eager, stock SB3 0.25 / 0.26 (façade alone 1.02 / 0.95); 22:27 UTC (load 3.9): 0.59
+  native; E = 8 and 128: 0.55 native. Per rollout step (native, ``--components``, 22:27 UTC): 1.77
+  raw-env steps = env 1.05 + policy 0.36 + VecNormalize 0.16-0.18 (numpy's: 0.38) + SB3's loop and
+  buffer 0.20. The
   network is ~10 M multiply-adds per step at E = 32 (the two 64-feature mean embeddings of 19
   neighbours: 4.7 M; the two 67 -> 64 hidden layers: 5.5 M); the C++ kernel runs it in ~0.33 ms
   (~30 G multiply-adds/s on one AVX2 core); the whole forward pass 0.41 ms vs 0.61 ms compiled and
