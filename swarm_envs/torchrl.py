@@ -83,6 +83,8 @@ class SwarmTorchRLEnv(EnvBase):
         self._pending_seed = seed
         self._agent_batch = torch.Size([task.num_envs, task.n_agents])
         self._on_cpu = self.device.type == "cpu"
+        # fresh arrays of the right dtype -> tensors on the env's device (shared on CPU, no copy)
+        self._wrap = torch.from_numpy if self._on_cpu else self._from_numpy_to_device
         self._make_specs()
 
     # ------------------------------------------------------------------ specs
@@ -130,8 +132,10 @@ class SwarmTorchRLEnv(EnvBase):
         arr = x if x.dtype == dtype else x.astype(dtype)
         if not arr.flags.writeable:  # read-only views (broadcasts): torch needs writable memory
             arr = arr.copy()
-        t = torch.from_numpy(arr)
-        return t if self._on_cpu else t.to(self.device)
+        return self._wrap(arr)
+
+    def _from_numpy_to_device(self, arr: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(arr).to(self.device)
 
     def _agents_entries(self, obs: Any, alive: np.ndarray) -> dict[str, Any]:
         """``observation`` (a tensor, or a TensorDict for the ``set`` model) and ``alive`` of the agents."""
@@ -141,7 +145,7 @@ class SwarmTorchRLEnv(EnvBase):
             )
         else:
             ob = self._tensor(obs)
-        return {"observation": ob, "alive": self._tensor(alive[..., None], np.bool_)}
+        return {"observation": ob, "alive": self._wrap(alive[..., None])}  # the core's fresh bool copy
 
     def _agents_td(self, obs: Any, alive: np.ndarray, **extra: torch.Tensor) -> TensorDict:
         """The ``agents`` TensorDict ``(E, N)``. Built without per-entry validation (``_new_unsafe``):
@@ -170,11 +174,9 @@ class SwarmTorchRLEnv(EnvBase):
         a = action.detach() if action.requires_grad else action
         # the core converts to float64 itself (validate_actions), the same values as converting here
         obs, rew, term, trunc, info = self.task.step(a.numpy() if self._on_cpu else a.cpu().numpy())
-        t, tr = term[:, :1], trunc[:, :1]  # a copy's agents end together
-        flags = {"done": t | tr, "terminated": t.copy(), "truncated": tr & ~t}
-        agents = self._agents_td(obs, info["alive"], reward=self._tensor(rew[..., None]))
-        out: dict[str, Any] = {"agents": agents}
-        out.update((k, self._tensor(v, np.bool_)) for k, v in flags.items())
+        t, tr, wrap = term[:, :1], trunc[:, :1], self._wrap  # a copy's agents end together
+        agents = self._agents_td(obs, info["alive"], reward=wrap(rew.astype(np.float32)[..., None]))
+        out = {"agents": agents, "done": wrap(t | tr), "terminated": wrap(t.copy()), "truncated": wrap(tr & ~t)}
         return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
 
     def _step_proc_data(self, next_tensordict_out: TensorDictBase) -> TensorDictBase:

@@ -34,6 +34,11 @@ def _plain(td: Any) -> bool:
 def _shallow(td: TensorDict) -> TensorDict:
     """``td.copy()`` (a new structure over the same tensors) of a plain tree, without tensordict's
     generic clone machinery."""
+    return TensorDict._new_unsafe(_entries_of(td), batch_size=td.batch_size, device=td.device)
+
+
+def _entries_of(td: TensorDict) -> dict[str, Any]:
+    """A new entry dict of ``td``: its tensors, shallow copies of its nested levels."""
     entries = {}
     for key, value in td._tensordict.items():
         if type(value) is TensorDict:
@@ -43,22 +48,34 @@ def _shallow(td: TensorDict) -> TensorDict:
         elif type(value) is not torch.Tensor and not isinstance(value, torch.nn.Parameter):
             raise _Fallback
         entries[key] = value
-    return TensorDict._new_unsafe(entries, batch_size=td.batch_size, device=td.device)
+    return entries
 
 
-def _exclude(tree: dict, td: TensorDict) -> dict[str, Any]:
+class _Borrowed:
+    """A nested TensorDict of the input kept whole where ``"next"`` has the same nested entry: the
+    merge in :func:`_place` builds its new structure (no shallow copy made and dropped first)."""
+
+    __slots__ = ("td",)
+
+    def __init__(self, td: TensorDict) -> None:
+        self.td = td
+
+
+def _exclude(tree: dict, td: TensorDict, merge: dict | None) -> dict[str, Any]:
     """The entries of ``td`` not excluded by ``tree`` (``None`` leaf: drop; sub-tree: recurse); nested
-    TensorDicts kept whole are shallow copies, as torchrl's ``_StepMDP._exclude``."""
+    TensorDicts kept whole are shallow copies, as torchrl's ``_StepMDP._exclude`` (or
+    :class:`_Borrowed` where ``merge``, the next-tree at this level, merges into them)."""
     out: dict[str, Any] = {}
     for key, value in td._tensordict.items():
         sub = tree.get(key, _NO)
         if type(value) is TensorDict:
             if not _plain(value):
                 raise _Fallback
+            into = merge.get(key) if merge is not None else None
             if sub is _NO:
-                out[key] = _shallow(value)
+                out[key] = _Borrowed(value) if type(into) is dict else _shallow(value)
             elif sub is not None:
-                kept = _exclude(sub, value)
+                kept = _exclude(sub, value, into if type(into) is dict else None)
                 if kept:  # torchrl drops a nested entry left empty
                     out[key] = TensorDict._new_unsafe(kept, batch_size=value.batch_size, device=value.device)
         elif type(value) is not torch.Tensor and not isinstance(value, torch.nn.Parameter):
@@ -85,7 +102,13 @@ def _place(tree: dict, src: TensorDict, dst: dict[str, Any]) -> None:
                 dst[key] = _shallow(val)
                 continue
             cur = dst.get(key, None)
-            if cur is None:
+            if type(cur) is _Borrowed:
+                cur = cur.td
+                if cur.batch_size == val.batch_size:
+                    merged, device = _entries_of(cur), cur.device
+                else:
+                    merged, device = {}, val.device
+            elif cur is None:
                 merged, device = {}, val.device
             elif not _plain(cur):
                 raise _Fallback
@@ -119,7 +142,7 @@ class FastStepMDP:
         if not _plain(nxt):
             return self.generic(tensordict)
         try:
-            root = _exclude(self._exclude_tree, tensordict)
+            root = _exclude(self._exclude_tree, tensordict, self._next_tree)
             _place(self._next_tree, nxt, root)
         except _Fallback:
             return self.generic(tensordict)
