@@ -44,15 +44,16 @@ Measured on the 2 shared cores (CPU time; T = 64 steps):
   1.2 ms eager (min of 200 interleaved calls, 22:02 UTC, load 2.5). Earlier runs
   (18:57-19:10 UTC, load 5-8): 0.29-0.30 eager, 0.38-0.40 compiled, stock 0.25-0.28; ``concat``
   model: **0.56** (stock 0.50).
-* (b) 2026-12-17 22:06 / 22:20 UTC (load 2.6-2.8 / 1.0-2.6, 11 blocks): rollout E = 8 **0.70 /
-  0.67**, E = 32 **0.78 / 0.77**, E = 64 **0.82 / 0.81**, E = 128 **0.87 / 0.88** (target met at
-  E >= 64). E = 32, same runs: ``generic_mdp`` 0.69 / 0.75, ``rollout_v0`` 0.64 / 0.66,
-  ``step_loop`` 0.87 / 0.85, ``bound`` 0.80 / 0.81, ``floor`` 0.84 / 0.83. ``--profile 20`` at
-  E = 32 (22:09 UTC), per env step in raw-env steps: core step 0.99, stack 0.115, ``_step``'s
-  TensorDicts 0.074, ``rand_action`` 0.036, ``step_mdp`` 0.026, ``EnvBase.step`` around ``_step``
-  0.026, loop 0.025, ``maybe_reset`` 0.019, reset 0.017: torchrl's own ~0.19 plus the env's ~0.15
-  exceed the 0.25 that 0.8 allows (the env's four were ~0.31 at the session's start; that env, same
-  runs 22:05 / 22:21 UTC: 0.68 / 0.71 at E = 32 against 0.74 / 0.78 now).
+* (b) final code, 2026-12-17 22:28 / 22:37-22:40 UTC (load 4.3-4.6 / 1.2-2.1, 11 blocks): rollout
+  E = 8 **0.70 / 0.67**, E = 32 **0.80 / 0.78** (two more runs: 0.77, 0.78), E = 64 **0.83**,
+  E = 128 **0.86 / 0.88** (met at E >= 64; at the edge at E = 32). E = 32, same runs:
+  ``generic_mdp`` 0.75 / 0.73, ``rollout_v0`` 0.67 / 0.63, ``step_loop`` 0.88 / 0.84, ``bound``
+  0.81 / 0.81, ``floor`` 0.84 / 0.83. ``--profile 20`` at E = 32 (22:39 UTC), per env step in
+  raw-env steps: core step 1.00, stack 0.124, ``_step``'s TensorDicts 0.069, ``rand_action``
+  0.035, ``step_mdp`` 0.028, ``EnvBase.step`` around ``_step`` 0.025, loop 0.026, ``maybe_reset``
+  0.019, reset 0.019: torchrl's own ~0.19 plus the env's ~0.15 against the 0.25 that 0.8 allows
+  (the env's four were ~0.31 at the session's start; that env in the same run, 22:40 UTC: 0.71 at
+  E = 32 against 0.78 now; E = 8 0.63 / 0.69, E = 128 0.82 / 0.86).
 
 Run::
 
