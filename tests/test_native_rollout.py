@@ -6,6 +6,7 @@ learner with it trains as the eager one."""
 from __future__ import annotations
 
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -307,3 +308,25 @@ def test_bad_values_and_unsupported_policies_are_named(monkeypatch, tmp_path):
     venv, n = learner._wrap(registry.make_vec(SWARM, num_envs=2, seed=0, n_agents=3))
     with pytest.raises(native.NativeBuildError, match=r"no C\+\+ compiler found on PATH \(tried g\+\+"):
         learner._build(venv, n)
+
+
+def test_shared_headers_are_on_the_include_path_and_in_the_build_key(monkeypatch, tmp_path):
+    """Both native layers include algos/native/vec8.h: a source using it builds, and an edited header changes
+    the build key (a stale library is never loaded after a header change)."""
+    require_cxx()
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "inc.h").write_text("inline int answer() { return 41; }\n")
+    (src / "uses.cpp").write_text('#include "inc.h"\n#include "vec8.h"\nextern "C" int f() '
+                                  "{ return answer() + pszoo_vec8::LANES / 8; }\n")  # fmt: skip
+    monkeypatch.setattr(native, "SOURCE_DIR", src)
+    monkeypatch.setattr(native, "_LOADED", {})
+    monkeypatch.setenv("PSZOO_NATIVE_CACHE", str(tmp_path / "cache"))
+    with pytest.raises(native.NativeBuildError, match="vec8.h"):  # the include path is SOURCE_DIR
+        native.load("uses")
+    (src / "vec8.h").write_text((Path(native.__file__).resolve().parent / "vec8.h").read_text())
+    assert native.load("uses").f() == 42
+    cxx = native.compiler()
+    key = native._build_key(b"x", cxx)
+    (src / "inc.h").write_text("inline int answer() { return 40; }\n")
+    assert native._build_key(b"x", cxx) != key

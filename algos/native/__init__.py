@@ -2,8 +2,9 @@
 
 :func:`build` compiles one C++ source into a shared library with ``g++`` (or ``$CXX``, ``c++``,
 ``clang++``: the first found) at ``-O3`` for the host's vector ISA (``-march=native``), caches it under
-``$PSZOO_NATIVE_CACHE`` (default ``~/.cache/pszoo/native``) keyed by the SHA-256 of the source, the
-compiler's version, the flags and the CPU's feature flags, and returns the loaded
+``$PSZOO_NATIVE_CACHE`` (default ``~/.cache/pszoo/native``) keyed by the SHA-256 of the source and of the
+shared headers of this folder (``vec8.h``, on the include path of every build), the compiler's version, the
+flags and the CPU's feature flags, and returns the loaded
 :class:`ctypes.CDLL`. No Python build dependency (ninja, pybind11) is needed, only the compiler that
 ``.ci/sysdeps.sh`` installs. A missing compiler or a failed build raises :class:`NativeBuildError`
 naming the compiler, the command and its output. :func:`load` builds (once per process) a source of
@@ -67,12 +68,19 @@ def _cpu_flags() -> str:
     return platform.processor()
 
 
+def _headers() -> list[Path]:
+    """The shared headers every build may include (``algos/native/*.h``, on the include path)."""
+    return sorted(SOURCE_DIR.glob("*.h"))
+
+
 def _build_key(source: bytes, cxx: str) -> str:
     try:
         version = subprocess.run([cxx, "--version"], capture_output=True, text=True, timeout=60).stdout
     except (OSError, subprocess.SubprocessError) as exc:
         raise NativeBuildError(f"C++ compiler {cxx} does not run: {exc}") from None
     h = hashlib.sha256(source)
+    for header in _headers():  # an edited shared header rebuilds every kernel
+        h.update(b"\0" + header.name.encode() + b"\0" + header.read_bytes())
     for part in (cxx, version, " ".join(FLAGS), platform.machine(), _cpu_flags()):
         h.update(b"\0" + part.encode())
     return h.hexdigest()[:20]
@@ -91,7 +99,7 @@ def build(src: Path) -> ctypes.CDLL:
         out.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)  # concurrent builders each write their own
         os.close(fd)
-        cmd = [cxx, *FLAGS, str(src), "-o", tmp]
+        cmd = [cxx, *FLAGS, f"-I{SOURCE_DIR}", str(src), "-o", tmp]
         try:
             res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
         except (OSError, subprocess.SubprocessError) as exc:

@@ -17,26 +17,15 @@
 #include <cstring>
 #include <vector>
 
+#include "vec8.h"
+
 namespace {
 
-typedef float v8 __attribute__((vector_size(32)));
-typedef int32_t v8i __attribute__((vector_size(32)));
-constexpr int LANES = 8;
+using namespace pszoo_vec8;
 constexpr int EBLOCK = 2 * LANES;  // embedding units per inner loop
 constexpr int MBLOCK = 2 * LANES;  // MLP output units per pass
 constexpr int TILE = 6;            // agents per MLP pass (6 x 2 accumulators: all chains independent)
 
-inline v8 vset(float a) { return v8{a, a, a, a, a, a, a, a}; }
-inline v8 vload(const float* p) { v8 r; std::memcpy(&r, p, sizeof r); return r; }
-inline void vstore(float* p, v8 v) { std::memcpy(p, &v, sizeof v); }
-// max(a, b) with x86's rule: b when either is NaN — vmax(0, z) is a ReLU that propagates NaN (as torch's does).
-inline v8 vmax(v8 a, v8 b) {
-#if defined(__AVX__)
-  return __builtin_ia32_maxps256(a, b);
-#else
-  return a > b ? a : b;
-#endif
-}
 inline v8 vselect(v8i m, v8 a, v8 b) { return (v8)((m & (v8i)a) | (~m & (v8i)b)); }
 
 // exp(x) for x <= 0 (x < -87 gives exp(-87)): x = n ln2 + r, |r| <= ln2 / 2, degree-7 Taylor polynomial of e^r

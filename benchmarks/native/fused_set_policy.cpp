@@ -22,22 +22,12 @@
 #include <cstring>
 #include <vector>
 
+#include "vec8.h"  // algos/native/vec8.h
+
 namespace {
 
-typedef float v8 __attribute__((vector_size(32)));
-constexpr int LANES = 8;
+using namespace pszoo_vec8;
 constexpr int BLOCK = 2 * LANES;  // hidden units per inner loop (two vectors)
-
-inline v8 vset(float a) { return v8{a, a, a, a, a, a, a, a}; }
-inline v8 vload(const float* p) { v8 r; std::memcpy(&r, p, sizeof r); return r; }
-inline void vstore(float* p, v8 v) { std::memcpy(p, &v, sizeof v); }
-inline v8 vmax(v8 a, v8 b) {
-#if defined(__AVX__)
-  return __builtin_ia32_maxps256(a, b);
-#else
-  return a > b ? a : b;
-#endif
-}
 
 struct Pair {
   float dn, ux, uy;
