@@ -109,6 +109,19 @@ def _raw_stepper(num_envs: int, steps: int, seed: int = 0, **task_kw: Any) -> Ca
     return run
 
 
+def _facade_stepper(num_envs: int, steps: int, **task_kw: Any) -> Callable[[], None]:
+    """``steps`` uniform random steps of the SB3 VecEnv façade (E·N sub-envs), without VecNormalize."""
+    facade = registry.make_sb3_vec(TASK, num_envs=num_envs, seed=0, **task_kw)
+    facade.reset()
+    rng = np.random.default_rng(0)
+
+    def run() -> None:
+        for _ in range(steps):
+            facade.step(rng.uniform(-1.0, 1.0, (facade.num_envs, 2)))
+
+    return run
+
+
 def _interleaved(base: Callable[[], None], cand: Callable[[], None], blocks: int) -> dict[str, float]:
     """Median per-block ratios (candidate / baseline rate, CPU and wall) after one warm-up of each."""
     base(), cand()
@@ -185,14 +198,7 @@ def bench_sb3(
     twin = registry.make_learner("sb3_ppo", seed=0, num_envs=num_envs, horizon=steps)
     stock = _rollout_of(_stock_ppo(twin, num_envs, **task_kw), steps)
 
-    facade = registry.make_sb3_vec(TASK, num_envs=num_envs, seed=0, **task_kw)
-    facade.reset()
-    rng = np.random.default_rng(0)
-
-    def facade_steps() -> None:
-        for _ in range(steps):
-            facade.step(rng.uniform(-1.0, 1.0, (facade.num_envs, 2)))
-
+    facade_steps = _facade_stepper(num_envs, steps, **task_kw)
     raw = _raw_stepper(num_envs, steps, **task_kw)
     cands = {"ppo_rollout": rollout, **out, "ppo_stock": stock, "facade": facade_steps}
     return {name: _interleaved(raw, fn, blocks) for name, fn in cands.items()}
@@ -228,14 +234,7 @@ def components_sb3(num_envs: int, steps: int, blocks: int, **task_kw: Any) -> di
             norm.step_wait = norm.venv.step_wait
         return roll
 
-    facade = registry.make_sb3_vec(TASK, num_envs=num_envs, seed=0, **task_kw)
-    facade.reset()
-    rng = np.random.default_rng(0)
-
-    def facade_steps() -> None:
-        for _ in range(steps):
-            facade.step(rng.uniform(-1.0, 1.0, (facade.num_envs, 2)))
-
+    facade_steps = _facade_stepper(num_envs, steps, **task_kw)
     cands = {"native": variant(), "numpy VecNormalize": variant(numpy_norm=True),
              "free policy": variant(free_policy=True), "free VecNormalize": variant(free_norm=True),
              "free both": variant(free_policy=True, free_norm=True), "facade": facade_steps}  # fmt: skip
