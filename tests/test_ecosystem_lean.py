@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from system_deps import require_module
+from vec_steps import assert_trains_alike, step_alike
 
 require_module("sb3_contrib", "sb3")
 torch = require_module("torch", "torch")
@@ -96,20 +97,9 @@ def test_swarm_vec_normalize_matches_vec_normalize(obs_model):
         lean, stock = SwarmVecNormalize(a, norm_obs_keys=keys), VecNormalize(b, norm_obs_keys=keys)
     else:
         lean, stock = SwarmVecNormalize(a, a.mask_columns), MaskedVecNormalize(b, b.mask_columns)
-    o1, o2 = lean.reset(), stock.reset()
-    rng = np.random.default_rng(0)
-    for t in range(12):  # past two episode ends (max_steps 5): terminal observations normalised too
-        act = rng.uniform(-1, 1, (a.num_envs, 2))
-        o1, r1, d1, i1 = lean.step(act)
-        o2, r2, d2, i2 = stock.step(act)
-        np.testing.assert_array_equal(d1, d2)
-        np.testing.assert_allclose(r1, r2, rtol=1e-6, atol=1e-7)
-        pairs = [(o1, o2)] + [(x["terminal_observation"], y["terminal_observation"]) for x, y in zip(i1, i2) if x]
-        for x, y in pairs:
-            for k in x if isinstance(x, dict) else [None]:
-                xa, ya = (x[k], y[k]) if k else (x, y)
-                assert xa.dtype == np.float32
-                np.testing.assert_allclose(xa, ya, rtol=1e-5, atol=1e-5, err_msg=f"step {t} key {k}")
+    lean.reset(), stock.reset()
+    steps = list(step_alike(lean, stock, 12, rtol=1e-5, atol=1e-5))  # past two episode ends (max_steps 5)
+    o1 = steps[-1][2]
     rms1 = lean.obs_rms if obs_model == "concat" else lean.obs_rms["neighbors"]
     rms2 = stock.obs_rms if obs_model == "concat" else stock.obs_rms["neighbors"]
     np.testing.assert_allclose(rms1.mean, rms2.mean, rtol=1e-6, atol=1e-8)  # SB3 sums float32 in float32
@@ -312,10 +302,4 @@ def test_compiled_learner_trains_as_the_eager_one():
         assert (learner.model.policy.compiled_batch == 6) is bool(hyper)  # no silent eager fallback
         return out, learner
 
-    (eager, le), (comp, lc) = rows(), rows(compile=True)
-    assert len(eager) == len(comp) >= 2
-    for a, b in zip(eager, comp, strict=True):
-        assert a["evaluations"] == b["evaluations"]
-        np.testing.assert_allclose(a["mean_return"], b["mean_return"], rtol=1e-4, atol=1e-4)
-    for p, q in zip(le.model.policy.parameters(), lc.model.policy.parameters(), strict=True):
-        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-4)
+    assert_trains_alike(rows(), rows(compile=True), tol=1e-4)

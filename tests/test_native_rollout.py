@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from system_deps import require_cxx, require_module
+from vec_steps import assert_trains_alike, step_alike
 
 require_module("sb3_contrib", "sb3")
 torch = require_module("torch", "torch")
@@ -218,19 +219,7 @@ def test_native_vec_normalize_keeps_the_statistics(obs_model):
     nat.reset(), ref.reset()
     if stock is not None:
         stock.reset()
-    rng = np.random.default_rng(0)
-    for t in range(12):
-        act = rng.uniform(-1, 1, (envs[0].num_envs, 2))
-        o1, r1, d1, i1 = nat.step(act)
-        o2, r2, d2, i2 = ref.step(act)
-        np.testing.assert_array_equal(d1, d2)
-        np.testing.assert_allclose(r1, r2, rtol=1e-6, atol=1e-7)
-        pairs = [(o1, o2)] + [(x["terminal_observation"], y["terminal_observation"]) for x, y in zip(i1, i2) if x]
-        for x, y in pairs:
-            for k in x if isinstance(x, dict) else [None]:
-                xa, ya = (x[k], y[k]) if k else (x, y)
-                assert xa.dtype == np.float32 and xa.shape == ya.shape
-                np.testing.assert_allclose(xa, ya, rtol=2e-7, atol=1e-6, err_msg=f"step {t} key {k}")
+    for t, act, o1 in step_alike(nat, ref, 12, rtol=2e-7, atol=1e-6):
         if stock is not None:
             o3 = stock.step(act)[0]
             for k in o3:
@@ -273,13 +262,7 @@ def test_native_learner_trains_as_the_eager_one(name):
             assert (learner.vec_norm.native is not None) is bool(hyper)
         return out, learner
 
-    (eager, le), (nat, ln) = rows(), rows(compile="native")
-    assert len(eager) == len(nat) >= 2
-    for a, b in zip(eager, nat, strict=True):
-        assert a["evaluations"] == b["evaluations"]
-        np.testing.assert_allclose(a["mean_return"], b["mean_return"], rtol=1e-4, atol=1e-4)
-    for p, q in zip(le.model.policy.parameters(), ln.model.policy.parameters(), strict=True):
-        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-4)
+    assert_trains_alike(rows(), rows(compile="native"), tol=1e-4)
 
 
 def test_bad_values_and_unsupported_policies_are_named(monkeypatch, tmp_path):
