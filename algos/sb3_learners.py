@@ -151,15 +151,14 @@ class SwarmVecNormalize(MaskedVecNormalize):
         return self._normalize_obs(obs, self.obs_rms)
 
     def _normalize_obs(self, obs: np.ndarray, obs_rms: Any, update: bool = False) -> np.ndarray:
-        if obs.dtype != np.float32:
-            if update:
-                _update_moments(obs_rms, obs)
-            return super()._normalize_obs(obs, obs_rms).astype(np.float32)
-        if self.native is not None:
+        """``obs`` normalised with ``obs_rms``, after updating ``obs_rms`` with the batch when ``update``."""
+        if self.native is not None and obs.dtype == np.float32:  # the update and the normalisation in C++
             keep = self._keep_mask if obs_rms is self.obs_rms else None
             return self.native.normalize(obs, obs_rms, self.epsilon, self.clip_obs, keep, update)
         if update:
             _update_moments(obs_rms, obs)
+        if obs.dtype != np.float32:
+            return super()._normalize_obs(obs, obs_rms).astype(np.float32)
         mean = obs_rms.mean.astype(np.float32)
         inv_std = (1.0 / np.sqrt(obs_rms.var + self.epsilon)).astype(np.float32)
         out = np.subtract(obs, mean)
