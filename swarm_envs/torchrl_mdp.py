@@ -102,20 +102,16 @@ def _place(tree: dict, src: TensorDict, dst: dict[str, Any]) -> None:
                 dst[key] = _shallow(val)
                 continue
             cur = dst.get(key, None)
-            if type(cur) is _Borrowed:
+            borrowed = type(cur) is _Borrowed
+            if borrowed:
                 cur = cur.td
-                if cur.batch_size == val.batch_size:
-                    merged, device = _entries_of(cur), cur.device
-                else:
-                    merged, device = {}, val.device
-            elif cur is None:
-                merged, device = {}, val.device
-            elif not _plain(cur):
+            elif cur is not None and not _plain(cur):
                 raise _Fallback
-            elif cur.batch_size == val.batch_size:
-                merged, device = dict(cur._tensordict), cur.device  # cur: this call's own copy
-            else:
+            if cur is None or cur.batch_size != val.batch_size:
                 merged, device = {}, val.device
+            else:  # a borrowed level is the input's (its nested levels copied); else this call's own copy
+                merged = _entries_of(cur) if borrowed else dict(cur._tensordict)
+                device = cur.device
             _place(sub, val, merged)
             dst[key] = TensorDict._new_unsafe(merged, batch_size=val.batch_size, device=device)
         elif sub is not None or type(val) is not torch.Tensor:
