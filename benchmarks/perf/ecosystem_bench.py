@@ -96,13 +96,19 @@ def _timed(fn: Callable[[], object]) -> tuple[float, float]:
     return time.perf_counter() - w, time.process_time() - c
 
 
-def _raw_stepper(num_envs: int, steps: int, seed: int = 0, **task_kw: Any) -> Callable[[], None]:
+def _raw_stepper(
+    num_envs: int, steps: int, seed: int = 0, from_reset: bool = False, **task_kw: Any
+) -> Callable[[], None]:
+    """``steps`` uniform random steps of the raw batched env; ``from_reset``: each call starts with a
+    full reset ((b)'s baseline: a torchrl rollout starts from a reset too, which costs about one step)."""
     env = registry.make_vec(TASK, num_envs=num_envs, seed=seed, **task_kw)
     env.reset()
     rng = np.random.default_rng(seed)
     shape = env.action_space.shape
 
     def run() -> None:
+        if from_reset:
+            env.reset()
         for _ in range(steps):
             env.step(rng.uniform(-1.0, 1.0, shape))
 
@@ -293,22 +299,6 @@ def _generic_mdp_torchrl(num_envs: int) -> Any:
     return GenericMDP(task_cls, num_envs=num_envs, seed=0, **kwargs)
 
 
-def _raw_rollout(num_envs: int, steps: int) -> Callable[[], None]:
-    """(b)'s baseline: a reset, then ``steps`` random-action steps of the raw env (a torchrl rollout
-    starts from a reset too; a full reset costs about one env step)."""
-    env = registry.make_vec(TASK, num_envs=num_envs, seed=0)
-    env.reset()
-    rng = np.random.default_rng(0)
-    shape = env.action_space.shape
-
-    def run() -> None:
-        env.reset()
-        for _ in range(steps):
-            env.step(rng.uniform(-1.0, 1.0, shape))
-
-    return run
-
-
 def bench_torchrl(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str, float]]:
     """(b): torchrl random-action rollout (and the bare step loop; the env with torchrl's generic
     step_mdp; the rollout of the env as first written; the two ceilings) vs the raw env from a reset
@@ -336,7 +326,7 @@ def bench_torchrl(num_envs: int, steps: int, blocks: int) -> dict[str, dict[str,
         "step_loop": step_loop,
     }
     bounds = _torchrl_bounds(num_envs, steps)
-    raw = _raw_rollout(num_envs, steps)
+    raw = _raw_stepper(num_envs, steps, from_reset=True)
     for _ in range(3):  # warm-up: glibc's heap settles after a few trajectory stacks (no page faults then)
         for fn in (raw, *cands.values(), *bounds.values()):
             fn()
@@ -410,7 +400,7 @@ def profile_torchrl(num_envs: int, steps: int, rollouts: int) -> dict[str, float
     mdp_call = mdp_cls.__call__
     mdp_cls.__call__ = timed("step_mdp", mdp_call)  # restored below
     LazyStackedTensorDict.maybe_dense_stack = staticmethod(timed("stack", LazyStackedTensorDict.maybe_dense_stack))
-    raw = _raw_rollout(num_envs, steps)
+    raw = _raw_stepper(num_envs, steps, from_reset=True)
     rollout = _rollout_from_reset(env, steps)
     try:
         for _ in range(3):
