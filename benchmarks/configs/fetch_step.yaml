@@ -7,25 +7,25 @@
 # 1000 warm-up steps); one gradient step per env step; no observation normalisation (HER relabels raw
 # goals). SAC's entropy coefficient auto; TD3 explores with Gaussian action noise of std 0.1 (the
 # zoo's TD3 noise).
-# Budgets: 20 000 env steps on Reach (the zoo's budget for FetchReach, where SAC+HER reaches ~100 %
-# success), 200 000 on Push (REDUCED: the zoo trains Push for 1e6 steps). Evaluation: the
-# deterministic policy on 8 random-goal episodes every 2 000 steps.
-# STATUS 2026-12-25: REDUCED to what the shared machine allowed: Reach only, seeds 0-2, 10 000 env steps
-# (`pszoo bench benchmarks/configs/fetch_step.yaml --tasks reach --seeds 0 1 2 --budget 10000`, 65-120 s
-# per run, one thread), exported to leaderboard/data/fetch_step.json.gz. TD3 + HER: success rate of the
-# samples 0.95-0.975 at 10 000 steps, deterministic policy successful on 100 / 100 / 62.5 % of 8 eval
-# episodes; SAC + HER: 0-15 % of the samples, its policy 37.5 / 0 / 75 % (still learning). Push not run.
+# BUDGETS, REDUCED for the 2-core machine (one SB3 learner runs ~100 env steps per CPU-second here):
+# 10 000 env steps on Reach (the zoo trains FetchReach for 20 000), 20 000 on Push, Slide and
+# PickAndPlace (the zoo trains them for ~1e6: these rows show the start of learning, not its end);
+# 5 seeds (0-4). Evaluation: the deterministic policy on 8 random-goal episodes every 2 000 steps.
 name: fetch_step
-description: gymnasium-robotics Fetch Reach / Push, step-based, SB3 SAC and TD3 + HER (sparse reward, random goals)
-seeds: 3
-budget: 20000                      # env steps per run
+description: gymnasium-robotics Fetch Reach / Push / Slide / PickAndPlace, step-based, SB3 SAC and TD3 + HER (sparse reward, random goals)
+seeds: 5
+budget: 20000                      # env steps per run (Reach: 10 000)
 eval: {every: 1, episodes: 8}      # every iteration = report_every env steps
 tasks:
   reach:
     id: pszoo/FetchReach-v0
+    budget: 10000
   push:
     id: pszoo/FetchPush-v0
-    budget: 200000
+  slide:
+    id: pszoo/FetchSlide-v0
+  pick_and_place:
+    id: pszoo/FetchPickAndPlace-v0
 algorithms:
   sb3_sac:
     hyper: &her
