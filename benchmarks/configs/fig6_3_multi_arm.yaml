@@ -12,9 +12,9 @@
 # Initial std 0.1 for 4 arms, 0.05 for 8 (the thesis does not state Fig. 6.3's): with Table B.2's
 # 1.0 every 4-arm sample collides within ~30 steps; measured share of 64 colliding N(0, std^2)
 # samples (arm-arm contacts): 4 arms 44 % at 0.1, 27 % at 0.05; 8 arms (the bases stand closer)
-# 97 % at 0.1, 56 % at 0.05, 11 % at 0.03. The 8-arm runs of session 3 with 0.1 "collapsed" for this
-# reason (from iteration ~10 on every sample collides; final return of the mean: factorized 0.002-0.003,
-# CAS-MORE 0.005-0.009 in two seeds, 0.26 in one); they stay in results/chapter6b.sqlite but are not in the export.
+# 97 % at 0.1, 56 % at 0.05, 11 % at 0.03. With 0.1, 8-arm runs collapse for this reason (from
+# iteration ~10 on every sample collides; final return of the mean: factorized 0.002-0.003, CAS-MORE
+# 0.005-0.009 in two seeds, 0.26 in one); those runs are not on the page.
 # Preset "bbo" (Table B.1: eps_mu 0.5, eps_sigma 1.5/(10 + n^1.5), ROBUST target normalisation) with
 # 64 samples, not the chapter-5 "episodic" preset (standard normalisation): the thesis does not
 # state Fig. 6.3's, and with the episodic one nothing is learned (measured, 4 arms, seed 0: the
@@ -24,9 +24,8 @@
 # standardised targets are dominated by the collisions, the robust normalisation (thesis App. B.2)
 # clips them and lets the distance through.
 # BUDGET, REDUCED for the shared 2-core machine: 4 arms 300 iterations x 64 (19 200 episodes), 8 arms
-# 200 (12 800), 5 seeds each (the thesis's count), one run at a time at nice 10. Wall per run
-# 45-125 s (8 arms) and 90-120 s (cas_more_full) at load ~5 on 2026-12-17 19:35-20:00 UTC; the 4-arm
-# factorized / cas_more runs took 4-7.5 min at load 12-14 (session 3).
+# 200 (12 800), 5 seeds each (the thesis's count). A run costs 1-2 CPU-minutes (8 arms, cas_more_full)
+# to 4-7 (4-arm factorized / cas_more).
 # RESULTS (final iteration, return of the mean; end-effector height above the ground, arm mean,
 # from ~5 m):
 #   4 arms (5 seeds, 300 iterations): factorized 0.882 / 0.489 / 0.685 / 0.642 / 0.688 (IQM 0.672
@@ -40,9 +39,10 @@
 #   the first iteration 0.021 [0.013, 0.026]; end-effectors 3.0-4.2 m), CAS-MORE (64 / 1622,
 #   diagonal) 0.287 / 0.270 / 0.262 / 0.264 / 0.284 (0.273): not significant. More iterations are
 #   the next step (both still rising at 200).
-# Optimizer time per iteration (in the runs, other load): factorized 4 arms 137-204 ms (load 12-14),
-# cas_more_full 84-217 ms (load ~5), cas_more (diagonal) 24-34 ms; same-run block vs full:
-# python -m benchmarks.perf.multi_arm_models (Table 6.1's sizes are on the page per group).
+# Optimizer time per iteration as recorded in the runs (machine load varied between runs, so these are
+# not a comparison): factorized 4 arms 137-204 ms, cas_more_full 84-217 ms, cas_more (diagonal) 24-34 ms;
+# the same-run block vs full comparison is python -m benchmarks.perf.multi_arm_models (Table 6.1's sizes
+# are on the page per group).
 name: fig6_3_multi_arm
 description: thesis Fig. 6.3 — multi-arm hole reacher, factorized (block-diagonal) vs full-model CAS-MORE
 seeds: 5

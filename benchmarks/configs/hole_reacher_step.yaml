@@ -10,8 +10,8 @@
 # (SB3 collects whole 16 000-step rollouts, so 32 000 steps), SAC 20 000 updates after its warm-up,
 # TD3 5 000. Budgets are env steps (the optimizers' tables count episodes of 200 steps). SAC / TD3
 # report (one leaderboard iteration) every 2 500 steps.
-# Status 2026-12-17 17:12 UTC: all 9 runs finished and exported (leaderboard/data/hole_reacher_step.json.gz).
-# A SAC run is ~12 CPU-minutes (its 20 000 updates cost ~30 ms each on one loaded core), TD3 ~3, PPO ~4.
+# All 9 runs are in leaderboard/data/hole_reacher_step.json.gz. Cost: a SAC run ~12 CPU-minutes (its
+# 20 000 updates at ~30 ms each), TD3 ~3, PPO ~4.
 name: hole_reacher_step
 description: thesis Fig. 5.7 step-based baselines — SB3 PPO / SAC / TD3 on the hole reacher step twin (dense, deterministic), REDUCED budgets
 seeds: 3
