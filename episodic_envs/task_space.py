@@ -21,9 +21,11 @@ same machinery with the ProMP in task space:
   gymnasium-robotics' ``_set_action`` (mocap from the gripper body's pose, finger servo targets),
   ``mj_step`` and its ``_step_callback`` (blocked fingers held closed; its ``mj_forward`` is
   ``mj_kinematics`` here, whose positions are all that the next step reads of it) run directly on
-  the env's ``model``/``data``, without observations, rewards or info per step. The states are
-  the same, bit for bit, as gymnasium-robotics' own ``env.step`` loop fed the same actions
-  (``tests/test_fetch_tasks.py`` checks it).
+  the env's ``model``/``data``, without observations, rewards or info per step; the reset is the
+  env's own without its observation, and with a fixed reset seed the reset state is kept after the
+  first episode and copied back (``mj_copyData``). The states are the same, bit for bit, as
+  gymnasium-robotics' own ``env.step`` loop fed the same actions (``tests/test_fetch_tasks.py``
+  checks it), and as before that speed work (``tests/test_fetch_golden.py``).
 
 Contexts: ``reset_seed=None`` draws the env's reset seed from each episode's generator (random goals
 and object starts; the context observed by contextual learners is the goal and, with an object,
@@ -125,6 +127,7 @@ class FetchTaskSpaceModel(EpisodicModel):
             n_ctx = 5 if self.has_object else 3
             self.context_space = gym.spaces.Box(-5.0, 5.0, (n_ctx,), np.float64)
         self._ids(env.model)
+        self._reset_state: tuple[mujoco.MjData, np.ndarray] | None = None
 
     def _ids(self, model: mujoco.MjModel) -> None:
         self._body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "robot0:gripper_link")
@@ -183,36 +186,78 @@ class FetchTaskSpaceModel(EpisodicModel):
             a[3] = min(max(target[3], -1.0), 1.0)
         return a
 
-    def _apply(self, env: Any, a: np.ndarray) -> None:
-        """gymnasium-robotics' ``_set_action`` + ``mj_step`` + ``_step_callback`` for one control step."""
-        m, d = env.model, env.data
-        g = 0.0 if self.block_gripper else a[3]
-        for i, adr, servo in self._servo:
-            d.ctrl[i] = d.qpos[adr] + g if servo else g
-        d.mocap_pos[0] = d.xpos[self._body] + a[:3] * MOCAP_STEP
-        d.mocap_quat[0] = d.xquat[self._body] + _ROT_CTRL
-        mujoco.mj_step(m, d, nstep=env.n_substeps)
-        if self.block_gripper:  # _step_callback: fingers held closed; its mj_forward's only lasting
-            d.qpos[self._finger_qpos] = 0.0  # effect is the positions (xpos, site_xpos) the next step reads
-            mujoco.mj_kinematics(m, d)
+    def _reset(self, env: Any, seed: int) -> None:
+        """gymnasium-robotics' ``env.reset(seed=seed)`` without its observation and its ``GoalEnv``
+        space checks: the env's PRNG seeded, ``_reset_sim`` until it succeeds, ``goal`` sampled — the same
+        calls in the same order, so the state and goal are its own bit for bit."""
+        gym.Env.reset(env, seed=seed)
+        while not env._reset_sim():
+            pass
+        env.goal = env._sample_goal().copy()
+
+    def _reset_episode(self, env: Any, rng: np.random.Generator) -> None:
+        """The episode's reset. With a fixed reset seed every episode starts from the same state, so the
+        first reset of :attr:`env` is kept (``MjData`` and goal) and later ones copy it back
+        (``mj_copyData``: every field, the warm start included, as that reset left it)."""
+        seed = self._episode_reset_seed(rng)
+        if env is not self.env or self.reset_seed is None:
+            self._reset(env, seed)
+            return
+        if self._reset_state is None:
+            self._reset(env, seed)
+            self._reset_state = (mujoco.MjData(env.model), np.array(env.goal, dtype=np.float64))
+            mujoco.mj_copyData(self._reset_state[0], env.model, env.data)
+            return
+        snapshot, goal = self._reset_state
+        mujoco.mj_copyData(env.data, env.model, snapshot)
+        env.goal = goal.copy()
 
     def _episode(self, env: Any, weights: np.ndarray, rng: np.random.Generator,
                  frames: list | None = None, every: int = 1) -> dict[str, Any]:  # fmt: skip
-        env.reset(seed=self._episode_reset_seed(rng))
-        d = env.data
+        """One episode: per control step :meth:`action` and gymnasium-robotics' ``_set_action``,
+        ``mj_step`` (``n_substeps``) and ``_step_callback``, written with views into ``MjData`` and
+        in-place ufuncs (the same floating-point operations in the same order as :meth:`action` and
+        the env's own step; ``tests/test_fetch_golden.py`` holds the results to the bit)."""
+        self._reset_episode(env, rng)
+        m, d = env.model, env.data
         goal = np.asarray(env.goal, dtype=np.float64).copy()
         ctx = self._context(env)
-        des = self.desired(weights, d.xpos[self._body].copy())
-        T = self.n_steps
-        grip, obj, act = np.empty((T, 3)), np.full((T, 3), np.nan), np.empty((T, 4))
+        body_pos, body_quat = d.xpos[self._body], d.xquat[self._body]  # views: valid across mj_step
+        grip_pos = d.site_xpos[self._grip]
+        obj_pos = d.site_xpos[self._object] if self.has_object else None
+        mocap_pos, mocap_quat = d.mocap_pos[0], d.mocap_quat[0]
+        des = self.desired(weights, body_pos.copy())
+        pos_des = des[:, :3]
+        T, n_sub = self.n_steps, env.n_substeps
+        grip, obj, act = np.empty((T, 3)), np.full((T, 3), np.nan), np.zeros((T, 4))
+        if self.gripper:  # the gripper action does not depend on the state: all steps at once
+            np.clip(des[:, 3], -1.0, 1.0, out=act[:, 3])
+        servos = self._servo
+        qpos, ctrl = d.qpos, d.ctrl
+        fingers = [int(j) for j in self._finger_qpos]
+        tmp = np.empty(3)
         if frames is not None:
             frames.append(env.render())
         for t in range(T):
-            a = self.action(env, des[t])
-            self._apply(env, a)
-            act[t], grip[t] = a, d.site_xpos[self._grip]
-            if self.has_object:
-                obj[t] = d.site_xpos[self._object]
+            a = act[t]
+            a3 = a[:3]
+            np.subtract(pos_des[t], body_pos, out=tmp)  # action(): clip((x_d - x) / 0.05, -1, 1)
+            np.divide(tmp, MOCAP_STEP, out=tmp)
+            np.minimum(np.maximum(tmp, -1.0, out=a3), 1.0, out=a3)  # np.clip's result, cheaper
+            g = 0.0 if self.block_gripper else a[3]  # _set_action: finger servo targets
+            for i, adr, servo in servos:
+                ctrl[i] = qpos[adr] + g if servo else g
+            np.multiply(a3, MOCAP_STEP, out=tmp)  # mocap target: the gripper body's pose + the step
+            np.add(body_pos, tmp, out=mocap_pos)
+            np.add(body_quat, _ROT_CTRL, out=mocap_quat)
+            mujoco.mj_step(m, d, nstep=n_sub)
+            if self.block_gripper:  # _step_callback: fingers held closed; its mj_forward's only lasting
+                for j in fingers:  # effect is the positions (xpos, site_xpos) the next step reads
+                    qpos[j] = 0.0
+                mujoco.mj_kinematics(m, d)
+            grip[t] = grip_pos
+            if obj_pos is not None:
+                obj[t] = obj_pos
             if frames is not None and ((t + 1) % every == 0 or t + 1 == T):
                 frames.append(env.render())
         achieved = obj[-1] if self.has_object else grip[-1]
