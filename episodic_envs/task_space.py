@@ -56,6 +56,16 @@ _ROT_CTRL = np.array([1.0, 0.0, 1.0, 0.0])
 _RESET_SEED_HIGH = 2**31 - 1
 
 
+def _islands_off_if_one_tree(model: mujoco.MjModel) -> None:
+    """Skip constraint-island discovery where the model has one kinematic tree (FetchReach: the robot;
+    the object tasks have a second tree, the object, and keep it). Islands group constraints by the
+    trees they act on, so one tree means at most one island and finding it is pure cost: the results
+    are bitwise the same (``tests/test_fetch_golden.py``; the hopper's argument in
+    :mod:`episodic_envs.tasks.hopper_jump`), about 5 % less CPU per physics step."""
+    if model.ntree == 1:
+        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+
+
 class FetchTaskSpaceModel(EpisodicModel):
     """Episodic model of a gymnasium-robotics Fetch env with a task-space ProMP (see the module docstring).
 
@@ -126,6 +136,7 @@ class FetchTaskSpaceModel(EpisodicModel):
         if self.reset_seed is None:
             n_ctx = 5 if self.has_object else 3
             self.context_space = gym.spaces.Box(-5.0, 5.0, (n_ctx,), np.float64)
+        _islands_off_if_one_tree(env.model)
         self._ids(env.model)
         self._reset_state: tuple[mujoco.MjData, np.ndarray] | None = None
 
@@ -293,6 +304,7 @@ class FetchTaskSpaceModel(EpisodicModel):
         outer = gym.make(self.env_id, render_mode="rgb_array", width=int(size[0]), height=int(size[1]),
                          **self.env_kwargs)  # fmt: skip
         try:
+            _islands_off_if_one_tree(outer.unwrapped.model)
             frames: list[np.ndarray] = []
             self._episode(outer.unwrapped, params, np.random.default_rng(seed), frames, every)
         finally:
