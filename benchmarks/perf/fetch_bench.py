@@ -16,12 +16,14 @@ second time with a CPU timer around every ``mujoco.mj_step`` call (a separate pa
 timer does not bias the timed one). The record states, per task, both sides' CPU inside and
 outside ``mj_step`` per episode and per physics step, and the physics-only ceiling: the
 baseline's CPU per episode over ours inside ``mj_step`` alone, i.e. the ratio ours would reach if
-everything but the physics were free. Where the ceiling is below the target, the per-episode target
-cannot be had with the same physics (the tasks keep theirs bit for bit: the lead's experiments and
-``tests/test_fetch_golden.py`` depend on it); the row then carries ``extra.decision`` and a second
-row per task, ``fetch_<task>_per_physics_step``, restates the target per physics step: CPU outside
-``mj_step`` per physics step, the baseline's over ours, from the timer pass (the timer's own cost,
-two clock reads per call, falls into both sides' remainder, so ours is if anything overstated).
+everything but the physics were free (per block: the episode ratio over ours' physics share in the
+timer pass, so load changes between the passes cancel). Where the ceiling is below the target, the
+per-episode target cannot be had with the same physics (the tasks keep theirs bit for bit: the
+lead's experiments and ``tests/test_fetch_golden.py`` depend on it); the row then carries
+``extra.decision``. A second row per task, ``fetch_<task>_per_physics_step``, states the target per
+physics step: CPU outside ``mj_step`` per physics step, the baseline's over ours, from the timer
+pass (the timer's own cost, two clock reads per call, falls into both sides' remainder, so ours is
+if anything overstated).
 
 Run ``python -m benchmarks.perf.fetch_bench`` (``--reps`` blocks per side, ``--k`` episodes per
 block). Writes ``benchmarks/perf/results/fetch_bench.json`` (:mod:`benchmarks.perf.record`).
@@ -142,7 +144,8 @@ def bench(task: str, k: int, reps: int, rec: Recorder) -> list[dict[str, Any]]:
     med = {s: {q: statistics.median(r[i] for r in phys[s]) / k for i, q in ((1, "cpu"), (2, "physics"))}
            for s in phys}  # per episode, timer pass  # fmt: skip
     base_cpu_ep = statistics.median(base.cpu_s) / k  # the untimed pass
-    ceiling = statistics.median(b / p[2] for b, p in zip(base.cpu_s, phys["ours"]))
+    # per block: the episode ratio over ours' physics share (CPU inside mj_step over ours' CPU, timer pass)
+    ceiling = statistics.median((b / o) * (p[1] / p[2]) for o, b, p in zip(ours.cpu_s, base.cpu_s, phys["ours"]))
     extra = {
         "physics_steps_per_episode": n_steps,
         "physics_cpu_ms_per_episode": {"ours": 1e3 * med["ours"]["physics"],
@@ -155,8 +158,9 @@ def bench(task: str, k: int, reps: int, rec: Recorder) -> list[dict[str, Any]]:
                                   "gymnasium_robotics": 1e6 * (med["base"]["cpu"] - med["base"]["physics"]) / n_steps},
         "physics_share_of_baseline": med["base"]["physics"] / med["base"]["cpu"],
         "ratio_ceiling_physics_only": ceiling,
-        "ratio_ceiling_method": ("median over blocks of gymnasium-robotics' CPU per episode (timed pass) over ours "
-                                 "inside mj_step per episode (timer pass of the same block)"),
+        "ratio_ceiling_method": ("median over blocks of the block's episode ratio divided by ours' physics share "
+                                 "(ours' CPU inside mj_step over ours' CPU, both from the block's timer pass): "
+                                 "gymnasium-robotics' CPU per episode over ours inside mj_step alone"),
     }  # fmt: skip
     if ceiling < 2.0:
         extra["decision"] = DECISION
@@ -166,9 +170,7 @@ def bench(task: str, k: int, reps: int, rec: Recorder) -> list[dict[str, Any]]:
         equal_work=("the same episodes (reset seed, ProMP targets, tracking actions); bit-identical states, "
                     "final distances checked equal before timing"),
     )  # fmt: skip
-    rows = [row]
-    if ceiling < 2.0:
-        rows.append(rec.add(
+    rows = [row, rec.add(
             f"fetch_{task.lower()}_per_physics_step",
             f"Fetch{task}: CPU outside MuJoCo's mj_step per physics step, evaluate vs gymnasium-robotics' step loop",
             ours_o, base_o, target=TARGET, paired=True, headline=task == "Push", extra=extra,
@@ -176,7 +178,7 @@ def bench(task: str, k: int, reps: int, rec: Recorder) -> list[dict[str, Any]]:
                         f"the fetch_{task.lower()} row), everything an episode costs besides mj_step itself (reset, "
                         "control, observations, reward, wrappers, Python); each side's CPU minus its mj_step calls, "
                         "those timed one by one in a second pass of the same block"),
-        ))  # fmt: skip
+    )]  # fmt: skip
     print(f"{task}: CPU ms/episode ours {1e3 * statistics.median(ours.cpu_s) / k:.2f} "
           f"(mj_step {extra['physics_cpu_ms_per_episode']['ours']:.2f}), gymnasium-robotics {1e3 * base_cpu_ep:.2f} "
           f"(mj_step {extra['physics_cpu_ms_per_episode']['gymnasium_robotics']:.2f}); physics-only ceiling "
@@ -190,7 +192,7 @@ def bench(task: str, k: int, reps: int, rec: Recorder) -> list[dict[str, Any]]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--k", type=int, default=8, help="episodes per block")
-    ap.add_argument("--reps", type=int, default=5, help="blocks per side (alternating)")
+    ap.add_argument("--reps", type=int, default=7, help="blocks per side (alternating)")
     ap.add_argument("--tasks", nargs="*", default=list(TASKS), choices=TASKS)
     a = ap.parse_args(argv)
     notes = ["reduced repeats: a plumbing check, not the record run"] if a.reps < 5 or a.k < 8 else []
