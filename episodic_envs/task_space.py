@@ -138,7 +138,7 @@ class FetchTaskSpaceModel(EpisodicModel):
             self.context_space = gym.spaces.Box(-5.0, 5.0, (n_ctx,), np.float64)
         _islands_off_if_one_tree(env.model)
         self._ids(env.model)
-        self._reset_state: tuple[mujoco.MjData, np.ndarray] | None = None
+        self._reset_state: tuple[int, mujoco.MjData, np.ndarray] | None = None  # (seed, MjData, goal)
 
     def _ids(self, model: mujoco.MjModel) -> None:
         self._body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "robot0:gripper_link")
@@ -214,12 +214,13 @@ class FetchTaskSpaceModel(EpisodicModel):
         if env is not self.env or self.reset_seed is None:
             self._reset(env, seed)
             return
-        if self._reset_state is None:
+        if self._reset_state is None or self._reset_state[0] != seed:
             self._reset(env, seed)
-            self._reset_state = (mujoco.MjData(env.model), np.array(env.goal, dtype=np.float64))
-            mujoco.mj_copyData(self._reset_state[0], env.model, env.data)
+            snapshot = mujoco.MjData(env.model)
+            mujoco.mj_copyData(snapshot, env.model, env.data)
+            self._reset_state = (seed, snapshot, np.array(env.goal, dtype=np.float64))
             return
-        snapshot, goal = self._reset_state
+        _, snapshot, goal = self._reset_state
         mujoco.mj_copyData(env.data, env.model, snapshot)
         env.goal = goal.copy()
 

@@ -277,3 +277,24 @@ def _her_run(her_class: type) -> None:
         registry.make_learner("sb3_sac", seed=0, replay_buffer_class="Her").learn(
             gym.make("pszoo/FetchReach-v0"), 10, lambda r: True
         )
+
+
+def test_kept_reset_state_is_gymnasium_robotics_reset_and_follows_the_seed():
+    """The fixed variant copies its first reset back for later episodes: that state is the env's own
+    reset (every field an episode reads), and a changed reset seed is reset afresh, not copied."""
+    u = gym.make("pszoo/FetchPushProMP-v0").unwrapped
+    m = u.model
+    w = np.random.default_rng(3).normal(size=(2, 15))
+    first = u.evaluate(w, seeds=[0, 1])
+    m.env.reset(seed=7)  # leave the env elsewhere: the next episode must not start from here
+    m._reset_episode(m.env, np.random.default_rng(0))
+    fresh = gym.make("FetchPush-v4").unwrapped
+    fresh.reset(seed=0)
+    for name in ("qpos", "qvel", "qacc_warmstart", "xpos", "xquat", "site_xpos", "mocap_pos", "mocap_quat", "time"):
+        assert np.array_equal(getattr(m.env.data, name), getattr(fresh.data, name)), name
+    assert np.array_equal(m.env.goal, fresh.goal)
+    assert np.array_equal(u.evaluate(w, seeds=[0, 1])["return"], first["return"])
+    m.reset_seed = 5
+    other = gym.make("pszoo/FetchPushProMP-v0", task_seed=5).unwrapped
+    assert np.array_equal(u.evaluate(w, seeds=[0, 1])["return"], other.evaluate(w, seeds=[0, 1])["return"])
+    assert not np.array_equal(first["return"], other.evaluate(w, seeds=[0, 1])["return"])
