@@ -19,11 +19,13 @@ baseline's CPU per episode over ours inside ``mj_step`` alone, i.e. the ratio ou
 everything but the physics were free (per block: the episode ratio over ours' physics share in the
 timer pass, so load changes between the passes cancel). Where the ceiling is below the target, the
 per-episode target cannot be had with the same physics (the tasks keep theirs bit for bit: the
-lead's experiments and ``tests/test_fetch_golden.py`` depend on it); the row then carries
-``extra.decision``. A second row per task, ``fetch_<task>_per_physics_step``, states the target per
-physics step: CPU outside ``mj_step`` per physics step, the baseline's over ours, from the timer
-pass (the timer's own cost, two clock reads per call, falls into both sides' remainder, so ours is
-if anything overstated).
+lead's experiments and ``tests/test_fetch_golden.py`` depend on it). The ceiling grows with the
+machine's load (gymnasium-robotics' per-step Python slows more under contention than MuJoCo's C),
+so the record's load averages belong with it. A row that misses the target carries
+``extra.decision`` (the ceiling, the physics shares, what was and was not applied). A second row
+per task, ``fetch_<task>_per_physics_step``, states the target per physics step: CPU outside
+``mj_step`` per physics step, the baseline's over ours, from the timer pass (the timer's own cost,
+two clock reads per call, falls into both sides' remainder, so ours is if anything overstated).
 
 Run ``python -m benchmarks.perf.fetch_bench`` (``--reps`` blocks per side, ``--k`` episodes per
 block). Writes ``benchmarks/perf/results/fetch_bench.json`` (:mod:`benchmarks.perf.record`).
@@ -52,21 +54,26 @@ from benchmarks.perf.record import Recorder, Side, format_rows  # noqa: E402
 
 TASKS = ("Reach", "Push", "Slide", "PickAndPlace")
 TARGET = ">= 2x"
-#: why the per-episode target is restated per physics step (stated in the rows' ``extra.decision``)
+#: what was done and not done about the per-episode target (``extra.decision`` of rows that miss it)
 DECISION = (
-    "ratio_ceiling_physics_only (gymnasium-robotics' whole-episode CPU over ours inside mj_step alone, the "
-    "same 1000 mj_step of the same model per episode) is below 2x, so 2x per episode needs cheaper physics, "
-    "not cheaper code around it. Ours runs no observation, reward, info, wrapper or step-callback "
-    "mj_forward per step and no observation at reset (a fixed reset seed's state is copied back), and "
-    "FetchReach skips island discovery (one kinematic tree); tests/test_fetch_golden.py holds every result "
-    "to the bit. Not applied because not provably bitwise neutral: island settings where the object is a "
-    "second tree (results differ in the last bits), collision filtering (every robot link pair that the "
-    "broad phase passes touches in some trajectories: head-upper arm, torso-shoulder, fingers-table), solver "
-    "and integrator options. The target is restated per physics step in the _per_physics_step row: CPU "
-    "outside mj_step per physics step, gymnasium-robotics' over ours, >= 2x."
+    "Not met: {ratio:.2f}x per episode against a physics-only ceiling of {ceiling:.2f}x in this run "
+    "(ratio_ceiling_physics_only: gymnasium-robotics' CPU per episode over ours inside mj_step alone; the same "
+    "{steps:.0f} mj_step of the same model per episode are {share:.0%} of gymnasium-robotics' CPU and {ours_share:.0%} "
+    "of ours). {gap} Ours runs no observation, reward, info, wrapper or step-callback mj_forward per step and "
+    "no observation at reset (a fixed reset seed's state is copied back), and FetchReach skips island "
+    "discovery (one kinematic tree); tests/test_fetch_golden.py holds every result to the bit. Not applied, "
+    "because not provably bitwise neutral: island settings where the object is a second tree (results differ "
+    "in the last bits), collision filtering (the robot link pairs that the broad phase passes touch in some "
+    "trajectories: head-upper arm, torso-shoulder, fingers-table, gripper-table), solver and integrator "
+    "options. The target is restated per physics step in the _per_physics_step row: CPU outside mj_step per "
+    "physics step, gymnasium-robotics' over ours."
 )
-NOTE = ("2x per episode lies above what identical physics allows (extra.ratio_ceiling_physics_only); "
-        "the target is restated per physics step in the fetch_*_per_physics_step rows (extra.decision)")  # fmt: skip
+#: the gap sentence of :data:`DECISION`, by whether the ceiling itself is below the target
+GAP_BELOW = "The ceiling is below 2x: 2x per episode needs cheaper physics, not cheaper code around it."
+GAP_ABOVE = ("The ceiling is not below 2x at this load (gymnasium-robotics' Python slows more than MuJoCo under "
+             "contention), and ours' CPU outside mj_step ({ours_other:.0%} of ours) is the rest of the gap.")
+NOTE = ("2x per episode is not met; each task row states the physics-only ceiling (extra.ratio_ceiling_physics_only) "
+        "and the decision (extra.decision); the fetch_*_per_physics_step rows state the ratio outside mj_step")
 
 
 def baseline_episodes(env: gym.Env, model, params: np.ndarray, reset_seed: int) -> float:
@@ -162,8 +169,12 @@ def bench(task: str, k: int, reps: int, rec: Recorder) -> list[dict[str, Any]]:
                                  "(ours' CPU inside mj_step over ours' CPU, both from the block's timer pass): "
                                  "gymnasium-robotics' CPU per episode over ours inside mj_step alone"),
     }  # fmt: skip
-    if ceiling < 2.0:
-        extra["decision"] = DECISION
+    ratio = statistics.median(b / o for o, b in zip(ours.cpu_s, base.cpu_s))
+    if ratio < 2.0:
+        ours_share = med["ours"]["physics"] / med["ours"]["cpu"]
+        gap = GAP_BELOW if ceiling < 2.0 else GAP_ABOVE.format(ours_other=1 - ours_share)
+        extra["decision"] = DECISION.format(ratio=ratio, ceiling=ceiling, steps=n_steps, gap=gap,
+                                            share=extra["physics_share_of_baseline"], ours_share=ours_share)
     row = rec.add(
         f"fetch_{task.lower()}", f"Fetch{task}: episodes/s, evaluate vs gymnasium-robotics' step loop",
         ours, base, target=TARGET, paired=True, headline=task == "Push", extra=extra,
@@ -192,7 +203,7 @@ def bench(task: str, k: int, reps: int, rec: Recorder) -> list[dict[str, Any]]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--k", type=int, default=8, help="episodes per block")
-    ap.add_argument("--reps", type=int, default=7, help="blocks per side (alternating)")
+    ap.add_argument("--reps", type=int, default=11, help="blocks per side (alternating)")
     ap.add_argument("--tasks", nargs="*", default=list(TASKS), choices=TASKS)
     a = ap.parse_args(argv)
     notes = ["reduced repeats: a plumbing check, not the record run"] if a.reps < 5 or a.k < 8 else []

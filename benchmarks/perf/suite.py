@@ -34,7 +34,7 @@ SUITE: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("mujoco_bench", ("--reps", "3", "--n-ref", "2")),
     ("swarm_eval_bench", ("--skip-slow", "--steps", "200")),
     ("multi_arm_models", ("--arms", "4", "--iters", "3", "--skip-full", "8", "16")),
-    ("fetch_bench", ("--k", "8", "--reps", "7")),
+    ("fetch_bench", ("--k", "8", "--reps", "11")),
 )
 
 
