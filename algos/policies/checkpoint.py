@@ -17,9 +17,6 @@ fallback to another network class), weights that do not fit the stored network a
 
 from __future__ import annotations
 
-import os
-import tempfile
-import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -27,6 +24,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from algos.common.state_file import atomic_torch_save, read_weights
 from algos.common.threads import check_threads, torch_threads
 from algos.policies import POLICY_KINDS, policy_class
 from algos.policies.networks import SwarmPolicy
@@ -57,8 +55,6 @@ def observation_settings(task: Any) -> dict[str, Any]:
 
 def save_checkpoint(path: str | Path, policy: SwarmPolicy, **meta: Any) -> Path:
     """Write ``policy`` and ``meta`` (task id/kwargs, obs settings, algo, ...) atomically to ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     payload = {
         "format": FORMAT,
         "version": VERSION,
@@ -66,15 +62,7 @@ def save_checkpoint(path: str | Path, policy: SwarmPolicy, **meta: Any) -> Path:
         "state_dict": {k: v.detach().clone() for k, v in policy.state_dict().items()},
         "meta": _plain(meta),
     }
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        torch.save(payload, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_torch_save(payload, path)
 
 
 def _plain(x: Any) -> Any:
@@ -185,24 +173,4 @@ def load_checkpoint(path: str | Path, task: Any = None, threads: int | None = 1)
 
 def _read(path: Path) -> Any:
     """``torch.load`` (weights only) of ``path``; a truncated or corrupt file raises :class:`CheckpointError`."""
-    size = path.stat().st_size
-    expected = f"expected a complete zip archive written by save_checkpoint (format {FORMAT!r}, version {VERSION})"
-    if size == 0:
-        raise CheckpointError(f"checkpoint {path} is empty (0 bytes); {expected}")
-    if not zipfile.is_zipfile(path):
-        raise CheckpointError(
-            f"checkpoint {path} ({size} bytes) is truncated or corrupt: no zip end record found; {expected}"
-        )
-    try:
-        with zipfile.ZipFile(path) as zf:
-            bad = zf.testzip()
-    except (zipfile.BadZipFile, OSError, EOFError) as exc:
-        raise CheckpointError(f"checkpoint {path} ({size} bytes) is truncated or corrupt ({exc}); {expected}") from None
-    if bad is not None:
-        raise CheckpointError(f"checkpoint {path} ({size} bytes) is corrupt: member {bad!r} fails its CRC; {expected}")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise CheckpointError(
-            f"checkpoint {path} ({size} bytes) is corrupt or not a torch file ({exc}); {expected}"
-        ) from None
+    return read_weights(path, CheckpointError, f"written by save_checkpoint (format {FORMAT!r}, version {VERSION})")
