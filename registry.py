@@ -400,11 +400,23 @@ def make_learner(name: str, **kwargs: Any) -> Any:
     return load_entry_point(spec.entry_point)(**kwargs)
 
 
+def _policy_loader(path: Any) -> Any:
+    """The reader of the policy checkpoint ``path``: torchrl MAPPO's (:func:`algos.torchrl_mappo.load_policy`)
+    for its format, else the swarm policies' (:func:`algos.policies.checkpoint.load_checkpoint`,
+    which also names what is wrong with a file that is neither)."""
+    from algos.policies.checkpoint import load_checkpoint
+    from algos.torchrl_mappo import is_policy_file
+    from algos.torchrl_mappo import load_policy as load_mappo_policy
+
+    return load_mappo_policy if is_policy_file(path) else load_checkpoint
+
+
 def load_policy(path: Any, task: Any = None, threads: int | None = 1) -> Any:
-    """Load a trained swarm policy checkpoint (``learner.save(path)``).
+    """Load a trained swarm policy checkpoint (``learner.save(path)``: swarm TRPO's, torchrl MAPPO's).
 
     Returns an object with ``act(obs, deterministic=True)`` for batched observations ``(E, N, ...)``
-    at any swarm size. ``task`` may be a task id, a batched env or a swarm task. With a task id the
+    at any swarm size (torchrl MAPPO's actor: at the size it was trained with; another raises).
+    ``task`` may be a task id, a batched env or a swarm task. With a task id the
     env is made with the observation keyword arguments the checkpoint was trained with (e.g.
     ``feature_set='extended'`` of an NN+ policy), so what is checked is that the policy belongs to
     that task: its task id, dynamics and observations. A mismatch, a corrupt file or a file that is
@@ -412,9 +424,10 @@ def load_policy(path: Any, task: Any = None, threads: int | None = 1) -> Any:
     ``threads`` torch threads (default 1; the process's count is restored after each call; ``None``:
     torch's own setting).
     """
-    from algos.policies.checkpoint import CheckpointError, load_checkpoint
+    from algos.policies.checkpoint import CheckpointError
     from swarm_envs.tasks import OBSERVATION_KWARGS
 
+    load_checkpoint = _policy_loader(path)
     if isinstance(task, str):
         loaded = load_checkpoint(path, threads=threads)
         spec = task_spec(task)  # KeyError naming an unknown id

@@ -162,6 +162,21 @@ def build_modules(env: Any, algo: str, hidden: int, depth: int = 2) -> tuple[Any
     return actor, critic, trunk
 
 
+def load_exact(module: torch.nn.Module, state: Mapping[str, torch.Tensor], what: str) -> None:
+    """``module.load_state_dict(state)`` after checking that ``state`` has exactly the module's
+    entries with their shapes (torchrl's ``TensorDictParams``, which hold ``MultiAgentMLP``'s
+    weights, skip missing and unexpected keys silently); raises ``ValueError`` naming ``what``."""
+    mine = module.state_dict()
+    missing, unexpected = sorted(set(mine) - set(state)), sorted(set(state) - set(mine))
+    if missing or unexpected:
+        raise ValueError(f"{what}: missing {missing}, unexpected {unexpected}")
+    shapes = [f"{k}: {tuple(state[k].shape)}, expected {tuple(v.shape)}" for k, v in mine.items()
+              if tuple(state[k].shape) != tuple(v.shape)]  # fmt: skip
+    if shapes:
+        raise ValueError(f"{what}: wrong shapes ({'; '.join(shapes)})")
+    module.load_state_dict(state)
+
+
 class MAPPOTrainer:
     """torchrl's training loop for MAPPO / IPPO over a torchrl ``env``, with a state that continues it.
 
@@ -275,7 +290,7 @@ class MAPPOTrainer:
         if int(state["iteration"]) != self.iteration:
             raise ValueError(f"the loop state is after iteration {state['iteration']}, this loop starts at "
                              f"{self.iteration}")  # fmt: skip
-        self.loss.load_state_dict(state["loss"])
+        load_exact(self.loss, state["loss"], "the loss module's parameters (actor, critic)")
         self.optim.load_state_dict(copy.deepcopy(state["optim"]))
         self.buffer.load_state_dict(copy.deepcopy(state["buffer"]))
         col, saved = self.collector, state["collector"]
@@ -588,6 +603,15 @@ def _obs_settings(task: Any) -> dict[str, Any]:
     return observation_settings(task)
 
 
+def is_policy_file(path: str | Path) -> bool:
+    """Whether ``path`` is a readable :meth:`TorchRLMAPPO.save` checkpoint (by its format field)."""
+    try:
+        payload = read_weights(path)
+    except ValueError:
+        return False
+    return isinstance(payload, dict) and payload.get("format") == POLICY_FORMAT
+
+
 def load_policy(path: str | Path, task: Any = None, threads: int | None = 1) -> Any:
     """Read a :meth:`TorchRLMAPPO.save` checkpoint as a :class:`~algos.policies.checkpoint.LoadedPolicy`
     (``act(obs, deterministic=True)``, ``check_task``; with ``task`` it is checked to fit). A missing,
@@ -616,7 +640,7 @@ def load_policy(path: str | Path, task: Any = None, threads: int | None = 1) -> 
                                   f"{t.numel()}; expected finite weights (a diverged run?)")  # fmt: skip
     try:
         actor = MAPPOActor.from_config(cfg)
-        actor.load_state_dict(state)
+        load_exact(actor, state, "the actor's weights")
     except Exception as exc:
         raise CheckpointError(f"checkpoint {path} is corrupt: cannot rebuild the policy ({exc})") from None
     actor.eval()
@@ -628,5 +652,6 @@ def load_policy(path: str | Path, task: Any = None, threads: int | None = 1) -> 
 
 __all__ = [
     "POLICY_FORMAT", "STATE_FORMAT", "FlatObservation", "MAPPOActor", "MAPPOConfig", "MAPPOTrainer", "TorchRLMAPPO",
-    "actor_trunk", "build_modules", "load_policy", "observation_keys", "train_iterations",
+    "actor_trunk", "build_modules", "is_policy_file", "load_exact", "load_policy", "observation_keys",
+    "train_iterations",
 ]  # fmt: skip
