@@ -518,7 +518,7 @@ def run_swarm_learner(
     row's ``extra["checkpoint"]``.
 
     Resuming: with ``state`` (a path) and a learner that is ``resumable`` (``save_state`` /
-    ``read_state`` / ``load_state_dict``: swarm TRPO, SB3's on-policy learners), the learner's full
+    ``read_state`` / ``load_state_dict``: swarm TRPO, SB3's on-policy learners, torchrl MAPPO), the learner's full
     training state and the rows so far are written there atomically after every
     ``state_every``-th iteration and after the last. A trial that finds that file (an earlier
     attempt was interrupted) continues from it instead of from scratch: the restored rows are logged
