@@ -73,6 +73,15 @@
   steps: 400
   every: 8
   caption: "MaMuJoCo ManySegmentSwimmer, 4 segments (one agent per hinge): swarm TRPO with the neighbourhood set embedding (mamujoco_swimmer_long, 120 000 env steps, seed 3; deterministic return 169) vs random torques; the camera follows the torso, the floor moves."
+- file: mamujoco_swimmer_n6.gif
+  task: pszoo/MaMuJoCo-ManySegmentSwimmer-v0
+  policy: leaderboard/swarm/checkpoints/mamujoco_swimmer_set_embedding.pt
+  baseline: random
+  n_agents: 6
+  seed: 1
+  steps: 400
+  every: 8
+  caption: "MaMuJoCo ManySegmentSwimmer with 6 segments: the same set-embedding policy, trained with 4, vs random torques."
 - file: mamujoco_swimmer_n8.gif
   task: pszoo/MaMuJoCo-ManySegmentSwimmer-v0
   policy: leaderboard/swarm/checkpoints/mamujoco_swimmer_set_embedding.pt
@@ -82,3 +91,12 @@
   steps: 400
   every: 8
   caption: "MaMuJoCo ManySegmentSwimmer with 8 segments: the same set-embedding policy, trained with 4, vs random torques."
+- file: mamujoco_halfcheetah.gif
+  task: pszoo/MaMuJoCo-HalfCheetah-v0
+  policy: leaderboard/swarm/checkpoints/mamujoco_halfcheetah_mlp.pt
+  baseline: random
+  seed: 1
+  steps: 300
+  every: 10
+  fps: 10
+  caption: "MaMuJoCo HalfCheetah 6x1 (one agent per joint): swarm TRPO with the per-agent MLP over MaMuJoCo's padded observation and a one-hot id (mamujoco_halfcheetah_long, 120 000 env steps, seed 0; deterministic return 290, the best of 5 seeds) vs random torques. It runs pitched nose-down (torso up to 53 degrees from level; 16.8 m in 1000 steps from this start), not the upright gait of longer-trained cheetahs; the camera follows the torso."
