@@ -20,6 +20,18 @@ TRPO. Any observation model: the networks read the per-agent entries flattened a
 Seeding: torchrl's modules initialise, and its TanhNormal samples, from torch's global generator,
 so :meth:`learn` runs inside ``torch.random.fork_rng`` seeded from the learner's seed: the same
 seed gives the same run, and the caller's global generator is left as it was.
+
+Resuming (as swarm TRPO and SB3's learners; the runner continues an interrupted trial from
+``<run_id>.state.pt``): ``learn(..., state_path=p)`` writes the full training state after
+iterations — the loop's (:meth:`MAPPOTrainer.state_dict`: actor and critic, Adam, the minibatch
+buffer with its sampler's leftover permutation, the collector's counters and carrier), torch's
+forked generator after the iteration and the env's snapshot — through
+:mod:`algos.common.state_file`; ``load_state(p, env)`` on a new learner and ``learn(env,
+total_steps - learner.env_steps)`` go on bitwise. The state is applied when ``learn`` has built
+the networks and the collector (whose construction resets the env), so the networks' fresh
+initialisation is overwritten and the env is restored after that reset. :meth:`TorchRLMAPPO.save`
+writes the actor alone, weights only (:data:`POLICY_FORMAT`), read by :func:`load_policy` and
+``registry.load_policy``.
 """
 
 from __future__ import annotations
@@ -628,9 +640,9 @@ def load_policy(path: str | Path, task: Any = None, threads: int | None = 1) -> 
     if payload.get("version") != POLICY_VERSION:
         raise CheckpointError(f"checkpoint {path} has version {payload.get('version')!r}, expected {POLICY_VERSION}")
     cfg, state = payload.get("policy"), payload.get("state_dict")
-    if not isinstance(cfg, Mapping) or cfg.get("kind") != MAPPOActor.kind:
-        raise CheckpointError(f"checkpoint {path} is corrupt: policy kind {getattr(cfg, 'get', dict().get)('kind')!r}, "
-                              f"expected {MAPPOActor.kind!r}")  # fmt: skip
+    kind = cfg.get("kind") if isinstance(cfg, Mapping) else None
+    if kind != MAPPOActor.kind:
+        raise CheckpointError(f"checkpoint {path} is corrupt: policy kind {kind!r}, expected {MAPPOActor.kind!r}")
     if not isinstance(state, Mapping) or not all(isinstance(v, torch.Tensor) for v in state.values()):
         raise CheckpointError(f"checkpoint {path} is corrupt: 'state_dict' must map names to tensors")
     for name, t in state.items():
