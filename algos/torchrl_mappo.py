@@ -539,7 +539,8 @@ class TorchRLMAPPO:
         the loop's state (:meth:`MAPPOTrainer.state_dict`: actor and critic parameters, Adam's
         moments, buffer, collector counters and carrier, running returns), torch's generator, the
         env's complete state (:meth:`~swarm_envs.core.SwarmTask.snapshot`: the episodes go on where
-        they were), the iteration / step counters, the stop reason and the task metadata."""
+        they were, with the copies' numpy generators — the learner has none of its own), the
+        iteration / step counters, the stop reason and the task metadata."""
         if self._trainer is None or self._torch_rng is None:
             raise RuntimeError("torchrl_mappo.state_dict before learn(): nothing to save yet")
         return {
