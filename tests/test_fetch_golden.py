@@ -24,6 +24,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from golden_record import assert_matches_record, write_record
 
 pytest.importorskip("gymnasium_robotics")
 
@@ -79,23 +80,12 @@ def task_outputs(task_id: str) -> dict[str, np.ndarray]:
 
 @pytest.mark.parametrize("task_id", TASKS)
 def test_outputs_equal_the_golden_record(task_id: str) -> None:
-    with np.load(GOLDEN) as golden:
-        expected = {k.split(":", 1)[1]: golden[k] for k in golden.files if k.startswith(f"{task_id}:")}
-    assert expected, f"no golden arrays for {task_id} in {GOLDEN.name}"
-    got = task_outputs(task_id)
-    assert sorted(got) == sorted(expected)
-    for key, want in expected.items():
-        have = got[key]
-        assert have.dtype == want.dtype and have.shape == want.shape, key
-        assert np.array_equal(have, want, equal_nan=have.dtype.kind == "f"), f"{task_id} {key} differs"
+    assert_matches_record(GOLDEN, task_id, task_outputs(task_id))
 
 
 def regenerate() -> None:
     """Rewrite :data:`GOLDEN` from the current code (a deliberate act: see the module docstring)."""
-    arrays = {f"{t}:{k}": v for t in TASKS for k, v in task_outputs(t).items()}
-    GOLDEN.parent.mkdir(exist_ok=True)
-    np.savez_compressed(GOLDEN, **arrays)
-    print(f"wrote {len(arrays)} arrays to {GOLDEN}")
+    write_record(GOLDEN, TASKS, task_outputs)
 
 
 if __name__ == "__main__":
