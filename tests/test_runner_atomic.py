@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from runner_interrupts import snapshot
 from test_runner_fakes import fake_config
 
 from benchmarks.report.data import load_groups
@@ -17,7 +18,7 @@ from benchmarks.runner.config import parse_config
 from benchmarks.runner.executors import LocalExecutor
 from benchmarks.runner.grid import expand
 from benchmarks.runner.runner import run_grid, summarize
-from benchmarks.runner.store import ITERATION_COLUMNS, SCHEMA_VERSION, TIMING_COLUMNS, Store
+from benchmarks.runner.store import SCHEMA_VERSION, Store
 from benchmarks.runner.trial import execute_trial, failure
 
 N_RUNS = 6
@@ -27,27 +28,6 @@ def _specs(tmp_path: Path) -> list:
     cfg = fake_config(tmp_path, seeds=3, budget=32)
     cfg["algorithms"]["es2"] = {"algo": "fake_es", "hyper": {"popsize": 4}}
     return expand(parse_config(cfg, "t"))
-
-
-def snapshot(store: Store) -> dict[tuple[str, str, int], Any]:
-    """Every run's status, totals and iteration rows, timings left out (they differ between attempts)."""
-    compare = [c for c in ITERATION_COLUMNS if c not in TIMING_COLUMNS]
-    runs = store.runs(status=None)
-    iters = store.iterations([r["run_id"] for r in runs])
-    out = {}
-    for r in runs:
-        key = (r["task"], r["algo"], r["seed"])
-        assert key not in out, f"duplicate run {key}"
-        rows = iters[r["run_id"]]
-        out[key] = (
-            r["status"],
-            r["n_iterations"],
-            r["evaluations"],
-            r["final_mean_return"],
-            r["final_sample_return"],
-            [(*(i[c] for c in compare), tuple(sorted(i["extra"].items()))) for i in rows],
-        )
-    return out
 
 
 class Interrupted:

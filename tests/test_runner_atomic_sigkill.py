@@ -10,32 +10,20 @@ from __future__ import annotations
 import os
 import random
 import signal
-import sqlite3
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-import yaml
-from test_runner_atomic import snapshot
-from test_runner_fakes import fake_config
+from runner_interrupts import query, slow_config, snapshot_of, start_bench
 
-from benchmarks.runner.store import Store
-
-ROOT = Path(__file__).resolve().parents[1]
 N_RUNS = 8
 KILLS = 20
 SEED = int(os.environ.get("PSZOO_KILL_SEED", "14"))
 
 
 def _config(tmp_path: Path) -> Path:
-    cfg = fake_config(tmp_path, seeds=4, budget=32)
-    cfg["tasks"]["quad"]["kwargs"] = {"noise": 0.1, "delay": 0.01}  # ~0.1 s per run
-    cfg["algorithms"]["es2"] = {"algo": "fake_es", "hyper": {"popsize": 4}}
-    path = tmp_path / "faults.yaml"
-    path.write_text(yaml.safe_dump(cfg))
-    return path
+    return slow_config(tmp_path, "faults.yaml", budget=32, delay=0.01, popsize=4)  # ~0.1 s per run
 
 
 class Runner:
@@ -45,19 +33,16 @@ class Runner:
         self.config, self.db, self.log = config, db, log
 
     def start(self, workers: int = 1, rerun: bool = False) -> subprocess.Popen:
-        cmd = [sys.executable, "-m", "benchmarks.cli", "bench", str(self.config), "--db", str(self.db)]
-        cmd += ["--workers", str(workers), "--no-progress", *(["--rerun"] if rerun else [])]
-        env = {**os.environ, "PYTHONPATH": str(ROOT)}
         self.started = time.time()
         with self.log.open("ab") as log:
-            return subprocess.Popen(
-                cmd, cwd=ROOT, env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=log
+            return start_bench(
+                self.config, self.db, workers=workers, rerun=rerun, stdout=subprocess.DEVNULL, stderr=log
             )
 
     def progress(self) -> int | None:
         """How many results the runner started last has recorded; ``None`` before it claimed its runs."""
-        n = _query(self.db, f"SELECT COUNT(*) FROM runs WHERE finished_at >= {self.started}")
-        claimed = _query(self.db, f"SELECT COUNT(*) FROM claims WHERE claimed_at >= {self.started}")
+        n = query(self.db, f"SELECT COUNT(*) FROM runs WHERE finished_at >= {self.started}")
+        claimed = query(self.db, f"SELECT COUNT(*) FROM claims WHERE claimed_at >= {self.started}")
         if not n or (n[0][0] == 0 and claimed[0][0] == 0):
             return None
         return n[0][0]
@@ -91,16 +76,6 @@ class Runner:
         return time.monotonic() - t0
 
 
-def _query(db: Path, sql: str) -> list[tuple]:
-    con = sqlite3.connect(db, timeout=10)
-    try:
-        return con.execute(sql).fetchall()
-    except sqlite3.OperationalError:  # not created yet
-        return []
-    finally:
-        con.close()
-
-
 def _check(db: Path) -> dict:
     """Invariants of the store after a kill; its snapshot."""
     snap = snapshot_of(db)
@@ -109,16 +84,9 @@ def _check(db: Path) -> dict:
             assert len(rows) == n_iterations and [r[0] for r in rows] == list(range(n_iterations)), key
         else:
             assert rows == [], f"{key} is {status} but has {len(rows)} iteration rows"
-    ((n_rows,),) = _query(db, "SELECT COUNT(*) FROM iterations")
+    ((n_rows,),) = query(db, "SELECT COUNT(*) FROM iterations")
     assert n_rows == sum(len(v[-1]) for v in snap.values())  # no stray rows of vanished attempts
     return snap
-
-
-def snapshot_of(db: Path) -> dict:
-    if not db.exists():
-        return {}
-    with Store(db) as store:
-        return snapshot(store)
 
 
 @pytest.mark.slow
@@ -128,7 +96,7 @@ def test_random_sigkills_lose_nothing_and_match_an_uninterrupted_run(tmp_path: P
     period = clean.complete()  # an uninterrupted run, and how long one takes (start-up included)
     expected = snapshot_of(clean.db)
     assert len(expected) == N_RUNS and {v[0] for v in expected.values()} == {"done"}
-    ((per_run,),) = _query(clean.db, f"SELECT (MAX(finished_at) - MIN(finished_at)) / {N_RUNS - 1} FROM runs")
+    ((per_run,),) = query(clean.db, f"SELECT (MAX(finished_at) - MIN(finished_at)) / {N_RUNS - 1} FROM runs")
     rng = random.Random(SEED)
     runner = Runner(config, tmp_path / "killed.sqlite", tmp_path / "killed.log")
 
@@ -160,13 +128,13 @@ def test_random_sigkills_lose_nothing_and_match_an_uninterrupted_run(tmp_path: P
         assert _check(runner.db) == expected  # every finished result is still there, whole and unchanged
         if kills >= KILLS:
             break
-        pending = _query(runner.db, "SELECT COUNT(*) FROM claims")[0][0]
+        pending = query(runner.db, "SELECT COUNT(*) FROM claims")[0][0]
         rerun = pending == 0 or rng.random() < 0.2
         proc = runner.start(workers=rng.choice([1, 1, 2]), rerun=rerun)
         kills += kill_at_random(proc, N_RUNS if rerun else pending)
     runner.complete()  # resume: the same command without --rerun finishes the rerun
 
     assert _check(runner.db) == expected
-    assert _query(runner.db, "SELECT COUNT(*) FROM claims") == [(0,)]
-    finished = [r[0] for r in _query(runner.db, "SELECT finished_at FROM runs")]
+    assert query(runner.db, "SELECT COUNT(*) FROM claims") == [(0,)]
+    finished = [r[0] for r in query(runner.db, "SELECT finished_at FROM runs")]
     assert len(finished) == N_RUNS and min(finished) > rerun_started  # every run was recomputed by the rerun
