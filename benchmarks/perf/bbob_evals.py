@@ -9,18 +9,12 @@ budget ran out; the best precision reached is shown in brackets)::
 
     python -m benchmarks.perf.bbob_evals                       # cas_more vs pycma
     python -m benchmarks.perf.bbob_evals --algos cas_more,cma_es,xnes --functions 1,8
-    python benchmarks/perf/bbob_evals.py ...                   # the same, as a plain script
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from collections.abc import Sequence
-from pathlib import Path
-
-if __package__ in (None, ""):  # run as a plain script: make the repository importable
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import numpy as np
 

@@ -7,30 +7,25 @@ step, one episode at a time) — the architecture of fancy_gym's black-box
 wrapper (fancy_gym itself: :mod:`benchmarks.perf.fancy_gym_anchor`). The target for
 ``pszoo/HoleReacherProMP-v0`` at K=64 is >= 5,000 episodes per CPU-second.
 
-Run ``python -m benchmarks.perf.episodic_bench`` (or ``python benchmarks/perf/episodic_bench.py``);
-``--quick`` shortens every measurement. Not a timed test. Each call is one block; the sides run one
-after the other and the ratios are of episodes per CPU-second. Writes
-``benchmarks/perf/results/episodic_bench.json`` (:mod:`benchmarks.perf.record`).
+Run ``python -m benchmarks.perf.episodic_bench``; ``--quick`` shortens every measurement. Not a
+timed test. Each call is one block; the sides run one after the other and the ratios are of
+episodes per CPU-second. Writes ``benchmarks/perf/results/episodic_bench.json``
+(:mod:`benchmarks.perf.record`).
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
-import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
-if __package__ in (None, ""):  # run as a plain script: make the repository importable
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-
-from benchmarks.perf.record import Recorder, Side, format_rows  # noqa: E402
-from episodic_envs.controllers import PDController  # noqa: E402
-from episodic_envs.tasks.hole_reacher import HoleReacherEnv, HoleReacherProMPEnv  # noqa: E402
-from episodic_envs.tasks.multi_hole_reacher import MultiHoleReacherEnv, MultiHoleReacherProMPEnv  # noqa: E402
+from benchmarks.perf.record import Recorder, Side, format_rows
+from episodic_envs.controllers import PDController
+from episodic_envs.tasks.hole_reacher import HoleReacherEnv, HoleReacherProMPEnv
+from episodic_envs.tasks.multi_hole_reacher import MultiHoleReacherEnv, MultiHoleReacherProMPEnv
 
 TASKS: dict[str, tuple[Callable[[], HoleReacherProMPEnv], Callable[[], HoleReacherEnv]]] = {
     "HoleReacherProMP (thesis)": (lambda: HoleReacherProMPEnv(), lambda: HoleReacherEnv()),

@@ -1,9 +1,8 @@
 """Voronoi evader and comm-protocol throughput: batched numpy vs per-env scipy, measured in the same run.
 
-Run either way (from the repository root)::
+Run from the repository root::
 
     python -m benchmarks.perf.evader_bench [--seconds 0.3]
-    python benchmarks/perf/evader_bench.py [--seconds 0.3]
 
 The evader baseline is the per-env Qhull oracle of ``tests/test_evader_oracle.py`` (``scipy.spatial.Voronoi``
 of the mirrored point set, one call per env copy; the original code additionally used shapely per
@@ -23,13 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-if __package__ in (None, ""):  # plain-script use: make the repository importable
-    sys.path.insert(0, str(ROOT))
+from benchmarks.perf.record import Recorder, Side, format_rows
+from swarm_envs.communication import evader_path_lengths
+from swarm_envs.evader import voronoi_direction
 
-from benchmarks.perf.record import Recorder, Side, format_rows  # noqa: E402
-from swarm_envs.communication import evader_path_lengths  # noqa: E402
-from swarm_envs.evader import voronoi_direction  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 WORLD = 100.0
 

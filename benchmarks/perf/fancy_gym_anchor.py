@@ -49,6 +49,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from benchmarks.perf import ONE_THREAD_ENV
+
 #: the scratch venv's packages (they build and run together on Python 3.11)
 PINS = ("fancy_gym==0.3.0", "gymnasium==0.29.1", "mujoco==2.3.3", "mp_pytorch==0.1.3", "numpy==1.26.4", "toml")
 DEFAULT_VENV = Path("/tmp/pszoo-fancy-gym")
@@ -194,7 +196,7 @@ class FancyWorker:
         py = venv_python(venv)
         if not py.exists():
             raise FileNotFoundError(f"no scratch venv at {venv}: run with --build first")
-        env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+        env = {**os.environ, **ONE_THREAD_ENV}
         env.pop("PYTHONPATH", None)  # the child must not import this repository
         self.proc = subprocess.Popen(
             [str(py), str(WORKER)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env, cwd="/"
@@ -474,6 +476,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    if __package__ in (None, ""):  # run as a plain script: make the repository importable
-        sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
     raise SystemExit(main())

@@ -6,30 +6,25 @@ in numpy (:class:`episodic_envs.controllers.PDController`, sample-and-hold) and 
 ``mj_step`` once per physics step from Python. fancy_gym itself is measured against ours in one run
 by :mod:`benchmarks.perf.fancy_gym_anchor` (it needs its own venv).
 
-Run ``python -m benchmarks.perf.mujoco_bench`` (or ``python benchmarks/perf/mujoco_bench.py``);
-``--reps`` rounds (each a block; the sides alternate), ``--k`` sets the batch size. Writes
-``benchmarks/perf/results/mujoco_bench.json`` (:mod:`benchmarks.perf.record`); fancy_gym itself is
-README's peer (the anchor's record).
+Run ``python -m benchmarks.perf.mujoco_bench``; ``--reps`` rounds (each a block; the sides
+alternate), ``--k`` sets the batch size. Writes ``benchmarks/perf/results/mujoco_bench.json``
+(:mod:`benchmarks.perf.record`); fancy_gym itself is README's peer (the anchor's record).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import sys
 
-if __package__ in (None, ""):  # run as a plain script: make the repository importable
-    sys.path.insert(0, os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..")))
+import gymnasium as gym
+import mujoco
+import numpy as np
 
-import gymnasium as gym  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-import registry  # noqa: E402,F401
-from benchmarks.perf.record import Recorder, Side, format_rows  # noqa: E402
-from episodic_envs import mujoco_core as mc  # noqa: E402
-from episodic_envs.controllers import PDController  # noqa: E402
-from episodic_envs.mujoco_model import MujocoModel  # noqa: E402
+import registry  # noqa: F401
+from benchmarks.perf.record import Recorder, Side, format_rows
+from episodic_envs import mujoco_core as mc
+from episodic_envs.controllers import PDController
+from episodic_envs.mujoco_model import MujocoModel
 
 TASKS = ("pszoo/TableTennisProMP-v1", "pszoo/BeerPongProMP-v1", "pszoo/HopperJumpProMP-v0")
 

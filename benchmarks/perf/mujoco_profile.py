@@ -41,26 +41,21 @@ import copy
 import ctypes
 import ctypes.util
 import json
-import os
 import statistics
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-if __package__ in (None, ""):  # run as a plain script: make the repository importable
-    sys.path.insert(0, os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..")))
+import gymnasium as gym
+import mujoco
+import numpy as np
 
-import gymnasium as gym  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-import registry  # noqa: E402,F401
-from benchmarks.perf.record import RESULTS  # noqa: E402
-from episodic_envs import mujoco_core as mc  # noqa: E402
-from episodic_envs.mujoco_model import MujocoModel  # noqa: E402
+import registry  # noqa: F401
+from benchmarks.perf.record import RESULTS
+from episodic_envs import mujoco_core as mc
+from episodic_envs.mujoco_model import MujocoModel
 
 TASKS = ("pszoo/TableTennisProMP-v1", "pszoo/BeerPongProMP-v1", "pszoo/HopperJumpProMP-v0")
 #: model variants replayed on the recorded rollouts: label -> mjtDisableBit flags

@@ -15,18 +15,18 @@ them (:mod:`benchmarks.perf.record`)::
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("MKL_NUM_THREADS", "1")
+from benchmarks.perf import one_blas_thread
 
-import numpy as np  # noqa: E402
+if __name__ == "__main__":  # before numpy is imported (the timings are of one BLAS thread)
+    one_blas_thread()
 
-import registry  # noqa: E402
-from algos.more.surrogate import n_parameters  # noqa: E402
-from benchmarks.perf.record import Recorder, Side, format_rows  # noqa: E402
+import numpy as np
+
+import registry
+from algos.more.surrogate import n_parameters
+from benchmarks.perf.record import Recorder, Side, format_rows
 
 BLOCK = 15  # ProMP parameters per arm (3 basis x 5 joints)
 POPSIZE = 64

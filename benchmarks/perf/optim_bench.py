@@ -6,32 +6,26 @@ directly (ask, evaluate, tell, with its logging off). Warm-up iterations (up to 
 1/3 of the time budget) fill the sample buffers of the model-based optimizers first; then
 ``--blocks`` alternating blocks of pycma and the optimizer are timed (``--seconds`` in all) and
 the table reports the medians and the median of the per-block ratios, so that each ratio compares
-timings taken under the same machine load. Both are restarted from scratch when they stop. Run as a script or with
-``-m`` it sets ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=MKL_NUM_THREADS=1`` unless they are set (on a
-busy 2-core machine multi-threaded BLAS on small matrices stalls for milliseconds). Prints a
-Markdown table::
+timings taken under the same machine load. Both are restarted from scratch when they stop. Run, it
+sets ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=MKL_NUM_THREADS=1`` unless they are set
+(:func:`benchmarks.perf.one_blas_thread`: on a busy 2-core machine multi-threaded BLAS on small
+matrices stalls for milliseconds). Prints a Markdown table::
 
     python -m benchmarks.perf.optim_bench                 # every registered optimizer, n = 10, 40
     python -m benchmarks.perf.optim_bench --algos cas_more,cma_es --dims 10 --seconds 2
-    python benchmarks/perf/optim_bench.py ...             # the same, as a plain script
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
-if __name__ == "__main__":  # single-threaded BLAS (unless set): stable timings on a shared machine
-    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(_var, "1")
+from benchmarks.perf import one_blas_thread
 
-if __package__ in (None, ""):  # run as a plain script: make the repository importable
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+if __name__ == "__main__":  # before numpy is imported: stable timings on a shared machine
+    one_blas_thread()
 
 import numpy as np
 

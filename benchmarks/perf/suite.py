@@ -19,6 +19,7 @@ import os
 import subprocess
 import sys
 
+from benchmarks.perf import ONE_THREAD_ENV
 from benchmarks.perf.record import REPO
 
 #: (script, arguments): the commands of the committed records
@@ -51,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [n for n in a.only or () if n not in known]
     if unknown:
         p.error(f"unknown script(s) {unknown}; expected some of {known}")
-    env = {**os.environ, **{v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}}
+    env = {**os.environ, **ONE_THREAD_ENV}
     failed = []
     for name, args in SUITE:
         if a.only and name not in a.only:
