@@ -259,7 +259,7 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
     st = "NN+ reaches the steady-state distance 20–30 steps before the PD (consensus) controller (4.4.2, Fig. 4.5a)"
     if nn and pd:
         m_nn, m_pd = np.array(nn["mean"]), np.array(pd["mean"])
-        level = 1.1 * float(m_nn[-50:].mean())
+        level = 1.1 * _steady(m_nn)
         t_nn, t_pd = _first(m_nn <= level), _first(m_pd <= level)
         gap = (t_pd - t_nn) if (t_nn is not None and t_pd is not None) else None
         measured = (f"level = 1.1 × NN+'s final distance = {fmt(level)}: NN+ reaches it at step {t_nn}, PD at step "
@@ -284,9 +284,9 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
         parts, ok = [], []
         for k, r in others.items():
             m = np.array(r["mean"])
-            level = 1.1 * float(m[-50:].mean())
+            level = 1.1 * _steady(m)
             t_k, t_nn = _first(m <= level), _first(m_nn <= level)
-            ratio = float(m_nn[-50:].mean() / m[-50:].mean())
+            ratio = _steady(m_nn) / _steady(m)
             t_nn_s = "never" if t_nn is None else f"at step {t_nn}"
             parts.append(f"{k}: reaches 1.1 × its final distance ({fmt(level)}) at step {t_k}, NN+ {t_nn_s}; "
                          f"NN+ / {k} steady-state distance {fmt(ratio)}")  # fmt: skip
@@ -315,7 +315,7 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
     l20 = {k: _run(results, "fig4_5cd_rendezvous_local", "(c)", k) for k in ("nn_plus_local", "consensus")}
     l10 = {k: _run(results, "fig4_5cd_rendezvous_local", "(d)", k) for k in ("nn_plus_local", "consensus")}
     if all(l20.values()) and all(l10.values()):
-        f = {f"{k} N={n}": float(np.mean(r["mean"][-50:])) for n, d in ((20, l20), (10, l10)) for k, r in d.items()}
+        f = {f"{k} N={n}": _steady(r["mean"]) for n, d in ((20, l20), (10, l10)) for k, r in d.items()}
         measured = "final mean distance: " + ", ".join(f"{k} {fmt(v)}" for k, v in f.items())
         worse = f["nn_plus_local N=10"] > f["nn_plus_local N=20"]
         closer = f["nn_plus_local N=20"] < f["consensus N=20"] and f["nn_plus_local N=10"] < f["consensus N=10"]
@@ -408,6 +408,15 @@ def claims(results: Mapping[str, Mapping[str, Any]]) -> list[Claim]:
     else:
         out.append(Claim(st, "fig4_10_multi not run", "not measured"))
     return out
+
+
+#: the steady state of a mean-distance curve: its last STEADY_STEPS steps
+STEADY_STEPS = 50
+
+
+def _steady(curve: Any) -> float:
+    """The steady-state distance of a mean-distance curve: its mean over the last :data:`STEADY_STEPS` steps."""
+    return float(np.mean(np.asarray(curve)[-STEADY_STEPS:]))
 
 
 def _first(mask: np.ndarray) -> int | None:
