@@ -17,7 +17,6 @@ this file is regenerated on purpose:
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -63,11 +62,5 @@ def test_outputs_equal_the_golden_record(task_id: str) -> None:
     assert_matches_record(GOLDEN, task_id, task_outputs(task_id))
 
 
-def regenerate() -> None:
-    """Rewrite :data:`GOLDEN` from the current code (a deliberate act: see the module docstring)."""
+if __name__ == "__main__":  # rewrite GOLDEN from the current code (a deliberate act: see the module docstring)
     write_record(GOLDEN, TASKS, task_outputs)
-
-
-if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    regenerate()
