@@ -7,10 +7,10 @@
 # 1000 warm-up steps); one gradient step per env step; no observation normalisation (HER relabels raw
 # goals). SAC's entropy coefficient auto; TD3 explores with Gaussian action noise of std 0.1 (the
 # zoo's TD3 noise).
-# BUDGETS, REDUCED for the 2-core machine (one SB3 learner runs ~100 env steps per CPU-second here):
-# 10 000 env steps on Reach (the zoo trains FetchReach for 20 000), 20 000 on Push, Slide and
-# PickAndPlace (the zoo trains them for ~1e6: these rows show the start of learning, not its end);
-# 5 seeds (0-4). Evaluation: the deterministic policy on 8 random-goal episodes every 2 000 steps.
+# BUDGETS, REDUCED for the 2-core machine (one SB3 learner with HER runs ~60-100 env steps per
+# CPU-second here): 10 000 env steps on Reach (the zoo trains FetchReach for 20 000), 20 000 on Push,
+# 10 000 on Slide and PickAndPlace (the zoo trains those three for ~1e6: these rows show the start of
+# learning, not its end); 5 seeds (0-4). Evaluation: the deterministic policy on 8 random-goal episodes every 2 000 steps.
 name: fetch_step
 description: gymnasium-robotics Fetch Reach / Push / Slide / PickAndPlace, step-based, SB3 SAC and TD3 + HER (sparse reward, random goals)
 seeds: 5
@@ -24,8 +24,10 @@ tasks:
     id: pszoo/FetchPush-v0
   slide:
     id: pszoo/FetchSlide-v0
+    budget: 10000
   pick_and_place:
     id: pszoo/FetchPickAndPlace-v0
+    budget: 10000
 algorithms:
   sb3_sac:
     hyper: &her
