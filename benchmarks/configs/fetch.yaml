@@ -13,22 +13,19 @@
 # seeds); a CMA-ES probe on Push pushed the box to 3 cm of the goal after 50 iterations. Budgets:
 # Reach 15 iterations (240 episodes); Push, Slide and PickAndPlace 60 iterations (960 episodes; REDUCED:
 # on Push the best optimizer is still improving there, 120 iterations would be the plateau budget).
-# REDUCED for the shared 2-core machine (load ~11 on 2 cores, ~0.4 s of wall time per episode):
-# 5 seeds (0-4; thesis: 20) on Reach and Push; Slide and PickAndPlace 2 seeds of three optimizers (see
-# the status below).
-# The mean is evaluated on 1 episode (deterministic task) every 5th iteration and at the end.
-# STATUS 2026-12-25 (one worker, nice 19, 20-140 s per run): Reach and Push, all five algorithms,
-# seeds 0-4 (50 runs), plus 12 on Slide / PickAndPlace; exported to leaderboard/data/fetch.json.gz. Reach (15 iterations): the mean of
+# REDUCED for the 2-core machine: 5 seeds (0-4) per task and optimizer; an episode costs
+# 20-70 ms of one core. The mean is evaluated on 1 episode (deterministic task) every 5th iteration
+# and at the end.
+# RESULTS (final iteration; "solved" = the mean reaches the goal): Reach (15 iterations): the mean of
 # every MORE / CMA-ES / xNES run succeeds (final distance 2.0-4.0 cm; IQM return of the mean: MORE-LS
-# -0.020, CAS-MORE -0.023, CMA-ES -0.026, xNES -0.033); BBRL-PPO's mean does not reach the goal yet
-# (-0.096, 0 of 5). The samples' success rate is still 4-19 %: the means plateau, the search
-# distributions have not contracted. Push (60 iterations): no mean reaches the 5 cm threshold
-# (IQM return of the mean: CMA-ES -0.135, xNES -0.16, CAS-MORE -0.25, MORE-LS -0.315, BBRL-PPO -0.38);
-# CMA-ES is still improving at the end (the budget is not a plateau budget here). A hand-made push
-# refined by 30 CMA-ES iterations solves it (0.5 cm, the docs' GIF). Slide and PickAndPlace (60
-# iterations): CMA-ES, CAS-MORE and xNES, seeds 0-1 only (fewer than 5: indicative). PickAndPlace: both
-# CMA-ES means grasp and place the box (return -0.056 / -0.027, success); CAS-MORE (-0.16 / -0.086) and
-# xNES (-0.32 / -0.10) not yet. Slide: no mean succeeds (best xNES -0.23 / -0.30).
+# -0.020, CAS-MORE -0.023, CMA-ES -0.026, xNES -0.033); BBRL-PPO's does not yet (-0.096, 0 of 5); the
+# samples' success rate is still 4-19 % (the means plateau, the search distributions have not
+# contracted). Push (60 iterations): no mean reaches the 5 cm threshold (CMA-ES -0.135, xNES -0.16,
+# CAS-MORE -0.25, MORE-LS -0.315, BBRL-PPO -0.38); CMA-ES is still improving at the end. A hand-made
+# push refined by 30 CMA-ES iterations solves it (0.5 cm, the docs' GIF). PickAndPlace (60
+# iterations): CMA-ES grasps and places the box in 4 of 5 seeds (IQM return of the mean -0.050), MORE-LS
+# in 1 of 5 (-0.18), xNES (-0.094), CAS-MORE (-0.095) and BBRL-PPO (-0.39) in none. Slide (60
+# iterations): no mean succeeds (CMA-ES -0.29, xNES -0.37, MORE-LS -0.62, CAS-MORE -0.69, BBRL-PPO -0.80).
 name: fetch
 description: gymnasium-robotics Fetch Reach / Push / Slide / PickAndPlace, fixed goal, task-space ProMP (15 / 20 parameters), 16 samples per iteration, REDUCED budgets (Reach 15, others 60 iterations)
 seeds: 5
