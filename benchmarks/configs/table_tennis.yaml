@@ -14,15 +14,19 @@
 # condition 3, return 2.77), while N(0, 1.0^2) samples miss 98 % of the balls (condition 1), so the
 # first iterations see almost no signal; with 0.3, 14 % hit. pycma's sanity test uses 0.4.
 # BUDGET, REDUCED for the 2-core machine: 300 iterations x 64 = 19 200 episodes per run (the thesis's
-# Fig. 5.9 iteration count is not in its text), CAS-MORE and CMA-ES with 5 seeds each (0-4; thesis: 20)
-# on -v1; MORE, MORE-LS, xNES and BBRL not run on -v1 at this budget. The earlier -v0 runs (300 and 100
-# iterations) stay on the page as their own groups. The mean is evaluated on 16 episodes every 5th iteration.
+# Fig. 5.9 iteration count is not in its text), CAS-MORE and CMA-ES with 10 seeds each (0-9; thesis: 20)
+# on -v1 (a run costs ~4-6 CPU-minutes); MORE, MORE-LS, xNES and BBRL are not run on -v1 at this budget.
+# The earlier -v0 runs (300 and 100 iterations) stay on the page as their own groups. The mean is
+# evaluated on 16 episodes every 5th iteration.
 # RESULTS on -v1 at 300 iterations x 64 (final iteration; the mean's success on 16 noisy episodes):
-#   CAS-MORE (episodic) the mean 100 / 25 / 38 / 19 / 56 % (seeds 0-4), return of the mean 18.1 / 8.4 /
-#   11.7 / 6.1 / 12.0, solved (>= 50 %) in 2 of 5; CMA-ES the mean 50 / 56 / 75 / 56 / 75 %, return 9.8 /
-#   11.1 / 14.4 / 10.7 / 14.4, solved in 5 of 5. Claims table (IQM of the sample success over 5 seeds):
-#   CAS-MORE 0.312 [0.214, 0.589], CMA-ES 0.615 [0.432, 0.688] — the thesis's ~90 % for CAS-MORE is not
-#   reached at this budget (seed 0 only); CMA-ES matches the thesis's ~60 %.
+#   CAS-MORE (episodic) the mean 100 / 25 / 38 / 19 / 56 / 44 / 69 / 100 / 56 / 56 % (seeds 0-9), return
+#   of the mean 18.1 / 8.4 / 11.7 / 6.1 / 12.0 / 11.9 / 12.9 / 18.1 / 11.8 / 12.2, solved (>= 50 %) in 6
+#   of 10; CMA-ES the mean 50 / 56 / 75 / 56 / 75 / 56 / 44 / 44 / 69 / 31 %, return 9.8 / 11.1 / 14.4 /
+#   10.7 / 14.4 / 11.0 / 10.6 / 9.0 / 13.2 / 6.8, solved in 7 of 10. Claims table (IQM of the samples'
+#   success over 10 seeds): CAS-MORE 0.393 [0.28, 0.54], CMA-ES 0.612 [0.50, 0.68] — the thesis's ~90 %
+#   for CAS-MORE is not reached at this budget (its best seeds' samples: 70 / 61 / 59 %); CMA-ES
+#   matches the thesis's ~60 %. CAS-MORE's mean has the higher return (IQM 12.1 [10.1, 15] against
+#   11.1 [9.6, 12.9]; CIs overlap).
 # WHY CAS-MORE WAS AT 0 % AFTER 100 ITERATIONS: THE BUDGET (measured, issue 13):
 # - Its first ~100 iterations shrink the search distribution until its samples hit the ball (seed
 #   0: 8 % of the samples hit at iteration 0, 100 % from ~70 on) — the zero ProMP is a sharp peak
@@ -55,7 +59,7 @@
 # (episodic) 4.7 / 0 / 1.6 % (the mean 0 %).
 name: table_tennis
 description: thesis Fig. 5.9 — 7-DoF WAM forehand smash, ball x-velocity noisy, 14 parameters (App. B.5.2)
-seeds: 5
+seeds: 10
 budget: 19200                      # episodes per run = 300 iterations x 64 (the 100-iteration -v0 runs stay at 6400)
 eval: {every: 5, episodes: 16}
 tasks:
