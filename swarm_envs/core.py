@@ -28,9 +28,10 @@ import numpy as np
 from gymnasium import spaces
 
 from swarm_envs.dynamics import Dynamics, UnicycleDynamics
+from swarm_envs.native import core_kernels
 from swarm_envs.neighbors import Neighborhood, compute_neighborhood
 from swarm_envs.observations import Feature, FeatureBlock, ObservationModel, block_of, columns_of
-from swarm_envs.world import DYNAMICS, V_MAX, WORLD_SIZE, Geometry, world_velocity
+from swarm_envs.world import DYNAMICS, V_MAX, WORLD_SIZE, Geometry
 
 DEFAULT_MAX_STEPS = 1024
 FEATURE_SETS: tuple[str, ...] = ("basic", "extended", "comm")
@@ -283,11 +284,20 @@ class SwarmTask:
         return block_of(self._local)
 
     def _relative_velocity(self, nb: Neighborhood) -> list[np.ndarray]:
-        wv = world_velocity(self.theta, self.vel)
-        dv = (wv[nb.env, nb.src] - wv[nb.env, nb.dst]) / (2.0 * V_MAX)
-        return [dv[:, 0], dv[:, 1]]
+        # the x and y columns of world_velocity(theta, vel), gathered by flat (env, agent) index
+        theta, v = self.theta.reshape(-1), self.vel[..., 0].reshape(-1)
+        wx, wy = v * np.cos(theta), v * np.sin(theta)
+        base = nb.env * self.n_agents
+        src, dst = base + nb.src, base + nb.dst
+        scale = 2.0 * V_MAX
+        return [(wx.take(src) - wx.take(dst)) / scale, (wy.take(src) - wy.take(dst)) / scale]
 
     def _wall_columns(self, nb: Neighborhood) -> list[np.ndarray]:
+        if core_kernels.available():  # the same numbers (tests/test_swarm_native.py)
+            return core_kernels.wall_columns(self.pos, self.theta, self.geom.size)
+        return self._wall_columns_numpy(nb)
+
+    def _wall_columns_numpy(self, nb: Neighborhood) -> list[np.ndarray]:
         d, phi = self.geom.wall_features(self.pos, self.theta)
         return [d / (0.5 * self.geom.size), np.cos(phi), np.sin(phi)]
 

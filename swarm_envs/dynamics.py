@@ -17,6 +17,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from swarm_envs.native import core_kernels
 from swarm_envs.world import DYNAMICS, Geometry, UnicycleParams, step_unicycle
 
 
@@ -77,6 +78,18 @@ class UnicycleDynamics:
     def step(
         self, pos: np.ndarray, theta: np.ndarray, vel: np.ndarray, actions: np.ndarray, move: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One env step; the native kernel (:func:`swarm_envs.native.core_kernels.unicycle_step`, the same
+        numbers bit for bit) where it is available, else numpy (:func:`~swarm_envs.world.step_unicycle`)."""
+        if core_kernels.available():
+            p, g = self.params, self.geom
+            return core_kernels.unicycle_step(pos, theta, vel, actions, move, p.dynamics, p.v_max, p.omega_max, p.dt,
+                                              p.substeps, p.damping, g.size, g.torus)  # fmt: skip
+        return self.step_numpy(pos, theta, vel, actions, move)
+
+    def step_numpy(
+        self, pos: np.ndarray, theta: np.ndarray, vel: np.ndarray, actions: np.ndarray, move: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`step` in numpy (the reference the kernel is tested against)."""
         new_pos, new_theta, new_vel = step_unicycle(pos, theta, vel, actions, self.params, self.geom)
         m = move[..., None]
         return np.where(m, new_pos, pos), np.where(move, new_theta, theta), np.where(m, new_vel, vel)

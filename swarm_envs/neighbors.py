@@ -186,7 +186,7 @@ def compute_neighborhood(
     """
     E, N = alive.shape
     backend = _resolve_backend(backend, E, N, radius, geom.size)
-    c, s = np.cos(theta), np.sin(theta)
+    complete = False
     if backend == "dense":
         px, py = pos[..., 0], pos[..., 1]
         dx_d = geom.displacement(px[:, None, :] - px[:, :, None])
@@ -196,6 +196,7 @@ def compute_neighborhood(
             dx, dy = _off_diagonal(dx_d), _off_diagonal(dy_d)
             dist = np.sqrt(dx * dx + dy * dy)
             count_flat = np.full(E * N, N - 1, dtype=np.intp)
+            complete = True
         else:
             d2_d = dx_d * dx_d + dy_d * dy_d
             if radius is None:
@@ -222,7 +223,8 @@ def compute_neighborhood(
         count_flat = np.bincount(env * N + src, minlength=E * N)
     # edges are grouped by (env, src): repeat the source's heading, gather the destination's
     c, s = np.cos(theta).reshape(-1), np.sin(theta).reshape(-1)
-    ci, si = np.repeat(c, count_flat), np.repeat(s, count_flat)
+    reps = N - 1 if complete else count_flat  # a scalar count repeats faster
+    ci, si = np.repeat(c, reps), np.repeat(s, reps)
     if with_rel_orient:
         gj = env * N + dst
         cj, sj = c.take(gj), s.take(gj)

@@ -1,0 +1,93 @@
+// The swarm core's hot loops (swarm_envs/native/core_kernels.py), bit for bit the numpy core's numbers.
+//
+// Built by swarm_envs/native with -ffp-contract=off (no fused multiply-add: every product and sum is rounded
+// as numpy rounds it) and without -ffast-math; sin/cos are glibc's, the functions numpy's float64 sin/cos
+// call. Each expression below is the numpy expression it replaces, in the same order of operations.
+//   unicycle_step   swarm_envs.world.step_unicycle + UnicycleDynamics.step's mask (thesis App. A.1)
+//   wall_columns    the wall features of SwarmTask._wall_columns (swarm_envs.world.Geometry.wall_features)
+#include <cmath>
+#include <cstdint>
+
+namespace {
+
+// numpy's float64 remainder (npy_divmod): the result has the sign of b
+inline double py_mod(double a, double b) {
+  double m = std::fmod(a, b);
+  if (m != 0.0) {
+    if ((b < 0.0) != (m < 0.0)) m += b;
+  } else {
+    m = std::copysign(0.0, b);
+  }
+  return m;
+}
+
+// np.maximum / np.minimum on non-NaN inputs: the first argument on ties
+inline double np_max(double a, double b) { return (a >= b || std::isnan(a)) ? a : b; }
+inline double np_min(double a, double b) { return (a <= b || std::isnan(a)) ? a : b; }
+
+inline double bound(double x, double L, int torus) {
+  if (!torus) return np_min(np_max(x, 0.0), L);
+  if (x < 0.0) x = x + L;
+  if (x >= L) x = x - L;
+  return x;
+}
+
+}  // namespace
+
+extern "C" {
+
+// n agents (all env copies); pos (n, 2), theta (n), vel (n, 2) are updated in place where move[i] != 0.
+// action (n, 2) in [-1, 1] (the core clips); dbl: double integrator.
+void unicycle_step(int64_t n, double* pos, double* theta, double* vel, const double* action, const uint8_t* move,
+                   int dbl, double v_max, double omega_max, double dt, int substeps, double damping, double size,
+                   int torus) {
+  const double two_pi = 2.0 * M_PI;
+  const double keep = 1.0 - damping;
+  for (int64_t i = 0; i < n; ++i) {
+    if (!move[i]) continue;
+    const double cmd_v = action[2 * i] * v_max;
+    const double cmd_w = action[2 * i + 1] * omega_max;
+    double x = pos[2 * i], y = pos[2 * i + 1], th = theta[i];
+    double v, w, acc_v = 0.0, acc_w = 0.0;
+    if (dbl) {
+      v = vel[2 * i], w = vel[2 * i + 1];
+      acc_v = dt * cmd_v, acc_w = dt * cmd_w;
+    } else {
+      v = cmd_v, w = cmd_w;
+    }
+    for (int k = 0; k < substeps; ++k) {
+      if (dbl) {
+        v = np_min(np_max(v * keep + acc_v, -v_max), v_max);
+        w = np_min(np_max(w * keep + acc_w, -omega_max), omega_max);
+      }
+      const double step = dt * v;
+      const double tc = std::cos(th) * step, ts = std::sin(th) * step;
+      x = bound(x + tc, size, torus);
+      y = bound(y + ts, size, torus);
+      th = py_mod(th + dt * w, two_pi);
+    }
+    pos[2 * i] = x, pos[2 * i + 1] = y, theta[i] = th;
+    vel[2 * i] = v, vel[2 * i + 1] = w;
+  }
+}
+
+// n agents: d_wall / (size / 2), cos and sin of the wall's CCW bearing (App. A.2; ties: the first wall of
+// x=0, y=0, x=size, y=size), as Geometry.wall_features and wrap_angle compute them.
+void wall_columns(int64_t n, const double* pos, const double* theta, double size, double* d_out, double* c_out,
+                  double* s_out) {
+  const double angles[4] = {M_PI, -0.5 * M_PI, 0.0, 0.5 * M_PI};
+  const double half = 0.5 * size, two_pi = 2.0 * M_PI;
+  for (int64_t i = 0; i < n; ++i) {
+    const double x = pos[2 * i], y = pos[2 * i + 1];
+    const double gaps[4] = {x, y, size - x, size - y};
+    int k = 0;
+    for (int j = 1; j < 4; ++j)
+      if (gaps[j] < gaps[k]) k = j;
+    const double phi = py_mod(angles[k] - theta[i] + M_PI, two_pi) - M_PI;
+    d_out[i] = gaps[k] / half;
+    c_out[i] = std::cos(phi);
+    s_out[i] = std::sin(phi);
+  }
+}
+
+}  // extern "C"
