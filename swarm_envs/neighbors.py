@@ -36,6 +36,7 @@ from typing import Literal
 import numpy as np
 from scipy.spatial import cKDTree
 
+from swarm_envs.native import core_kernels
 from swarm_envs.world import Geometry
 
 Backend = Literal["auto", "dense", "kdtree"]
@@ -186,51 +187,17 @@ def compute_neighborhood(
     """
     E, N = alive.shape
     backend = _resolve_backend(backend, E, N, radius, geom.size)
-    complete = False
-    if backend == "dense":
-        px, py = pos[..., 0], pos[..., 1]
-        dx_d = geom.displacement(px[:, None, :] - px[:, :, None])
-        dy_d = geom.displacement(py[:, None, :] - py[:, :, None])
-        if radius is None and bool(alive.all()):  # complete graph: a fixed edge pattern
-            env, src, dst = _complete_edges(E, N)
-            dx, dy = _off_diagonal(dx_d), _off_diagonal(dy_d)
-            dist = np.sqrt(dx * dx + dy * dy)
-            count_flat = np.full(E * N, N - 1, dtype=np.intp)
-            complete = True
-        else:
-            d2_d = dx_d * dx_d + dy_d * dy_d
-            if radius is None:
-                ok = np.ones((E, N, N), dtype=bool)
-            else:
-                ok = d2_d <= radius * radius
-            if not alive.all():
-                ok &= alive[:, :, None] & alive[:, None, :]
-            ok.reshape(E, N * N)[:, :: N + 1] = False  # no self-edges
-            group, dst = np.nonzero(ok.reshape(E * N, N))
-            env, src = np.divmod(group, N)
-            flat = group * N + dst
-            dx, dy, d2 = (a.reshape(-1).take(flat) for a in (dx_d, dy_d, d2_d))
-            dist = np.sqrt(d2)
-            count_flat = np.bincount(group, minlength=E * N)
+    complete = backend == "dense" and radius is None and bool(alive.all())
+    if complete and core_kernels.available():  # the same numbers in one pass (tests/test_swarm_native.py)
+        env, src, dst = _complete_edges(E, N)
+        dx, dy, dist, cos_bearing, sin_bearing, cos_rel, sin_rel = core_kernels.complete_pairs(
+            pos, theta, geom.size, geom.torus, with_rel_orient
+        )
+        count_flat = np.full(E * N, N - 1, dtype=np.intp)
     else:
-        env, src, dst = _kdtree_edges(geom, pos, alive, radius)
-        disp = geom.displacement(pos[env, dst] - pos[env, src])
-        dx, dy = disp[:, 0], disp[:, 1]
-        d2 = dx * dx + dy * dy
-        ok = d2 <= radius * radius  # exact radius test with the shared expression
-        env, src, dst, dx, dy = env[ok], src[ok], dst[ok], dx[ok], dy[ok]
-        dist = np.sqrt(d2[ok])
-        count_flat = np.bincount(env * N + src, minlength=E * N)
-    # edges are grouped by (env, src): repeat the source's heading, gather the destination's
-    c, s = np.cos(theta).reshape(-1), np.sin(theta).reshape(-1)
-    reps = N - 1 if complete else count_flat  # a scalar count repeats faster
-    ci, si = np.repeat(c, reps), np.repeat(s, reps)
-    if with_rel_orient:
-        gj = env * N + dst
-        cj, sj = c.take(gj), s.take(gj)
-    else:
-        cj = sj = None
-    cos_bearing, sin_bearing, cos_rel, sin_rel = _direction_terms(dx, dy, dist, ci, si, cj, sj)
+        env, src, dst, dx, dy, dist, count_flat, cos_bearing, sin_bearing, cos_rel, sin_rel = _pairs_numpy(
+            geom, pos, theta, alive, radius, backend, complete, with_rel_orient
+        )
     k = max(N - 1, 1) if max_neighbors is None else max(min(max_neighbors, N - 1), 1)
     keep: np.ndarray | None = None
     if count_flat.max(initial=0) > k:
@@ -279,6 +246,54 @@ def compute_neighborhood(
         mask=mask,
         idx=idx,
     )
+
+
+def _pairs_numpy(geom, pos, theta, alive, radius, backend, complete, with_rel_orient):
+    """Edges (env, src, dst), their dx, dy, dist, the counts per agent and the direction terms, in numpy."""
+    E, N = alive.shape
+    if backend == "dense":
+        px, py = pos[..., 0], pos[..., 1]
+        dx_d = geom.displacement(px[:, None, :] - px[:, :, None])
+        dy_d = geom.displacement(py[:, None, :] - py[:, :, None])
+        if complete:  # complete graph: a fixed edge pattern
+            env, src, dst = _complete_edges(E, N)
+            dx, dy = _off_diagonal(dx_d), _off_diagonal(dy_d)
+            dist = np.sqrt(dx * dx + dy * dy)
+            count_flat = np.full(E * N, N - 1, dtype=np.intp)
+        else:
+            d2_d = dx_d * dx_d + dy_d * dy_d
+            if radius is None:
+                ok = np.ones((E, N, N), dtype=bool)
+            else:
+                ok = d2_d <= radius * radius
+            if not alive.all():
+                ok &= alive[:, :, None] & alive[:, None, :]
+            ok.reshape(E, N * N)[:, :: N + 1] = False  # no self-edges
+            group, dst = np.nonzero(ok.reshape(E * N, N))
+            env, src = np.divmod(group, N)
+            flat = group * N + dst
+            dx, dy, d2 = (a.reshape(-1).take(flat) for a in (dx_d, dy_d, d2_d))
+            dist = np.sqrt(d2)
+            count_flat = np.bincount(group, minlength=E * N)
+    else:
+        env, src, dst = _kdtree_edges(geom, pos, alive, radius)
+        disp = geom.displacement(pos[env, dst] - pos[env, src])
+        dx, dy = disp[:, 0], disp[:, 1]
+        d2 = dx * dx + dy * dy
+        ok = d2 <= radius * radius  # exact radius test with the shared expression
+        env, src, dst, dx, dy = env[ok], src[ok], dst[ok], dx[ok], dy[ok]
+        dist = np.sqrt(d2[ok])
+        count_flat = np.bincount(env * N + src, minlength=E * N)
+    # edges are grouped by (env, src): repeat the source's heading, gather the destination's
+    c, s = np.cos(theta).reshape(-1), np.sin(theta).reshape(-1)
+    reps = N - 1 if complete else count_flat  # a scalar count repeats faster
+    ci, si = np.repeat(c, reps), np.repeat(s, reps)
+    if with_rel_orient:
+        gj = env * N + dst
+        cj, sj = c.take(gj), s.take(gj)
+    else:
+        cj = sj = None
+    return (env, src, dst, dx, dy, dist, count_flat, *_direction_terms(dx, dy, dist, ci, si, cj, sj))
 
 
 def _kdtree_edges(geom, pos, alive, radius):

@@ -32,6 +32,9 @@ def _lib() -> ctypes.CDLL:
                                       ctypes.c_double, ctypes.c_int]  # fmt: skip
         lib.wall_columns.restype = None
         lib.wall_columns.argtypes = [ctypes.c_int64, _F64, _F64, ctypes.c_double, _F64, _F64, _F64]
+        lib.complete_pairs.restype = None
+        lib.complete_pairs.argtypes = [ctypes.c_int64, ctypes.c_int64, _F64, _F64, ctypes.c_double, ctypes.c_int,
+                                       ctypes.c_int, *([_F64] * 7)]  # fmt: skip
         _LIB = lib
     return _LIB
 
@@ -87,3 +90,22 @@ def wall_columns(pos: np.ndarray, theta: np.ndarray, size: float) -> list[np.nda
     d, c, s = (np.empty(th.shape) for _ in range(3))
     _lib().wall_columns(th.size, p, th, float(size), d, c, s)
     return [d, c, s]
+
+
+def complete_pairs(
+    pos: np.ndarray, theta: np.ndarray, size: float, torus: bool, with_rel_orient: bool
+) -> tuple[np.ndarray, ...]:
+    """``dx, dy, dist, cos_bearing, sin_bearing, cos_rel, sin_rel`` ``(E N (N - 1),)`` of the complete graph
+    of ``E`` copies of ``N`` agents, edges in lexicographic order, as the dense path of
+    :func:`swarm_envs.neighbors.compute_neighborhood` computes them (``cos_rel``/``sin_rel`` None without
+    ``with_rel_orient``)."""
+    p = np.ascontiguousarray(pos, dtype=np.float64)
+    th = np.ascontiguousarray(theta, dtype=np.float64)
+    E, N = th.shape
+    M = E * N * (N - 1)
+    out = np.empty((7 if with_rel_orient else 5, M))
+    rel = out[5:] if with_rel_orient else out[:2]  # not written without with_rel_orient
+    _lib().complete_pairs(E, N, p, th, float(size), int(bool(torus)), int(bool(with_rel_orient)), *out[:5],
+                          *rel)  # fmt: skip
+    cols = tuple(out)
+    return cols if with_rel_orient else (*cols, None, None)

@@ -4,6 +4,7 @@
 // as numpy rounds it) and without -ffast-math; sin/cos are glibc's, the functions numpy's float64 sin/cos
 // call. Each expression below is the numpy expression it replaces, in the same order of operations.
 //   unicycle_step   swarm_envs.world.step_unicycle + UnicycleDynamics.step's mask (thesis App. A.1)
+//   complete_pairs  the pair quantities of the complete graph (swarm_envs.neighbors.compute_neighborhood)
 //   wall_columns    the wall features of SwarmTask._wall_columns (swarm_envs.world.Geometry.wall_features)
 #include <cmath>
 #include <cstdint>
@@ -68,6 +69,43 @@ void unicycle_step(int64_t n, double* pos, double* theta, double* vel, const dou
     }
     pos[2 * i] = x, pos[2 * i + 1] = y, theta[i] = th;
     vel[2 * i] = v, vel[2 * i + 1] = w;
+  }
+}
+
+// E copies of N agents, all active, the complete graph: per directed pair (e, i, j != i) in lexicographic
+// order dx, dy (p_j - p_i, minimal image on the torus), dist, cos/sin of the bearing and, when rel != 0, of
+// the relative orientation: Geometry.displacement, the dense path of compute_neighborhood and
+// _direction_terms, expression by expression.
+void complete_pairs(int64_t E, int64_t N, const double* pos, const double* theta, double size, int torus, int rel,
+                    double* dx_out, double* dy_out, double* dist_out, double* cb_out, double* sb_out, double* cr_out,
+                    double* sr_out) {
+  int64_t m = 0;
+  for (int64_t e = 0; e < E; ++e) {
+    const double* p = pos + 2 * e * N;
+    const double* th = theta + e * N;
+    for (int64_t i = 0; i < N; ++i) {
+      const double ci = std::cos(th[i]), si = std::sin(th[i]);
+      for (int64_t j = 0; j < N; ++j) {
+        if (j == i) continue;
+        double dx = p[2 * j] - p[2 * i], dy = p[2 * j + 1] - p[2 * i + 1];
+        if (torus) {
+          dx = dx - size * std::nearbyint(dx / size);
+          dy = dy - size * std::nearbyint(dy / size);
+        }
+        const double dist = std::sqrt(dx * dx + dy * dy);
+        const double inv = 1.0 / np_max(dist, 1e-300);
+        const double ux = dx * inv, uy = dy * inv;
+        dx_out[m] = dx, dy_out[m] = dy, dist_out[m] = dist;
+        cb_out[m] = ux * ci + uy * si;
+        sb_out[m] = uy * ci - ux * si;
+        if (rel) {
+          const double cj = std::cos(th[j]), sj = std::sin(th[j]);
+          cr_out[m] = -(ux * cj + uy * sj);
+          sr_out[m] = ux * sj - uy * cj;
+        }
+        ++m;
+      }
+    }
   }
 }
 
