@@ -289,13 +289,21 @@ class _Rollout:
         #: step -> (truncated copies (E,), final observations of the sampled agents (E, S, ...))
         self.final_obs: dict[int, tuple[np.ndarray, Any]] = {}
         self.last_obs: Any = None
+        self._flat_rows: np.ndarray | None = None  # rows as flat (env * N + agent) indices, set on first store
 
     def store_obs(self, t: int, obs: Any, rows: tuple[np.ndarray, np.ndarray]) -> None:
-        if self.is_dict:
-            for k, buf in self.obs.items():
-                buf[t] = obs[k][rows]
-        else:
-            self.obs[t] = obs[rows]
+        """``buf[t] = obs[rows]`` for every observation array: one ``take`` into the buffer per array
+        (the same copy without the fancy-index temporary)."""
+        if self._flat_rows is None:
+            env_idx, agents = rows
+            n = next(iter(obs.values())).shape[1] if self.is_dict else obs.shape[1]
+            self._flat_rows = (np.broadcast_to(env_idx, agents.shape) * n + agents).ravel()
+        for buf, x in ((b, obs[k]) for k, b in self.obs.items()) if self.is_dict else ((self.obs, obs),):
+            dst = buf[t].reshape(self._flat_rows.size, *buf.shape[3:])
+            if x.dtype == buf.dtype and x.flags.c_contiguous:
+                np.take(x.reshape(-1, *x.shape[2:]), self._flat_rows, axis=0, out=dst)
+            else:
+                buf[t] = x[rows]
 
 
 def _take(obs: Any, rows: tuple[np.ndarray, np.ndarray]) -> Any:

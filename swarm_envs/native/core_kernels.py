@@ -1,9 +1,12 @@
 """ctypes front of the swarm core's kernels (``swarm_core.cpp``): the same numbers as the numpy core.
 
 Every function here returns exactly (bit for bit) what the numpy expression it stands in for returns;
-``tests/test_swarm_native.py`` checks that on random states, walls and torus, single and double integrators.
-:func:`available` says whether the kernels can be used: they are on unless ``PSZOO_SWARM_NATIVE=0``, and a
-host without a C++ compiler (or a failed build) falls back to numpy, once, with a warning.
+``tests/test_swarm_native.py`` checks that on random states, walls and torus, single and double integrators,
+and on whole trajectories of every chapter-3/4 task. :func:`available` says whether the kernels are used:
+they are unless ``PSZOO_SWARM_NATIVE=0``, and a host without a C++ compiler (or a failed build) falls back
+to numpy, once, with a warning. Arrays are passed as raw pointers (``c_void_p``; each function makes its
+inputs C-contiguous float64 first) and each kernel writes one output block: the per-call cost of the
+wrappers is a few microseconds.
 """
 
 from __future__ import annotations
@@ -16,25 +19,22 @@ import numpy as np
 
 from swarm_envs.native import NativeBuildError, load
 
-_F64 = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
-_U8 = np.ctypeslib.ndpointer(np.uint8, flags="C_CONTIGUOUS")
 _LIB: ctypes.CDLL | None = None
 _STATE: dict[str, bool | None] = {"ok": None}
+_P, _I64, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_int, ctypes.c_double
 
 
 def _lib() -> ctypes.CDLL:
     global _LIB
     if _LIB is None:
         lib = load("swarm_core")
-        lib.unicycle_step.restype = None
-        lib.unicycle_step.argtypes = [ctypes.c_int64, _F64, _F64, _F64, _F64, _U8, ctypes.c_int, ctypes.c_double,
-                                      ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double,
-                                      ctypes.c_double, ctypes.c_int]  # fmt: skip
-        lib.wall_columns.restype = None
-        lib.wall_columns.argtypes = [ctypes.c_int64, _F64, _F64, ctypes.c_double, _F64, _F64, _F64]
-        lib.complete_pairs.restype = None
-        lib.complete_pairs.argtypes = [ctypes.c_int64, ctypes.c_int64, _F64, _F64, ctypes.c_double, ctypes.c_int,
-                                       ctypes.c_int, *([_F64] * 7)]  # fmt: skip
+        for name, args in (
+            ("unicycle_step", [_I64, _P, _P, _P, _I, _D, _D, _D, _I, _D, _D, _I]),
+            ("complete_pairs", [_I64, _I64, _P, _P, _D, _I, _I, _P]),
+            ("wall_columns", [_I64, _P, _P, _D, _P]),
+        ):
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = None, args
         _LIB = lib
     return _LIB
 
@@ -51,6 +51,10 @@ def available() -> bool:
             warnings.warn(f"swarm core kernels unavailable, using numpy (same numbers, slower): {exc}", stacklevel=2)
             _STATE["ok"] = False
     return bool(_STATE["ok"])
+
+
+def _f64(x: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 def unicycle_step(
@@ -70,26 +74,18 @@ def unicycle_step(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """New ``(pos, theta, vel)``: :func:`swarm_envs.world.step_unicycle` where ``move`` (E, N), the old
     state elsewhere (:meth:`swarm_envs.dynamics.UnicycleDynamics.step`), for ``action`` in [-1, 1].
-    The inputs are not modified."""
-    p = np.array(pos, dtype=np.float64, order="C")
-    th = np.array(theta, dtype=np.float64, order="C")
-    v = np.array(vel, dtype=np.float64, order="C")
-    a = np.ascontiguousarray(action, dtype=np.float64)
+    The inputs are not modified; the outputs are views of one new block."""
+    n = theta.size
+    state = np.empty(5 * n)
+    p, th, v = state[: 2 * n].reshape(pos.shape), state[2 * n : 3 * n].reshape(theta.shape), state[3 * n :]
+    v = v.reshape(vel.shape)
+    p[...], th[...], v[...] = pos, theta, vel
+    a = _f64(action)
     m = np.ascontiguousarray(move, dtype=np.uint8)
-    _lib().unicycle_step(th.size, p, th, v, a, m, int(dynamics == "double"), float(v_max), float(omega_max),
-                         float(dt), int(substeps), float(damping), float(size), int(bool(torus)))  # fmt: skip
+    _lib().unicycle_step(n, state.ctypes.data, a.ctypes.data, m.ctypes.data, int(dynamics == "double"),
+                         float(v_max), float(omega_max), float(dt), int(substeps), float(damping), float(size),
+                         int(bool(torus)))  # fmt: skip
     return p, th, v
-
-
-def wall_columns(pos: np.ndarray, theta: np.ndarray, size: float) -> list[np.ndarray]:
-    """``[d_wall / (size / 2), cos phi_wall, sin phi_wall]`` ``(E, N)`` each, as
-    :meth:`swarm_envs.core.SwarmTask._wall_columns` computes them from
-    :meth:`swarm_envs.world.Geometry.wall_features`."""
-    p = np.ascontiguousarray(pos, dtype=np.float64)
-    th = np.ascontiguousarray(theta, dtype=np.float64)
-    d, c, s = (np.empty(th.shape) for _ in range(3))
-    _lib().wall_columns(th.size, p, th, float(size), d, c, s)
-    return [d, c, s]
 
 
 def complete_pairs(
@@ -99,13 +95,20 @@ def complete_pairs(
     of ``E`` copies of ``N`` agents, edges in lexicographic order, as the dense path of
     :func:`swarm_envs.neighbors.compute_neighborhood` computes them (``cos_rel``/``sin_rel`` None without
     ``with_rel_orient``)."""
-    p = np.ascontiguousarray(pos, dtype=np.float64)
-    th = np.ascontiguousarray(theta, dtype=np.float64)
+    p, th = _f64(pos), _f64(theta)
     E, N = th.shape
-    M = E * N * (N - 1)
-    out = np.empty((7 if with_rel_orient else 5, M))
-    rel = out[5:] if with_rel_orient else out[:2]  # not written without with_rel_orient
-    _lib().complete_pairs(E, N, p, th, float(size), int(bool(torus)), int(bool(with_rel_orient)), *out[:5],
-                          *rel)  # fmt: skip
+    out = np.empty((7 if with_rel_orient else 5, E * N * (N - 1)))
+    _lib().complete_pairs(E, N, p.ctypes.data, th.ctypes.data, float(size), int(bool(torus)),
+                          int(bool(with_rel_orient)), out.ctypes.data)  # fmt: skip
     cols = tuple(out)
     return cols if with_rel_orient else (*cols, None, None)
+
+
+def wall_columns(pos: np.ndarray, theta: np.ndarray, size: float) -> list[np.ndarray]:
+    """``[d_wall / (size / 2), cos phi_wall, sin phi_wall]`` ``(E, N)`` each, as
+    :meth:`swarm_envs.core.SwarmTask._wall_columns` computes them from
+    :meth:`swarm_envs.world.Geometry.wall_features`."""
+    p, th = _f64(pos), _f64(theta)
+    out = np.empty((3, *th.shape))
+    _lib().wall_columns(th.size, p.ctypes.data, th.ctypes.data, float(size), out.ctypes.data)
+    return list(out)

@@ -8,6 +8,7 @@
 //   wall_columns    the wall features of SwarmTask._wall_columns (swarm_envs.world.Geometry.wall_features)
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 namespace {
 
@@ -37,11 +38,12 @@ inline double bound(double x, double L, int torus) {
 
 extern "C" {
 
-// n agents (all env copies); pos (n, 2), theta (n), vel (n, 2) are updated in place where move[i] != 0.
-// action (n, 2) in [-1, 1] (the core clips); dbl: double integrator.
-void unicycle_step(int64_t n, double* pos, double* theta, double* vel, const double* action, const uint8_t* move,
-                   int dbl, double v_max, double omega_max, double dt, int substeps, double damping, double size,
+// n agents (all env copies); state (5 n): pos (n, 2), theta (n), vel (n, 2), updated in place where
+// move[i] != 0. action (n, 2) in [-1, 1] (the core clips); dbl: double integrator.
+void unicycle_step(int64_t n, double* state, const double* action, const uint8_t* move, int dbl, double v_max,
+                   double omega_max, double dt, int substeps, double damping, double size,
                    int torus) {
+  double *pos = state, *theta = state + 2 * n, *vel = state + 3 * n;
   const double two_pi = 2.0 * M_PI;
   const double keep = 1.0 - damping;
   for (int64_t i = 0; i < n; ++i) {
@@ -76,15 +78,20 @@ void unicycle_step(int64_t n, double* pos, double* theta, double* vel, const dou
 // order dx, dy (p_j - p_i, minimal image on the torus), dist, cos/sin of the bearing and, when rel != 0, of
 // the relative orientation: Geometry.displacement, the dense path of compute_neighborhood and
 // _direction_terms, expression by expression.
+// out: (5 or 7, E N (N - 1)) rows dx, dy, dist, cos_b, sin_b[, cos_rel, sin_rel].
 void complete_pairs(int64_t E, int64_t N, const double* pos, const double* theta, double size, int torus, int rel,
-                    double* dx_out, double* dy_out, double* dist_out, double* cb_out, double* sb_out, double* cr_out,
-                    double* sr_out) {
+                    double* out) {
+  const int64_t M = E * N * (N - 1);
+  double *dx_out = out, *dy_out = out + M, *dist_out = out + 2 * M, *cb_out = out + 3 * M, *sb_out = out + 4 * M;
+  double *cr_out = out + 5 * M, *sr_out = out + 6 * M;
   int64_t m = 0;
+  std::vector<double> cs(2 * N);  // cos, sin of one copy's headings (np.cos(theta), np.sin(theta))
   for (int64_t e = 0; e < E; ++e) {
     const double* p = pos + 2 * e * N;
     const double* th = theta + e * N;
+    for (int64_t j = 0; j < N; ++j) cs[2 * j] = std::cos(th[j]), cs[2 * j + 1] = std::sin(th[j]);
     for (int64_t i = 0; i < N; ++i) {
-      const double ci = std::cos(th[i]), si = std::sin(th[i]);
+      const double ci = cs[2 * i], si = cs[2 * i + 1];
       for (int64_t j = 0; j < N; ++j) {
         if (j == i) continue;
         double dx = p[2 * j] - p[2 * i], dy = p[2 * j + 1] - p[2 * i + 1];
@@ -99,7 +106,7 @@ void complete_pairs(int64_t E, int64_t N, const double* pos, const double* theta
         cb_out[m] = ux * ci + uy * si;
         sb_out[m] = uy * ci - ux * si;
         if (rel) {
-          const double cj = std::cos(th[j]), sj = std::sin(th[j]);
+          const double cj = cs[2 * j], sj = cs[2 * j + 1];
           cr_out[m] = -(ux * cj + uy * sj);
           sr_out[m] = ux * sj - uy * cj;
         }
@@ -111,8 +118,9 @@ void complete_pairs(int64_t E, int64_t N, const double* pos, const double* theta
 
 // n agents: d_wall / (size / 2), cos and sin of the wall's CCW bearing (App. A.2; ties: the first wall of
 // x=0, y=0, x=size, y=size), as Geometry.wall_features and wrap_angle compute them.
-void wall_columns(int64_t n, const double* pos, const double* theta, double size, double* d_out, double* c_out,
-                  double* s_out) {
+// out: (3, n) rows d, cos, sin.
+void wall_columns(int64_t n, const double* pos, const double* theta, double size, double* out) {
+  double *d_out = out, *c_out = out + n, *s_out = out + 2 * n;
   const double angles[4] = {M_PI, -0.5 * M_PI, 0.0, 0.5 * M_PI};
   const double half = 0.5 * size, two_pi = 2.0 * M_PI;
   for (int64_t i = 0; i < n; ++i) {
