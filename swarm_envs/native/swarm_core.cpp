@@ -12,9 +12,16 @@
 
 namespace {
 
-// numpy's float64 remainder (npy_divmod): the result has the sign of b
+// numpy's float64 remainder (npy_divmod): the result has the sign of b. fmod is exact, so for b > 0 and
+// a in (-b, 2 b) it is a (|a| < b) or a - b (b <= a < 2 b: exact by Sterbenz's lemma); std::fmod otherwise.
 inline double py_mod(double a, double b) {
-  double m = std::fmod(a, b);
+  double m;
+  if (b > 0.0 && a > -b && a < b)
+    m = a;
+  else if (b > 0.0 && a >= b && a < 2.0 * b)
+    m = a - b;
+  else
+    m = std::fmod(a, b);
   if (m != 0.0) {
     if ((b < 0.0) != (m < 0.0)) m += b;
   } else {
