@@ -281,14 +281,11 @@ def bench_thesis_iteration(
 
 
 # ------------------------------------------------- (d) the 1e7-step trial
-def _thesis_run(num_envs: int, horizon: int, sub_agents: int, iterations: int, seed: int, hyper: dict,
-                swarm_native: bool = True) -> dict:  # fmt: skip
+def _thesis_run(num_envs: int, horizon: int, sub_agents: int, iterations: int, seed: int, hyper: dict) -> dict:
     """Run in a fresh (spawned) process: ``iterations`` iterations at the thesis's settings, timed one by
-    one (CPU seconds of the process, both threads; wall seconds), with the load averages around them.
-    ``swarm_native=False``: the swarm core in numpy (``PSZOO_SWARM_NATIVE=0``, not its kernels)."""
+    one (CPU seconds of the process, both threads; wall seconds), with the load averages around them."""
     import torch
 
-    os.environ["PSZOO_SWARM_NATIVE"] = "1" if swarm_native else "0"
     torch.set_num_threads(1)
     E, T = num_envs, horizon
     env = registry.make_vec(TASK, num_envs=E, **FEATURES)
@@ -306,10 +303,7 @@ def _thesis_run(num_envs: int, horizon: int, sub_agents: int, iterations: int, s
     load_after = list(os.getloadavg())
     wall = [b[0] - a[0] for a, b in zip(marks, marks[1:])]
     cpu = [b[1] - a[1] for a, b in zip(marks, marks[1:])]
-    from swarm_envs.native import core_kernels
-
     return dict(steps=E * T, wall=wall, cpu=cpu, sample=[r["sample_time"] for r in rows],
-                swarm_native=core_kernels.available(),
                 update=[r["update_time"] for r in rows], native=learner.uses_native, load_before=load_before,
                 load_after=load_after)  # fmt: skip
 
