@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarm_envs.native import core_kernels
 from swarm_envs.world import Geometry
 
 ROBOT_RADIUS = 0.02  # m (Colias: 4 cm diameter)
@@ -170,25 +171,16 @@ class ColiasDynamics:
         drive = move & self._active
         cmd_l, cmd_r = actions[..., 0] * V_MAX, actions[..., 1] * V_MAX
         fancy = not isinstance(self._sel, slice)
+        # the native kernel (the same numbers, tests/test_swarm_native.py) when the robots' records are one run
+        fast = not fancy and core_kernels.available()
         st = np.empty((self.E, self.N, 6))
         for _ in range(self.substeps):
             self._read(st)
-            th, vx, vy, w = st[..., 0], st[..., 3], st[..., 4], st[..., 5]
-            c, s = np.cos(th), np.sin(th)
-            v = vx * c + vy * s
-            lateral = -vx * s + vy * c
-            wr = w * ROBOT_RADIUS
-            f_l = k * (cmd_l - (v - wr))
-            f_r = k * (cmd_r - (v + wr))
-            f_lat = -np.minimum(np.maximum(m * lateral / h, -grip), grip)  # = -clip (cheaper call)
-            fwd = np.where(drive, f_l + f_r, 0.0)
-            side = np.where(drive, f_lat, 0.0)
-            rows = self._forces[:, self._sel]  # a view, unless the records are not contiguous
-            np.subtract(fwd * c, side * s, out=rows[..., 0])
-            np.add(fwd * s, side * c, out=rows[..., 1])
-            rows[..., 2] = np.where(drive, (f_r - f_l) * ROBOT_RADIUS, 0.0)
-            if fancy:
-                self._forces[:, self._sel] = rows
+            if fast:
+                core_kernels.colias_forces(st, cmd_l, cmd_r, drive, k, m, h, grip, ROBOT_RADIUS, self._sel.start,
+                                           self._forces)  # fmt: skip
+            else:
+                self._forces_numpy(st, cmd_l, cmd_r, drive, h, grip, fancy)
             for e in stepped:
                 pb.set_space_bodies(self.spaces[e], self._write_fields, self._write_bufs[e])
                 self.spaces[e].step(h)
@@ -200,6 +192,29 @@ class ColiasDynamics:
         self._check(new_pos, new_vel, move & self._active)
         m = move[..., None]
         return np.where(m, new_pos, pos), np.where(move, new_theta, theta), np.where(m, new_vel, vel)
+
+    def _forces_numpy(
+        self, st: np.ndarray, cmd_l: np.ndarray, cmd_r: np.ndarray, drive: np.ndarray, h: float, grip: float,
+        fancy: bool,
+    ) -> None:  # fmt: skip
+        """One sub-step's wheel forces and torques into the robots' rows of ``self._forces`` (numpy)."""
+        k, m = MOTOR_GAIN, self.mass
+        th, vx, vy, w = st[..., 0], st[..., 3], st[..., 4], st[..., 5]
+        c, s = np.cos(th), np.sin(th)
+        v = vx * c + vy * s
+        lateral = -vx * s + vy * c
+        wr = w * ROBOT_RADIUS
+        f_l = k * (cmd_l - (v - wr))
+        f_r = k * (cmd_r - (v + wr))
+        f_lat = -np.minimum(np.maximum(m * lateral / h, -grip), grip)  # = -clip (cheaper call)
+        fwd = np.where(drive, f_l + f_r, 0.0)
+        side = np.where(drive, f_lat, 0.0)
+        rows = self._forces[:, self._sel]  # a view, unless the records are not contiguous
+        np.subtract(fwd * c, side * s, out=rows[..., 0])
+        np.add(fwd * s, side * c, out=rows[..., 1])
+        rows[..., 2] = np.where(drive, (f_r - f_l) * ROBOT_RADIUS, 0.0)
+        if fancy:
+            self._forces[:, self._sel] = rows
 
     def _check(self, pos: np.ndarray, vel: np.ndarray, active: np.ndarray) -> None:
         L = self.geom.size

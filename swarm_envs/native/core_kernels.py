@@ -32,6 +32,7 @@ def _lib() -> ctypes.CDLL:
             ("unicycle_step", [_I64, _P, _P, _P, _I, _D, _D, _D, _I, _D, _D, _I]),
             ("complete_pairs", [_I64, _I64, _P, _P, _D, _I, _I, _P]),
             ("wall_columns", [_I64, _P, _P, _D, _P]),
+            ("colias_forces", [_I64, _I64, _P, _P, _P, _P, _D, _D, _D, _D, _D, _I64, _I64, _P]),
         ):
             fn = getattr(lib, name)
             fn.restype, fn.argtypes = None, args
@@ -112,3 +113,31 @@ def wall_columns(pos: np.ndarray, theta: np.ndarray, size: float) -> list[np.nda
     out = np.empty((3, *th.shape))
     _lib().wall_columns(th.size, p.ctypes.data, th.ctypes.data, float(size), out.ctypes.data)
     return list(out)
+
+
+def colias_forces(
+    st: np.ndarray,
+    cmd_l: np.ndarray,
+    cmd_r: np.ndarray,
+    drive: np.ndarray,
+    k: float,
+    m: float,
+    h: float,
+    grip: float,
+    radius: float,
+    lo: int,
+    forces: np.ndarray,
+) -> None:
+    """One physics sub-step's wheel forces of :meth:`swarm_envs.physics.ColiasDynamics.step` into ``forces``
+    ``(E, records, 3)`` (C-contiguous float64; the robots are the records ``lo .. lo + N - 1``), from the
+    robots' state ``st (E, N, 6)``, the wheel commands and ``drive (E, N)``."""
+    E, N = drive.shape
+    if forces.dtype != np.float64 or not forces.flags.c_contiguous or forces.shape[0] != E or forces.shape[2] != 3:
+        raise ValueError(f"forces must be a C-contiguous float64 (E, records, 3) array, got {forces.shape}")
+    if not 0 <= lo <= forces.shape[1] - N:
+        raise ValueError(f"records {lo}..{lo + N - 1} do not fit {forces.shape[1]} records")
+    s, cl, cr = _f64(st), _f64(cmd_l), _f64(cmd_r)
+    d = np.ascontiguousarray(drive, dtype=np.uint8)
+    ptrs = (s.ctypes.data, cl.ctypes.data, cr.ctypes.data, d.ctypes.data)
+    _lib().colias_forces(E, N, *ptrs, float(k), float(m), float(h), float(grip), float(radius), forces.shape[1],
+                         int(lo), forces.ctypes.data)  # fmt: skip

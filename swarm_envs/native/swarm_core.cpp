@@ -5,6 +5,7 @@
 // call. Each expression below is the numpy expression it replaces, in the same order of operations.
 //   unicycle_step   swarm_envs.world.step_unicycle + UnicycleDynamics.step's mask (thesis App. A.1)
 //   complete_pairs  the pair quantities of the complete graph (swarm_envs.neighbors.compute_neighborhood)
+//   colias_forces   one physics sub-step's wheel forces of swarm_envs.physics.ColiasDynamics.step
 //   wall_columns    the wall features of SwarmTask._wall_columns (swarm_envs.world.Geometry.wall_features)
 #include <cmath>
 #include <cstdint>
@@ -119,6 +120,35 @@ void complete_pairs(int64_t E, int64_t N, const double* pos, const double* theta
         }
         ++m;
       }
+    }
+  }
+}
+
+// E copies of N robots: st (E, N, 6) = angle, x, y, vx, vy, omega; cmd_l, cmd_r (E, N) wheel commands;
+// drive (E, N). Writes FORCE x, y and TORQUE of robot i of copy e to forces[(e * records + lo + i) * 3 + 0..2]
+// (the robots' contiguous run of pymunk records), as ColiasDynamics.step's numpy expressions.
+void colias_forces(int64_t E, int64_t N, const double* st, const double* cmd_l, const double* cmd_r,
+                   const uint8_t* drive, double k, double m, double h, double grip, double radius, int64_t records,
+                   int64_t lo, double* forces) {
+  for (int64_t e = 0; e < E; ++e) {
+    for (int64_t i = 0; i < N; ++i) {
+      const int64_t a = e * N + i;
+      const double* r = st + 6 * a;
+      const double th = r[0], vx = r[3], vy = r[4], w = r[5];
+      const double c = std::cos(th), s = std::sin(th);
+      const double v = vx * c + vy * s;
+      const double lateral = -vx * s + vy * c;
+      const double wr = w * radius;
+      const double f_l = k * (cmd_l[a] - (v - wr));
+      const double f_r = k * (cmd_r[a] - (v + wr));
+      const double f_lat = -np_min(np_max(m * lateral / h, -grip), grip);
+      const bool d = drive[a] != 0;
+      const double fwd = d ? f_l + f_r : 0.0;
+      const double side = d ? f_lat : 0.0;
+      double* f = forces + 3 * (e * records + lo + i);
+      f[0] = fwd * c - side * s;
+      f[1] = fwd * s + side * c;
+      f[2] = d ? (f_r - f_l) * radius : 0.0;
     }
   }
 }
