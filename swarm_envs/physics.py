@@ -172,13 +172,15 @@ class ColiasDynamics:
         cmd_l, cmd_r = actions[..., 0] * V_MAX, actions[..., 1] * V_MAX
         fancy = not isinstance(self._sel, slice)
         # the native kernel (the same numbers, tests/test_swarm_native.py) when the robots' records are one run
-        fast = not fancy and core_kernels.available()
         st = np.empty((self.E, self.N, 6))
+        forces = None
+        if not fancy and core_kernels.available():
+            forces = core_kernels.colias_forces(st, cmd_l, cmd_r, drive, k, m, h, grip, ROBOT_RADIUS, self._sel.start,
+                                                self._forces)  # fmt: skip
         for _ in range(self.substeps):
             self._read(st)
-            if fast:
-                core_kernels.colias_forces(st, cmd_l, cmd_r, drive, k, m, h, grip, ROBOT_RADIUS, self._sel.start,
-                                           self._forces)  # fmt: skip
+            if forces is not None:
+                forces()
             else:
                 self._forces_numpy(st, cmd_l, cmd_r, drive, h, grip, fancy)
             for e in stepped:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import ctypes
 import os
 import warnings
+from collections.abc import Callable
 
 import numpy as np
 
@@ -127,17 +128,23 @@ def colias_forces(
     radius: float,
     lo: int,
     forces: np.ndarray,
-) -> None:
-    """One physics sub-step's wheel forces of :meth:`swarm_envs.physics.ColiasDynamics.step` into ``forces``
-    ``(E, records, 3)`` (C-contiguous float64; the robots are the records ``lo .. lo + N - 1``), from the
-    robots' state ``st (E, N, 6)``, the wheel commands and ``drive (E, N)``."""
+) -> Callable[[], None]:
+    """The wheel forces of one physics sub-step of :meth:`swarm_envs.physics.ColiasDynamics.step`, as a call
+    bound once per env step: each call reads the robots' state from ``st (E, N, 6)`` (C-contiguous float64,
+    rewritten in place between sub-steps) and writes ``forces (E, records, 3)`` (C-contiguous float64; the
+    robots are the records ``lo .. lo + N - 1``), with the wheel commands and ``drive (E, N)`` of this step."""
     E, N = drive.shape
-    if forces.dtype != np.float64 or not forces.flags.c_contiguous or forces.shape[0] != E or forces.shape[2] != 3:
-        raise ValueError(f"forces must be a C-contiguous float64 (E, records, 3) array, got {forces.shape}")
-    if not 0 <= lo <= forces.shape[1] - N:
-        raise ValueError(f"records {lo}..{lo + N - 1} do not fit {forces.shape[1]} records")
-    s, cl, cr = _f64(st), _f64(cmd_l), _f64(cmd_r)
-    d = np.ascontiguousarray(drive, dtype=np.uint8)
-    ptrs = (s.ctypes.data, cl.ctypes.data, cr.ctypes.data, d.ctypes.data)
-    _lib().colias_forces(E, N, *ptrs, float(k), float(m), float(h), float(grip), float(radius), forces.shape[1],
-                         int(lo), forces.ctypes.data)  # fmt: skip
+    for name, a in (("st", st), ("forces", forces)):
+        if a.dtype != np.float64 or not a.flags.c_contiguous:
+            raise ValueError(f"{name} must be a C-contiguous float64 array")
+    if st.shape != (E, N, 6) or forces.shape[0] != E or forces.shape[2] != 3 or not 0 <= lo <= forces.shape[1] - N:
+        raise ValueError(f"st {st.shape} / forces {forces.shape} / records from {lo} do not fit {E} x {N} robots")
+    keep = (_f64(cmd_l), _f64(cmd_r), np.ascontiguousarray(drive, dtype=np.uint8))
+    args = (E, N, st.ctypes.data, *(x.ctypes.data for x in keep), float(k), float(m), float(h), float(grip),
+            float(radius), forces.shape[1], int(lo), forces.ctypes.data)  # fmt: skip
+    fn = _lib().colias_forces
+
+    def call(_inputs: tuple = keep) -> None:  # the default keeps the converted inputs alive
+        fn(*args)
+
+    return call
