@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarm_envs.native import core_kernels
 from swarm_envs.neighbors import Neighborhood
 from swarm_envs.world import wrap_angle
 
@@ -45,8 +46,12 @@ def proximity(
 ) -> np.ndarray:
     """Readings ``(E, N, S)`` in [0, 1] of ``S`` ring-segment sensors per agent (0 for inactive agents).
 
-    ``pairs``: :func:`pair_geometry` of this state, when already computed."""
+    ``pairs``: :func:`pair_geometry` of this state, when already computed. With the swarm core's kernels
+    (:mod:`swarm_envs.native`) the readings come from one native pass over the same expressions (the same
+    numbers; ``pairs`` is then not needed)."""
     directions = np.asarray(directions, dtype=np.float64)
+    if core_kernels.available():
+        return core_kernels.proximity(pos, theta, alive, size, directions, half_width, max_range, body_radius)
     gap, phi = pair_geometry(pos, theta, alive, body_radius) if pairs is None else pairs
     in_seg = np.abs(wrap_angle(phi[..., None] - directions)) <= half_width  # (E, i, j, S)
     robot_gap = np.where(in_seg, gap[..., None], np.inf).min(axis=2)  # (E, i, S)

@@ -174,3 +174,24 @@ def test_without_a_compiler_the_core_falls_back_to_numpy_with_a_warning(monkeypa
     assert np.isfinite(obs["neighbors"]).all()
     with pytest.raises(native.NativeBuildError, match=r"no C\+\+ compiler found on PATH"):
         native.load("swarm_core")
+
+
+def test_proximity_kernel_is_the_numpy_sensor_model(monkeypatch):
+    """Crowded robots (many within every segment and range), some inactive, some at the walls."""
+    from swarm_envs import sensors
+
+    rng = np.random.default_rng(5)
+    size, br = 1.0, 0.02
+    dirs = np.array([0.0, 0.7, -0.7, np.pi, 2.5, -2.5])
+    for _ in range(20):
+        pos = rng.uniform(0.0, size, (3, 12, 2))
+        pos[0, :2] = [[0.0, 0.5], [size, size]]
+        theta = rng.uniform(0.0, 2.0 * np.pi, (3, 12))
+        alive = rng.uniform(size=(3, 12)) < 0.85
+        for half_width, max_range in ((0.4, 0.1), (1.2, 0.5)):
+            fast = sensors.proximity(pos, theta, alive, size, dirs, half_width, max_range, br)
+            monkeypatch.setenv("PSZOO_SWARM_NATIVE", "0")
+            ref = sensors.proximity(pos, theta, alive, size, dirs, half_width, max_range, br)
+            monkeypatch.delenv("PSZOO_SWARM_NATIVE")
+            assert _same(fast, ref)
+            assert 0.0 < ref.mean() < 1.0  # neither all empty nor all saturated

@@ -33,6 +33,7 @@ def _lib() -> ctypes.CDLL:
             ("unicycle_step", [_I64, _P, _P, _P, _I, _D, _D, _D, _I, _D, _D, _I]),
             ("complete_pairs", [_I64, _I64, _P, _P, _D, _I, _I, _P]),
             ("wall_columns", [_I64, _P, _P, _D, _P]),
+            ("proximity", [_I64, _I64, _I64, _P, _P, _P, _D, _P, _D, _D, _D, _P]),
             ("colias_forces", [_I64, _I64, _P, _P, _P, _P, _D, _D, _D, _D, _D, _I64, _I64, _P]),
         ):
             fn = getattr(lib, name)
@@ -148,3 +149,24 @@ def colias_forces(
         fn(*args)
 
     return call
+
+
+def proximity(
+    pos: np.ndarray,
+    theta: np.ndarray,
+    alive: np.ndarray,
+    size: float,
+    directions: np.ndarray,
+    half_width: float,
+    max_range: float,
+    body_radius: float,
+) -> np.ndarray:
+    """Readings ``(E, N, S)`` of :func:`swarm_envs.sensors.proximity` (its pairs from
+    :func:`swarm_envs.sensors.pair_geometry` of the same state)."""
+    p, th, d = _f64(pos), _f64(theta), _f64(directions)
+    al = np.ascontiguousarray(alive, dtype=np.uint8)
+    E, N = th.shape
+    out = np.empty((E, N, d.size))
+    _lib().proximity(E, N, d.size, p.ctypes.data, th.ctypes.data, al.ctypes.data, float(size), d.ctypes.data,
+                     float(half_width), float(max_range), float(body_radius), out.ctypes.data)  # fmt: skip
+    return out

@@ -6,6 +6,7 @@
 //   unicycle_step   swarm_envs.world.step_unicycle + UnicycleDynamics.step's mask (thesis App. A.1)
 //   complete_pairs  the pair quantities of the complete graph (swarm_envs.neighbors.compute_neighborhood)
 //   colias_forces   one physics sub-step's wheel forces of swarm_envs.physics.ColiasDynamics.step
+//   proximity       the ring-segment IR readings of swarm_envs.sensors.proximity (with pair_geometry)
 //   wall_columns    the wall features of SwarmTask._wall_columns (swarm_envs.world.Geometry.wall_features)
 #include <cmath>
 #include <cstdint>
@@ -149,6 +150,44 @@ void colias_forces(int64_t E, int64_t N, const double* st, const double* cmd_l, 
       f[0] = fwd * c - side * s;
       f[1] = fwd * s + side * c;
       f[2] = d ? (f_r - f_l) * radius : 0.0;
+    }
+  }
+}
+
+// E copies of N robots, S sensors at bearings dirs (S): readings out (E, N, S) as sensors.proximity computes
+// them from sensors.pair_geometry (hypot, atan2 and wrap_angle per pair, the nearest robot in the segment, the
+// wall along the segment's axis).
+void proximity(int64_t E, int64_t N, int64_t S, const double* pos, const double* theta, const uint8_t* alive,
+               double size, const double* dirs, double half_width, double max_range, double body_radius,
+               double* out) {
+  const double inf = INFINITY, two_pi = 2.0 * M_PI, twice = 2.0 * body_radius;
+  auto wrap = [&](double a) { return py_mod(a + M_PI, two_pi) - M_PI; };
+  for (int64_t e = 0; e < E; ++e) {
+    const double* p = pos + 2 * e * N;
+    const double* th = theta + e * N;
+    const uint8_t* al = alive + e * N;
+    for (int64_t i = 0; i < N; ++i) {
+      double* o = out + (e * N + i) * S;
+      for (int64_t s = 0; s < S; ++s) o[s] = inf;  // robot gaps first
+      for (int64_t j = 0; j < N; ++j) {
+        if (j == i || !al[i] || !al[j]) continue;  // gap inf: never the minimum's only candidate
+        const double dx = p[2 * j] - p[2 * i], dy = p[2 * j + 1] - p[2 * i + 1];
+        const double gap = std::hypot(dx, dy) - twice;
+        const double phi = wrap(std::atan2(dy, dx) - th[i]);
+        for (int64_t s = 0; s < S; ++s)
+          if (std::fabs(wrap(phi - dirs[s])) <= half_width) o[s] = np_min(o[s], gap);
+      }
+      const double x = p[2 * i], y = p[2 * i + 1];
+      for (int64_t s = 0; s < S; ++s) {
+        const double ang = th[i] + dirs[s];
+        const double ux = std::cos(ang), uy = std::sin(ang);
+        const double tx = ux > 0 ? (size - x) / ux : (ux < 0 ? -x / ux : inf);
+        const double ty = uy > 0 ? (size - y) / uy : (uy < 0 ? -y / uy : inf);
+        const double wall_gap = np_min(tx, ty) - body_radius;
+        const double g = np_max(np_min(o[s], wall_gap), 0.0);
+        const double reading = np_min(np_max(1.0 - g / max_range, 0.0), 1.0);
+        o[s] = al[i] ? reading : 0.0;
+      }
     }
   }
 }

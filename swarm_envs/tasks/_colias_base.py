@@ -30,6 +30,7 @@ from gymnasium import spaces
 from swarm_envs import sensors
 from swarm_envs.core import ACTION_DIM, SwarmConfig, SwarmTask, positive_float, positive_int
 from swarm_envs.dynamics import Dynamics
+from swarm_envs.native import core_kernels
 from swarm_envs.neighbors import Neighborhood
 from swarm_envs.observations import FeatureBlock, unit_block
 from swarm_envs.physics import ROBOT_MASS, ROBOT_RADIUS, ColiasDynamics
@@ -238,7 +239,8 @@ class ColiasTask(SwarmTask):
 
     def sensor_readings(self) -> np.ndarray:
         """``(E, N, 9)``: short-range then long-range IR readings."""
-        pairs = sensors.pair_geometry(self.pos, self.theta, self.alive, ROBOT_RADIUS)
+        native = core_kernels.available()  # the native readings compute their own pairs (swarm_envs.native)
+        pairs = None if native else sensors.pair_geometry(self.pos, self.theta, self.alive, ROBOT_RADIUS)
         groups = (
             (SHORT_IR_DIRECTIONS, SHORT_IR_HALF_WIDTH, SHORT_IR_RANGE),
             (LONG_IR_DIRECTIONS, LONG_IR_HALF_WIDTH, self.comm_radius),
