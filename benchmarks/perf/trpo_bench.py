@@ -31,6 +31,10 @@ Not a timed test. Measurements (a)-(c) on RendezvousGlobal (N = 20, ``feature_se
   blocks, on the chapter-3/4 training setups (:data:`TASKS_E`: RendezvousGlobal, PursuitGlobal and
   PursuitLocal with ``nn_mean``; Edge and Link with the ``history`` policy, which has no native path).
 
+Successors with the swarm core's kernels (:mod:`swarm_envs.native`): :mod:`benchmarks.perf.trpo_trial`
+(the thesis-settings rate and the 1e7-step trial, kernels vs the numpy core in one process) and
+:mod:`benchmarks.perf.trpo_tasks` (per task vs the eager path and stock sb3-contrib, equal samples).
+
 torch runs one thread for both learners (``TRPOConfig.torch_threads = 1``; set globally here for
 SB3), and run as a script or with ``-m`` the module sets ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=
 MKL_NUM_THREADS=1`` unless they are set: on a busy 2-core machine several threads on these batches

@@ -25,7 +25,9 @@ The default learner runs the native kernels (``TRPOConfig.native``) for ``nn_mea
 are timed under the same part names (``policy forward``, ``values``, ``policy gradient``,
 ``fisher/cg``, ``line search``, ``value fit``). The profile runs the value fit after the policy step
 (``value_fit_thread=False``: the timers are per thread), so its parts add up to the sequential time;
-``--eager`` profiles the eager torch path (``native=False``).
+``--eager`` profiles the eager torch path (``native=False``). The swarm core runs its native kernels
+(:mod:`swarm_envs.native`, bitwise the numpy core) unless ``PSZOO_SWARM_NATIVE=0`` is set: with it the
+profile shows the numpy core's parts.
 """
 
 from __future__ import annotations
