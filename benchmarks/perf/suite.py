@@ -36,6 +36,7 @@ SUITE: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("multi_arm_models", ("--arms", "4", "--iters", "3", "--skip-full", "8", "16")),
     ("fetch_bench", ("--k", "8", "--reps", "5")),
     ("trpo_trial", ("--pairs", "6")),
+    ("trpo_tasks", ("--blocks", "3")),
 )
 
 
