@@ -10,8 +10,8 @@ compute the numpy core's numbers bit for bit (``tests/test_swarm_native.py``), s
 iterations leaves the trajectory the same, and each pair of neighbouring iterations is timed under the
 same load; the ratio is the median of the per-pair ratios. Env-steps per CPU-second include the updates
 (the process's CPU time, both threads); the target is the issue's ~5,600 env-steps/s (1e7 env steps in
-<= 30 min on the 2-core machine). ``--trial`` then runs one real 1e7-step trial (2,442 iterations on the
-kernels; run it at ``nice -n 10``) and records its wall and CPU time.
+<= 30 min on the 2-core machine). ``--trial`` then runs one real 1e7-step trial (489 iterations of 20,480
+env steps on the kernels; run it at ``nice -n 10``) and records its wall and CPU time.
 
     python -m benchmarks.perf.trpo_trial                      # 6 iterations per side
     python -m benchmarks.perf.trpo_trial --pairs 2 --no-record
