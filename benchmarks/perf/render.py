@@ -40,11 +40,16 @@ def verdict(row: dict[str, Any]) -> str:
     if not m:
         return target or "—"
     op, bound, unit = m.group(1), float(m.group(2)), m.group(3).strip()
-    value = row["ratio"] if unit in ("", "x") else Side(**row["ours"]).rate_cpu
+    if unit == "s wall":  # a bound on the whole run's wall time (ours' summed wall seconds)
+        value = sum(Side(**row["ours"]).wall_s)
+    else:
+        value = row["ratio"] if unit in ("", "x") else Side(**row["ours"]).rate_cpu
     ok = value >= bound if op == ">=" else value <= bound
     typed = f"{bound:,.0f}".replace(",", " ") if bound.is_integer() else m.group(2)
     shown = f"{m.group(2)}×" if unit in ("", "x") else f"{typed} {unit}"
     text = f"{'≥' if op == '>=' else '≤'} {shown} — {'met' if ok else '**not met**'}"
+    if unit == "s wall":
+        text += f" ({value:,.0f} s)".replace(",", " ")
     if not ok and unit in ("", "x") and float(fmt_ratio(value)) == bound:  # the rounded ratio hides the miss
         text += f" ({value:.4f} before rounding)"
     return text

@@ -164,7 +164,7 @@ def trial(seed: int, baseline: Side, rec: Recorder | None = None) -> dict:
             "trial_1e7",
             f"one real 1e7-step trial ({iterations:,} iterations of {E * T:,} env steps) at the thesis's settings; "
             "wall and CPU seconds in extra",
-            side, baseline, paired=False, target="<= 1800 s wall", headline=False, extra=extra,
+            side, baseline, paired=False, target="<= 1800 s wall", headline=True, extra=extra,
             equal_work="env steps per CPU-s of the same learner and settings; the baseline is this run's numpy-core "
             "iterations",
         )  # fmt: skip
