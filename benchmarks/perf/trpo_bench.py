@@ -355,7 +355,7 @@ def bench_trial(iterations: int = 20, eager_iterations: int = 2, seed: int = 0, 
             "swarm TRPO at the thesis's settings (RendezvousGlobal N=20, NN+, E=10 x T=2048, sub_agents=8, CG 10, "
             "FVP on every 5th sample, value fit 5 epochs x 640): the default learner vs the eager torch path, "
             "per iteration incl. updates; the projected 1e7-step trial in extra",
-            sides["native"], sides["eager"], paired=False, target=TARGETS["d"], headline=False, extra=extra,  # trpo_trial has the trial
+            sides["native"], sides["eager"], paired=False, target=TARGETS["d"], headline=False, extra=extra,
             equal_work="whole iterations of 20,480 env steps (163,840 samples in the update) on both sides, from "
             "the same seed, each side in a fresh process after one warm-up iteration",
         )  # fmt: skip
