@@ -23,14 +23,12 @@
 # --budget 20000` (~3-5 CPU-minutes per run, ~14 for the three tasks; what the 2 shared cores allowed);
 # its rows are their own table group (budget 20 000 steps). A plain `pszoo bench` of this config
 # would run SAC at 32 000 steps (not done).
-# Status 2026-12-17 17:23 UTC: PPO seeds 0-1 and TD3 seed 0 on all three tasks finished and exported
-# (leaderboard/data/mujoco_step.json.gz; PPO ~1-1.5, TD3 ~2 CPU-minutes per run); no success in any
-# episode yet. Session 4 (18:28-19:40 UTC, nice 10, one worker, ~35 % of a core under load): TD3 seed 1
-# (deterministic return: table tennis -1.71, beerpong -1.77, hopper jump 0.64; 370 / 742 / 1008 s wall)
-# and SAC seed 0 at 20 000 steps (table tennis -1.16, beerpong -69.8, hopper jump -0.22; 845 / 631 /
-# 657 s wall); no success in any episode. Session 5 (23:33 UTC, two workers on a quiet machine): SAC
-# seed 1 at 20 000 steps (table tennis -0.92, beerpong -44.5, hopper jump -0.22; ~180 s wall each); no
-# success. All 18 runs exported.
+# RESULTS (on the former twins TableTennis-v0 / BeerPong-v0 and on HopperJump-v0; deterministic return of
+# the final policy, seeds 0 / 1): PPO and TD3 at 32 000 steps, SAC at 20 000. Table tennis: PPO 0.113 /
+# 0.112, TD3 -2.18 / -1.71, SAC -1.16 / -0.92; beerpong: PPO -0.49 / -0.17, TD3 -1.00 / -1.77, SAC -69.8 /
+# -44.5; hopper jump: PPO -0.19 / -0.22, TD3 0.49 / 0.64, SAC -0.22 / -0.22. No episode of any run
+# succeeds. A PPO run costs ~1-1.5 CPU-minutes, TD3 ~2, SAC ~3-5. The -v1 twins of table tennis and
+# beerpong are not run at these budgets.
 name: mujoco_step
 description: thesis Figs. 5.9 / 5.11 / 5.13 step-based baselines — SB3 PPO / TD3 (2 seeds, 32 000 env steps) and SAC (2 seeds, 20 000 env steps) on the MuJoCo step twins (noisy), REDUCED budgets
 seeds: 2
