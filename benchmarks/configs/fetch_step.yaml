@@ -11,6 +11,13 @@
 # CPU-second here): 10 000 env steps on Reach (the zoo trains FetchReach for 20 000), 20 000 on Push,
 # 10 000 on Slide and PickAndPlace (the zoo trains those three for ~1e6: these rows show the start of
 # learning, not its end); 5 seeds (0-4). Evaluation: the deterministic policy on 8 random-goal episodes every 2 000 steps.
+# RESULTS (5 seeds; the deterministic policy's success on 8 random-goal episodes at the end / the
+# samples' success rate over the last 2 000 steps): Reach (10 000 steps): TD3 + HER 100 / 100 / 62.5 /
+# 100 / 87.5 % (samples 33-98 %), SAC + HER 37.5 / 0 / 75 / 87.5 / 37.5 % (samples 0-33 %): TD3 learns
+# Reach within the budget, SAC is still learning. Push (20 000), PickAndPlace (10 000): 0-12.5 % for
+# both learners and 0-10 % of the samples — the level of episodes whose random goal already lies at
+# the object's start (one of 8 episodes); nothing is learned yet at these budgets. Slide (10 000):
+# 0 % everywhere.
 name: fetch_step
 description: gymnasium-robotics Fetch Reach / Push / Slide / PickAndPlace, step-based, SB3 SAC and TD3 + HER (sparse reward, random goals)
 seeds: 5
