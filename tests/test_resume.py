@@ -20,6 +20,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import registry
+from algos.torchrl_mappo import load_policy as load_mappo_policy
 from algos.trpo import TRPO
 from benchmarks.runner.cli import bench_main
 from benchmarks.runner.config import parse_config
@@ -156,6 +157,8 @@ RUNNER_ALGOS = {
     "trpo": {"num_envs": 2, "horizon": 8, "sub_agents": 2},
     "sb3_ppo": {"num_envs": 2, "horizon": 8, "batch_size": 16, "n_epochs": 2},
     "sb3c_trpo": {"num_envs": 2, "horizon": 8, "batch_size": 16, "n_critic_updates": 2},
+    # 16 frames per iteration in minibatches of 6: the sampler's leftovers carry across iterations
+    "torchrl_mappo": {"num_envs": 2, "horizon": 8, "minibatch": 6, "epochs": 2},
 }
 
 
@@ -210,10 +213,13 @@ def test_the_runner_resumes_an_interrupted_trial_bitwise(tmp_path: Path, algo: s
     # rows 1-3 come from the state (saved after each row; the cut hit while row 4 was logged), not recomputed
     assert [r["wall_time"] for r in resumed["iterations"][:3]] == [r["wall_time"] for r in seen[:3]]
     assert resumed["iterations"][3]["wall_time"] != seen[3]["wall_time"]
+    ckpts = [r["iterations"][-1]["extra"].get("checkpoint") for r in (uncut, resumed)]
     if algo == "trpo":  # the zoo's checkpoint; SB3 learners save none (their rows' returns are compared above)
-        a = torch.load(uncut["iterations"][-1]["extra"]["checkpoint"], weights_only=True)["state_dict"]
-        b = torch.load(resumed["iterations"][-1]["extra"]["checkpoint"], weights_only=True)["state_dict"]
+        a, b = (torch.load(c, weights_only=True)["state_dict"] for c in ckpts)
         assert all(torch.equal(a[k], b[k]) for k in a)
+    elif algo == "torchrl_mappo":  # MAPPO's own policy file
+        a, b = (load_mappo_policy(c).policy.state_dict() for c in ckpts)
+        assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     # the wall clock goes on from the cut: it never runs backwards
     walls = [r["wall_time"] for r in resumed["iterations"]]
     assert walls == sorted(walls)

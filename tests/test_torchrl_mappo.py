@@ -17,9 +17,6 @@ require_module("torchrl", "torchrl")
 import registry  # noqa: E402
 from algos.policies.checkpoint import CheckpointError  # noqa: E402
 from algos.torchrl_mappo import MAPPOTrainer, TorchRLMAPPO, load_policy  # noqa: E402
-from benchmarks.runner.config import parse_config  # noqa: E402
-from benchmarks.runner.grid import expand  # noqa: E402
-from benchmarks.runner.trial import checkpoint_dir, execute_trial, state_path, trial_payload  # noqa: E402
 
 PURSUIT_ID, PURSUIT = "pszoo/PursuitGlobal-v0", dict(n_agents=4, max_steps=6)
 #: 2 copies x 8 steps = 16 env steps per iteration; 16 frames in minibatches of 6: the sampler's
@@ -204,55 +201,3 @@ def test_bad_policy_checkpoints_raise_naming_the_file(tmp_path: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- the runner
-class _Cut(KeyboardInterrupt):
-    """Ctrl-C while the k-th row is logged."""
-
-
-def _spec() -> Any:
-    cfg = {
-        "name": "mappo_resume_tiny",
-        "description": "tiny resumable MAPPO grid (REDUCED)",
-        "seeds": [0],
-        "budget": BUDGET,
-        "eval": {"every": 2, "episodes": 2},
-        "tasks": {"pur": {"id": PURSUIT_ID, "kwargs": PURSUIT}},
-        "algorithms": {"mappo": {"algo": "torchrl_mappo", "hyper": HYPER}},
-    }
-    (spec,) = expand(parse_config(cfg, "t"))
-    return spec
-
-
-def _timeless(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    out = []
-    for r in rows:
-        r = {k: v for k, v in r.items() if k not in ("wall_time", "opt_time")}
-        r["extra"] = {k: v for k, v in r["extra"].items() if not k.endswith("_time") and k != "checkpoint"}
-        out.append(r)
-    return out
-
-
-def test_the_runner_resumes_an_interrupted_mappo_trial_bitwise(tmp_path: Path) -> None:
-    spec = _spec()
-    uncut = execute_trial(trial_payload(spec, tmp_path / "a" / "db.sqlite"))
-    assert uncut["status"] == "done", uncut["error"]
-    assert len(uncut["iterations"]) == 5
-    db = tmp_path / "b" / "db.sqlite"
-    seen: list[dict[str, Any]] = []
-
-    def cut_at_3(row: dict[str, Any]) -> None:
-        seen.append(row)
-        if len(seen) == 3:
-            raise _Cut
-
-    with pytest.raises(_Cut):
-        execute_trial(trial_payload(spec, db), on_row=cut_at_3)
-    assert state_path(checkpoint_dir(db), spec.run_id).is_file()
-    resumed = execute_trial(trial_payload(spec, db))
-    assert resumed["status"] == "done", resumed["error"]
-    assert _timeless(resumed["iterations"]) == _timeless(uncut["iterations"])
-    assert "resume_discarded" not in resumed["iterations"][0]["extra"]
-    # rows 1-2 come from the state, not recomputed
-    assert [r["wall_time"] for r in resumed["iterations"][:2]] == [r["wall_time"] for r in seen[:2]]
-    a, b = (load_policy(r["iterations"][-1]["extra"]["checkpoint"]) for r in (uncut, resumed))
-    sa, sb = a.policy.state_dict(), b.policy.state_dict()
-    assert sa.keys() == sb.keys() and all(torch.equal(sa[k], sb[k]) for k in sa)
