@@ -38,14 +38,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 import torch
 
-from algos.common.checks import positive_int, positive_number
+from algos.common.checks import check_hyper, int_seed, positive_int, positive_number
 from algos.common.state_file import atomic_torch_save, read_state, read_weights, write_state
 from algos.common.threads import torch_threads
 
@@ -409,14 +409,10 @@ class TorchRLMAPPO:
     resumable = True
 
     def __init__(self, seed: int = 0, **hyper: Any) -> None:
-        names = {f.name for f in fields(MAPPOConfig)}
-        bad = sorted(set(hyper) - names)
-        if bad:
-            raise TypeError(f"torchrl_mappo: unknown hyper-parameter(s) {bad}; allowed: {sorted(names)}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise ValueError(f"seed must be an int, got {seed!r}")
+        check_hyper(MAPPOConfig, hyper)
+        seed = int_seed(seed)
         self.config = MAPPOConfig(**hyper)
-        self.seed = int(seed)
+        self.seed = seed
         self.num_envs = self.config.num_envs
         self.iteration = 0
         self.env_steps = 0

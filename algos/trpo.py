@@ -40,7 +40,7 @@ import math
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -48,7 +48,7 @@ import numpy as np
 import torch
 
 from algos.allocator import keep_buffers_in_heap
-from algos.common.checks import positive_int, positive_number
+from algos.common.checks import check_hyper, int_seed, positive_int, positive_number
 from algos.common.state_file import read_state, write_state
 from algos.common.threads import torch_threads
 from algos.policies import SwarmPolicy, layout_of, make_policy, obs_to_torch, policy_class, select
@@ -375,18 +375,14 @@ class TRPO:
     resumable = True
 
     def __init__(self, seed: int = 0, **hyper: Any) -> None:
-        names = {f.name for f in fields(TRPOConfig)}
-        bad = sorted(set(hyper) - names)
-        if bad:
-            raise TypeError(f"TRPO: unknown hyper-parameter(s) {bad}; allowed: {sorted(names)}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise ValueError(f"seed must be an int, got {seed!r}")
+        check_hyper(TRPOConfig, hyper)
+        seed = int_seed(seed)
         self.config = TRPOConfig(**hyper)
         from algos.policies import POLICY_KINDS
 
         if self.config.policy not in POLICY_KINDS:
             raise ValueError(f"unknown policy kind {self.config.policy!r}; expected one of {sorted(POLICY_KINDS)}")
-        self.seed = int(seed)
+        self.seed = seed
         ss = np.random.SeedSequence(self.seed)
         s_init, s_torch, s_np, s_env, s_resets = (int(s.generate_state(1)[0]) for s in ss.spawn(5))
         self._init_seed = s_init

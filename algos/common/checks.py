@@ -17,6 +17,13 @@ def check_hyper(cls: type, overrides: dict[str, Any]) -> None:
         raise TypeError(f"{cls.__name__}: unknown hyper-parameter(s) {bad}; allowed: {allowed}")
 
 
+def int_seed(seed: Any) -> int:
+    """``seed`` as a Python int; ``ValueError`` for anything but an int (``bool`` included)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"seed must be an int, got {seed!r}")
+    return int(seed)
+
+
 def positive_int(name: str, value: Any, minimum: int = 1) -> int:
     """``value`` as an int >= ``minimum`` (numpy integers accepted, bools not), else ``ValueError``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
