@@ -34,16 +34,11 @@ block). Writes ``benchmarks/perf/results/fetch_bench.json`` (:mod:`benchmarks.pe
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
-
-if __package__ in (None, ""):  # run as a plain script: make the repository importable
-    sys.path.insert(0, os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..")))
 
 import gymnasium as gym  # noqa: E402
 import mujoco  # noqa: E402

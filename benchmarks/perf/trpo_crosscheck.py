@@ -29,17 +29,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
-if __name__ == "__main__":  # single-threaded BLAS (unless set)
-    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(_var, "1")
+from benchmarks.perf import one_blas_thread
 
-if __package__ in (None, ""):  # run as a plain script: make the repository importable
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+if __name__ == "__main__":  # before numpy is imported
+    one_blas_thread()
 
 import numpy as np
 

@@ -36,19 +36,15 @@ import argparse
 import contextlib
 import functools
 import os
-import sys
 import time
 from collections import defaultdict
 from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
-if __name__ == "__main__":
-    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(_var, "1")
+from benchmarks.perf import one_blas_thread
 
-if __package__ in (None, ""):
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+if __name__ == "__main__":  # before numpy is imported
+    one_blas_thread()
 
 #: name -> (task id, task kwargs, TRPO hyper-parameters, eval episodes): the configs the thesis figures train with
 SETUPS: dict[str, tuple[str, dict, dict, int]] = {
