@@ -627,7 +627,7 @@ def load_policy(path: str | Path, task: Any = None, threads: int | None = 1) -> 
     empty, truncated or corrupt file, another format or version, weights that do not fit the stored
     network and non-finite weights raise :class:`~algos.policies.checkpoint.CheckpointError` naming
     the file."""
-    from algos.policies.checkpoint import CheckpointError, LoadedPolicy
+    from algos.policies.checkpoint import CheckpointError, LoadedPolicy, check_finite_weights
 
     path = Path(path)
     payload = read_weights(path, CheckpointError, f"written by TorchRLMAPPO.save (format {POLICY_FORMAT!r})")
@@ -642,11 +642,7 @@ def load_policy(path: str | Path, task: Any = None, threads: int | None = 1) -> 
         raise CheckpointError(f"checkpoint {path} is corrupt: policy kind {kind!r}, expected {MAPPOActor.kind!r}")
     if not isinstance(state, Mapping) or not all(isinstance(v, torch.Tensor) for v in state.values()):
         raise CheckpointError(f"checkpoint {path} is corrupt: 'state_dict' must map names to tensors")
-    for name, t in state.items():
-        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
-            n_bad = int((~torch.isfinite(t)).sum())
-            raise CheckpointError(f"checkpoint {path}: tensor {name!r} has {n_bad} non-finite (NaN/inf) value(s) of "
-                                  f"{t.numel()}; expected finite weights (a diverged run?)")  # fmt: skip
+    check_finite_weights(state, path)
     try:
         actor = MAPPOActor.from_config(cfg)
         load_exact(actor, state, "the actor's weights")

@@ -152,13 +152,7 @@ def load_checkpoint(path: str | Path, task: Any = None, threads: int | None = 1)
         )
     if not isinstance(state, Mapping) or not all(isinstance(v, torch.Tensor) for v in state.values()):
         raise CheckpointError(f"checkpoint {path} is corrupt: 'state_dict' must map names to tensors")
-    for name, t in state.items():
-        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
-            n_bad = int((~torch.isfinite(t)).sum())
-            raise CheckpointError(
-                f"checkpoint {path}: tensor {name!r} has {n_bad} non-finite (NaN/inf) value(s) of {t.numel()}; "
-                "expected finite weights (a diverged run?)"
-            )
+    check_finite_weights(state, path)
     try:
         policy = policy_class(kind).from_config(cfg)
         policy.load_state_dict(state)
@@ -169,6 +163,17 @@ def load_checkpoint(path: str | Path, task: Any = None, threads: int | None = 1)
     if task is not None:
         loaded.check_task(task)
     return loaded
+
+
+def check_finite_weights(state: dict[str, Any], path: Any) -> None:
+    """Raise :class:`CheckpointError` naming the first floating-point tensor of ``state`` with NaN/inf values."""
+    for name, t in state.items():
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            n_bad = int((~torch.isfinite(t)).sum())
+            raise CheckpointError(
+                f"checkpoint {path}: tensor {name!r} has {n_bad} non-finite (NaN/inf) value(s) of {t.numel()}; "
+                "expected finite weights (a diverged run?)"
+            )
 
 
 def _read(path: Path) -> Any:
